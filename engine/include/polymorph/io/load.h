@@ -1,0 +1,45 @@
+#pragma once
+// Loading meshes from memory (what the server uses) or from a path (CLI, tests).
+
+#include <string>
+#include <string_view>
+
+#include "polymorph/io/mesh_data.h"
+
+namespace polymorph::io {
+
+enum class MeshFormat { kAuto, kObj, kOff, kPly, kGlb, kGltf };
+
+/// Format from a file name or extension ("a.glb", "glb", ".obj"). \throw kUnsupportedFormat.
+MeshFormat format_from_name(std::string_view name);
+/// Format guessed from the bytes (GLB magic, glTF JSON, PLY/OFF headers, else OBJ when plausible).
+MeshFormat sniff_format(std::string_view bytes);
+std::string_view format_name(MeshFormat f);
+
+struct LoadOptions {
+  MeshFormat format = MeshFormat::kAuto;
+  WeldOptions weld{};
+};
+
+/// A loaded, welded mesh that is ready for morphing, with what loading did.
+struct LoadedMesh {
+  SurfaceMesh mesh;
+  size_t raw_vertices = 0;     ///< vertices in the file
+  size_t welded_vertices = 0;  ///< how many were merged by welding
+};
+
+/// Parses bytes into raw triangle data. From memory, every glTF buffer/image URI that is not a
+/// `data:` URI is refused (kExternalUri naming it). \throw Error.
+MeshData read_mesh(std::string_view bytes, MeshFormat format);
+/// Reads a file; glTF buffers may use relative URIs inside the file's own folder (no absolute
+/// paths, no "..", no scheme). \throw Error (kIoError when the file cannot be read).
+MeshData read_mesh_file(const std::string& path, MeshFormat format = MeshFormat::kAuto);
+
+/// read + weld + to_surface_mesh. \throw Error for unreadable files and non-manifold input.
+LoadedMesh load_mesh(std::string_view bytes, const LoadOptions& opt = {});
+LoadedMesh load_mesh_file(const std::string& path, const LoadOptions& opt = {});
+
+/// Reads a whole file into a string. \throw Error kIoError naming the path.
+std::string read_file(const std::string& path);
+
+}  // namespace polymorph::io
