@@ -1,0 +1,36 @@
+# polymorphd in a container, built the same way scripts/serve builds it.
+#   docker build -f docker/Dockerfile -t polymorph .
+#   docker run -p 127.0.0.1:8080:8080 -v polymorph-data:/data polymorph
+# Stage 1 installs the same Debian packages as scripts/test (scripts/deps), builds Release and
+# the web client; stage 2 keeps only polymorphd, the CLI, the client and runtime libraries.
+
+FROM debian:bookworm AS build
+WORKDIR /src
+COPY scripts/deps scripts/deps
+RUN scripts/deps && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN cmake --preset release -DPOLYMORPH_BUILD_TESTS=OFF \
+ && cmake --build --preset release -j"$(nproc)" --target polymorphd polymorph
+RUN if [ -f web_client/package.json ]; then cd web_client && npm ci --no-audit --no-fund && npm run build; fi \
+ && mkdir -p web_client/dist
+
+FROM debian:bookworm-slim AS runtime
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      libdraco7 libsqlite3-0 libgmp10 libmpfr6 libstdc++6 curl ca-certificates \
+ && rm -rf /var/lib/apt/lists/* \
+ && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin polymorph \
+ && mkdir -p /data /srv/polymorph && chown polymorph /data
+COPY --from=build /src/build/release/server/polymorphd /usr/local/bin/polymorphd
+COPY --from=build /src/build/release/cli/polymorph /usr/local/bin/polymorph
+COPY --from=build /src/web_client/dist /srv/polymorph/web
+COPY --from=build /src/examples /srv/polymorph/examples
+USER polymorph
+VOLUME ["/data"]
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=3s --start-period=10s \
+  CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+# Inside the container the service listens on all interfaces so the published port reaches it;
+# compose publishes it on the host's loopback only.
+ENTRYPOINT ["polymorphd", "--bind", "0.0.0.0", "--port", "8080", "--data-dir", "/data", \
+            "--static-dir", "/srv/polymorph/web"]
