@@ -5,6 +5,9 @@
 #include <fstream>
 #include <sstream>
 
+#include <filesystem>
+
+#include "polymorph/io/gltf.h"
 #include "polymorph/io/obj.h"
 
 namespace polymorph::io {
@@ -58,20 +61,33 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-MeshData read_mesh(std::string_view bytes, MeshFormat format) {
+namespace {
+MeshData read_any(std::string_view bytes, MeshFormat format, const std::string& base_dir) {
   if (bytes.empty()) throw Error(ErrorCode::kEmptyMesh, "the mesh file is empty");
   if (format == MeshFormat::kAuto) format = sniff_format(bytes);
   switch (format) {
     case MeshFormat::kObj: return read_obj(bytes);
+    case MeshFormat::kGlb: return read_gltf(bytes, {.binary = true, .base_dir = base_dir});
+    case MeshFormat::kGltf: return read_gltf(bytes, {.binary = false, .base_dir = base_dir});
     default:
       throw Error(ErrorCode::kUnsupportedFormat,
                   "reading " + std::string(format_name(format)) + " is not built in yet");
   }
 }
+}  // namespace
+
+MeshData read_mesh(std::string_view bytes, MeshFormat format) { return read_any(bytes, format, {}); }
 
 MeshData read_mesh_file(const std::string& path, MeshFormat format) {
   if (format == MeshFormat::kAuto) format = format_from_name(path);
-  return read_mesh(read_file(path), format);
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string dir = parent.empty() ? std::string(".") : parent.string();
+  const std::string bytes = read_file(path);
+  try {
+    return read_any(bytes, format, dir);
+  } catch (const Error& e) {
+    throw Error(e.code(), path + ": " + e.what(), e.details());
+  }
 }
 
 namespace {
