@@ -1,0 +1,193 @@
+// The merged mesh as it streams in: one three.js Mesh per patch, with the Bezier control points
+// as vertex attributes and a MorphMaterial that evaluates the morph in the vertex shader.
+// A patch that arrives again (a newer revision) replaces the old one.
+
+import { Box3, BufferAttribute, BufferGeometry, Group, Mesh, Sphere, Vector3 } from 'three';
+import { MorphMaterial } from './MorphMaterial.js';
+import { patchColor } from '../view/SurfaceMesh.js';
+
+const PREFIX = 'MorphPatches: ';
+
+// Attribute names in the Draco payload (proto/stream-frames.md) -> shader attribute.
+export const PAYLOAD_ATTRIBUTES = {
+	position: [ 'position_a', 'p0', 'POSITION', 'position' ],
+	control1: [ 'control_1', 'control1', 'p1' ],
+	control2: [ 'control_2', 'control2', 'p2' ],
+	positionB: [ 'position_b', 'positionB', 'p3' ],
+	timing: [ 'timing', 'time_window' ],
+};
+
+/**
+ * Maps a decode result's attributes to the shader's names. Returns
+ * { index, attributes: { position, control1, control2, positionB, timing? } } or throws naming
+ * what is missing.
+ */
+export function mapPayloadAttributes( decoded, patch = '?' ) {
+
+	const byName = new Map( decoded.attributes.map( ( a ) => [ a.name, a ] ) );
+	const out = {};
+	for ( const [ target, names ] of Object.entries( PAYLOAD_ATTRIBUTES ) ) {
+
+		const found = names.map( ( n ) => byName.get( n ) ).find( Boolean );
+		if ( found ) out[ target ] = found;
+
+	}
+
+	if ( ! out.timing && byName.has( 'start' ) && byName.has( 'end' ) ) {
+
+		const s = byName.get( 'start' ).array, e = byName.get( 'end' ).array;
+		const t = new Float32Array( 2 * s.length );
+		for ( let i = 0; i < s.length; i ++ ) {
+
+			t[ 2 * i ] = s[ i ];
+			t[ 2 * i + 1 ] = e[ i ];
+
+		}
+
+		out.timing = { name: 'timing', array: t, itemSize: 2 };
+
+	}
+
+	for ( const need of [ 'position', 'control1', 'control2', 'positionB' ] ) {
+
+		if ( ! out[ need ] ) {
+
+			throw new Error( PREFIX + 'patch ' + patch + ' has no ' + PAYLOAD_ATTRIBUTES[ need ][ 0 ] + ' attribute (got ' + [ ...byName.keys() ].join( ', ' ) + ')' );
+
+		}
+
+	}
+
+	return { index: decoded.index, attributes: out };
+
+}
+
+export class MorphPatches extends Group {
+
+	constructor() {
+
+		super();
+		this.patches = new Map(); // patch -> { mesh, revision }
+		this.time = 0;
+		this.easing = { mode: 'linear' };
+		this.useTiming = true;
+		this.vertexCount = 0;
+		this.faceCount = 0;
+
+	}
+
+	/** Adds or replaces a patch from a decode result. Returns false for an older revision. */
+	setPatch( patch, revision, decoded ) {
+
+		const old = this.patches.get( patch );
+		if ( old && old.revision > revision ) return false;
+		const { index, attributes } = mapPayloadAttributes( decoded, patch );
+		const g = new BufferGeometry();
+		if ( index ) g.setIndex( new BufferAttribute( index, 1 ) );
+		g.setAttribute( 'position', new BufferAttribute( attributes.position.array, 3 ) );
+		g.setAttribute( 'control1', new BufferAttribute( attributes.control1.array, 3 ) );
+		g.setAttribute( 'control2', new BufferAttribute( attributes.control2.array, 3 ) );
+		g.setAttribute( 'positionB', new BufferAttribute( attributes.positionB.array, 3 ) );
+		const n = attributes.position.array.length / 3;
+		const timing = attributes.timing ? attributes.timing.array : new Float32Array( 2 * n ).map( ( _, i ) => ( i % 2 ? 1 : 0 ) );
+		g.setAttribute( 'timing', new BufferAttribute( timing, 2 ) );
+		// The bounding sphere must hold the whole motion, not only the A shape.
+		g.boundingSphere = _motionBounds( attributes );
+		const material = new MorphMaterial( { color: patchColor( patch ), time: this.time } ).setEasing( this.easing ).setUseTiming( this.useTiming && !! attributes.timing );
+		const mesh = new Mesh( g, material );
+		mesh.name = 'patch ' + patch;
+		mesh.userData.patch = patch;
+		if ( old ) this._removeMesh( old.mesh );
+		this.add( mesh );
+		this.patches.set( patch, { mesh, revision } );
+		this._count();
+		return true;
+
+	}
+
+	setTime( t ) {
+
+		this.time = t;
+		for ( const { mesh } of this.patches.values() ) mesh.material.setTime( t );
+		return this;
+
+	}
+
+	setEasing( easing ) {
+
+		this.easing = easing;
+		for ( const { mesh } of this.patches.values() ) mesh.material.setEasing( easing );
+		return this;
+
+	}
+
+	/** Bounding sphere of all patches over the whole motion. */
+	bounds() {
+
+		const box = new Box3();
+		for ( const { mesh } of this.patches.values() ) {
+
+			const s = mesh.geometry.boundingSphere;
+			box.expandByPoint( s.center.clone().addScalar( s.radius ) );
+			box.expandByPoint( s.center.clone().addScalar( - s.radius ) );
+
+		}
+
+		return box.getBoundingSphere( new Sphere() );
+
+	}
+
+	clear() {
+
+		for ( const { mesh } of this.patches.values() ) this._removeMesh( mesh );
+		this.patches.clear();
+		this._count();
+		return this;
+
+	}
+
+	dispose() {
+
+		this.clear();
+
+	}
+
+	_removeMesh( mesh ) {
+
+		this.remove( mesh );
+		mesh.geometry.dispose();
+		mesh.material.dispose();
+
+	}
+
+	_count() {
+
+		let v = 0, f = 0;
+		for ( const { mesh } of this.patches.values() ) {
+
+			v += mesh.geometry.getAttribute( 'position' ).count;
+			f += mesh.geometry.index ? mesh.geometry.index.count / 3 : 0;
+
+		}
+
+		this.vertexCount = v;
+		this.faceCount = f;
+
+	}
+
+}
+
+function _motionBounds( attributes ) {
+
+	const box = new Box3();
+	const v = new Vector3();
+	for ( const key of [ 'position', 'control1', 'control2', 'positionB' ] ) {
+
+		const a = attributes[ key ].array;
+		for ( let i = 0; i < a.length; i += 3 ) box.expandByPoint( v.set( a[ i ], a[ i + 1 ], a[ i + 2 ] ) );
+
+	}
+
+	return box.getBoundingSphere( new Sphere() );
+
+}

@@ -1,0 +1,146 @@
+// Follows a job over WS /api/v1/jobs/{id}/stream: JSON events (hello, progress, patch, done,
+// failed, canceled; proto/schemas/stream-event.schema.json) and binary Draco patch frames, each
+// right after its `patch` event. Listeners:
+//   stream.on( 'hello' | 'progress' | 'patch' | 'frame' | 'done' | 'failed' | 'canceled' | 'error' | 'close', fn )
+
+import { StreamFrameParser } from './StreamFrameParser.js';
+
+const PREFIX = 'JobStream: ';
+
+export class JobStream {
+
+	constructor( url, { WebSocketImpl = globalThis.WebSocket } = {} ) {
+
+		this.url = url;
+		this.WebSocketImpl = WebSocketImpl;
+		this.parser = new StreamFrameParser();
+		this.socket = null;
+		this.finished = false;
+		this._listeners = new Map();
+		this._expect = null; // the `patch` event whose frame comes next
+
+	}
+
+	on( type, fn ) {
+
+		if ( ! this._listeners.has( type ) ) this._listeners.set( type, [] );
+		this._listeners.get( type ).push( fn );
+		return this;
+
+	}
+
+	open() {
+
+		const ws = new this.WebSocketImpl( this.url );
+		ws.binaryType = 'arraybuffer';
+		ws.onmessage = ( event ) => this.handleMessage( event.data );
+		ws.onerror = () => {
+
+			if ( ! this.finished ) this._emit( 'error', new Error( PREFIX + 'WebSocket error on ' + this.url ) );
+
+		};
+
+		ws.onclose = ( event ) => {
+
+			if ( ! this.finished && event.code !== 1000 ) this._emit( 'error', new Error( PREFIX + 'stream closed before the job ended (code ' + event.code + ( event.reason ? ', ' + event.reason : '' ) + ')' ) );
+			this._emit( 'close', event );
+
+		};
+
+		this.socket = ws;
+		return this;
+
+	}
+
+	/** Feeds one message (string or ArrayBuffer); public so tests can drive it without sockets. */
+	handleMessage( data ) {
+
+		if ( typeof data === 'string' ) {
+
+			let event;
+			try {
+
+				event = JSON.parse( data );
+
+			} catch ( e ) {
+
+				this._emit( 'error', new Error( PREFIX + 'event is not JSON: ' + data.slice( 0, 80 ) ) );
+				return;
+
+			}
+
+			switch ( event.type ) {
+
+				case 'patch':
+					this._expect = event;
+					this._emit( 'patch', event );
+					break;
+				case 'done':
+				case 'failed':
+				case 'canceled':
+					this.finished = true;
+					this._emit( event.type, event );
+					break;
+				case 'hello':
+				case 'progress':
+					this._emit( event.type, event );
+					break;
+				default:
+					// unknown event types are skipped (forward compatible)
+					break;
+
+			}
+
+			return;
+
+		}
+
+		let frame;
+		try {
+
+			frame = this.parser.parse( data );
+
+		} catch ( e ) {
+
+			this._emit( 'error', e );
+			return;
+
+		}
+
+		const announced = this._expect;
+		this._expect = null;
+		if ( announced && ( announced.patch !== frame.patch || announced.revision !== frame.revision ) ) {
+
+			this._emit( 'error', new Error( PREFIX + 'frame of patch ' + frame.patch + ' rev ' + frame.revision + ' does not match the announced patch ' + announced.patch + ' rev ' + announced.revision ) );
+
+		}
+
+		this._emit( 'frame', frame );
+
+	}
+
+	close() {
+
+		this.finished = true;
+		if ( this.socket ) this.socket.close( 1000 );
+		return this;
+
+	}
+
+	dispose() {
+
+		this.close();
+		this._listeners.clear();
+		this.socket = null;
+
+	}
+
+	_emit( type, value ) {
+
+		const list = this._listeners.get( type );
+		if ( ! list ) return;
+		for ( const fn of list ) fn( value );
+
+	}
+
+}
