@@ -1,0 +1,151 @@
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "fixtures.h"
+#include "polymorph/features/net_completion.h"
+#include "polymorph/io/load.h"
+
+using namespace polymorph;
+using namespace polymorph::test;
+
+namespace {
+
+/// Farthest-point sampling of n directions on A (deterministic: starts at the vertex farthest
+/// from the bounding-box centre); each feature on B is B's vertex nearest to the same direction.
+struct Picked {
+  std::vector<Vertex> a, b;
+};
+
+/// Farthest-point sampling of n vertices of A (deterministic: starts at the vertex farthest from
+/// the bounding-box centre); the feature on B is B's vertex nearest to the same point after
+/// mapping A's bounding box onto B's. Candidates whose B vertex is taken already are skipped.
+Picked farthest_points(const SurfaceMesh& a, const SurfaceMesh& b, int n) {
+  auto bbox = [](const SurfaceMesh& m) {
+    Vec3 lo = m.positions()[0], hi = lo;
+    for (const auto& p : m.positions()) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    return std::make_pair(lo, hi);
+  };
+  const auto [alo, ahi] = bbox(a);
+  const auto [blo, bhi] = bbox(b);
+  auto to_b = [&](const Vec3& p) {
+    Vec3 q;
+    for (int k = 0; k < 3; ++k) q[k] = blo[k] + (p[k] - alo[k]) / (ahi[k] - alo[k]) * (bhi[k] - blo[k]);
+    return q;
+  };
+  auto nearest_b = [&](const Vec3& q) {
+    size_t best = 0;
+    for (size_t v = 1; v < b.n_vertices(); ++v)
+      if ((b.positions()[v] - q).squaredNorm() < (b.positions()[best] - q).squaredNorm()) best = v;
+    return Vertex(static_cast<int>(best));
+  };
+  Picked p;
+  const Vec3 ca = 0.5 * (alo + ahi);
+  std::vector<double> d(a.n_vertices(), 1e300);
+  size_t cur = 0;
+  for (size_t v = 0; v < a.n_vertices(); ++v)
+    if ((a.positions()[v] - ca).norm() > (a.positions()[cur] - ca).norm()) cur = v;
+  while (static_cast<int>(p.a.size()) < n) {
+    const Vertex vb = nearest_b(to_b(a.positions()[cur]));
+    const bool taken = std::find(p.b.begin(), p.b.end(), vb) != p.b.end();
+    if (!taken) {
+      p.a.push_back(Vertex(static_cast<int>(cur)));
+      p.b.push_back(vb);
+    }
+    d[cur] = 0;
+    size_t next = 0;
+    double best = -1;
+    for (size_t v = 0; v < a.n_vertices(); ++v) {
+      if (!taken) d[v] = std::min(d[v], (a.positions()[v] - a.positions()[cur]).norm());
+      if (d[v] > best) {
+        best = d[v];
+        next = v;
+      }
+    }
+    if (best <= 0) break;
+    cur = next;
+  }
+  return p;
+}
+
+void expect_triangulation(const features::CompletedNet& net, int n, int genus) {
+  const int faces = genus == 0 ? 2 * n - 4 : 2 * n;
+  EXPECT_EQ(static_cast<int>(net.triangles.size()), faces);
+  EXPECT_EQ(static_cast<int>(net.chains.size()), faces * 3 / 2);
+  std::set<std::pair<int, int>> uniq;
+  for (const auto& c : net.chains) uniq.insert({std::min(c[0], c[1]), std::max(c[0], c[1])});
+  EXPECT_EQ(uniq.size(), net.chains.size()) << "a chain is repeated";
+}
+
+}  // namespace
+
+TEST(NetCompletion, VoronoiOfOctahedronVerticesOnSphere) {
+  SurfaceMesh s = mesh_of(sphere_data(3));
+  std::vector<Vertex> f;
+  for (int i = 0; i < 6; ++i) f.push_back(Vertex(i));  // the octahedron's corners
+  auto vd = features::geodesic_voronoi(s, f);
+  EXPECT_EQ(vd.adjacent.size(), 12u);  // the octahedron's edges
+  for (const auto& pr : vd.adjacent) EXPECT_FALSE(pr[0] == 0 && pr[1] == 1) << "+x and -x are not neighbours";
+}
+
+TEST(NetCompletion, TooFewFeaturesIsAClearError) {
+  SurfaceMesh s = mesh_of(sphere_data(2));
+  try {
+    features::complete_net(s, {Vertex(0), Vertex(1)}, s, {Vertex(0), Vertex(1)}, 0);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidFeatures);
+    EXPECT_NE(std::string(e.what()).find("at least 3"), std::string::npos);
+  }
+}
+
+TEST(NetCompletion, FeaturesPackedOnOneSideOfATorusAreRefused) {
+  auto t = io::load_mesh_file(shared_data("genus1/small/torus_16x8.obj")).mesh;
+  // eight features around one vertex: their Voronoi regions cannot cut the handle
+  std::vector<Vertex> f{Vertex(0)};
+  for (Vertex w : t.neighbors(Vertex(0))) f.push_back(w);
+  for (Vertex w : t.neighbors(f[1]))
+    if (std::find(f.begin(), f.end(), w) == f.end() && f.size() < 8) f.push_back(w);
+  try {
+    features::complete_net(t, f, t, f, 1);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidFeatures);
+    EXPECT_NE(std::string(e.what()).find("handle"), std::string::npos) << e.what();
+  }
+}
+
+TEST(NetCompletion, TorusNeedsSevenFeatures) {
+  auto t = io::load_mesh_file(shared_data("genus1/small/torus_16x8.obj")).mesh;
+  std::vector<Vertex> f{Vertex(0), Vertex(20), Vertex(40), Vertex(60), Vertex(80), Vertex(100)};
+  EXPECT_THROW(features::complete_net(t, f, t, f, 1), Error);
+}
+
+class CompletionOnPairs : public ::testing::TestWithParam<std::tuple<std::string, std::string, int>> {};
+
+TEST_P(CompletionOnPairs, GivesAClosedTriangulation) {
+  const auto& [fa, fb, n] = GetParam();
+  auto a = io::load_mesh_file(shared_data(fa)).mesh;
+  auto b = io::load_mesh_file(shared_data(fb)).mesh;
+  const int genus = fa.rfind("genus1", 0) == 0 ? 1 : 0;
+  Picked p = farthest_points(a, b, n);
+  auto net = features::complete_net(a, p.a, b, p.b, genus);
+  expect_triangulation(net, n, genus);
+  for (bool added : net.added) EXPECT_TRUE(added);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Genus0, CompletionOnPairs,
+    ::testing::Combine(::testing::Values("genus0/small/spot_dec600.obj", "genus0/medium/spot_triangulated.obj",
+                                         "genus0/medium/penguin.obj"),
+                       ::testing::Values("genus0/small/blub_dec600.obj", "genus0/medium/bunny.obj"),
+                       ::testing::Values(4, 6, 10, 20)));
+INSTANTIATE_TEST_SUITE_P(
+    Genus1, CompletionOnPairs,
+    ::testing::Combine(::testing::Values("genus1/small/torus_16x8.obj"),
+                       ::testing::Values("genus1/small/bob_dec600.obj", "genus1/medium/bob_tri.obj",
+                                         "genus1/small/torus_24x12_thin.obj"),
+                       ::testing::Values(20, 30, 40)));
