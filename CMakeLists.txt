@@ -21,6 +21,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(draco REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
+# Header-only CGAL for exact (filtered) geometric predicates.
+find_package(CGAL REQUIRED)
 if(NOT EXISTS /usr/include/tiny_gltf.h)
   find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
 endif()

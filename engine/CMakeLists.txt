@@ -5,7 +5,7 @@ add_library(polymorph::engine ALIAS polymorph_engine)
 target_include_directories(polymorph_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(polymorph_engine
   PUBLIC polymorph_flags Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE draco::draco)
+  PRIVATE draco::draco CGAL::CGAL)
 # tiny_gltf.h is compiled in one TU of ours (src/io/tinygltf_impl.cpp) with Draco enabled.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/tinygltf_impl.cpp
   PROPERTIES COMPILE_OPTIONS "-w")

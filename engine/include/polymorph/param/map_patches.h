@@ -1,0 +1,83 @@
+#pragma once
+// Mapping every patch pair of a Decomposition onto one regular polygon (paper section 5.3).
+//
+// map_patches() is the whole stage: it first refines the meshes inside the Decomposition so
+// that every patch can be embedded without degeneracy (extra polygon corners for patches with
+// fewer than 3 chains; interior edges and triangles lying along one polygon side are split),
+// then maps each patch of A and of B with a convex-combination map and verifies the result
+// with an exact orientation test. A map with an inverted or zero-area triangle is never
+// returned: it is an Error(kMappingFailed) naming the patch and the mesh.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "polymorph/decompose/decomposition.h"
+#include "polymorph/param/patch_map.h"
+
+namespace polymorph {
+
+/// Interior weights of the convex-combination map.
+enum class MappingMethod {
+  kArea,       ///< mean-value weights reweighted iteratively to reduce area distortion (default)
+  kMeanValue,  ///< Floater's mean-value coordinates
+  kUniform,    ///< Tutte's barycentric map (all weights 1)
+  kHarmonic,   ///< cotangent weights (may be negative: flips are detected and refused)
+};
+
+/// "area", "mean_value", "uniform", "harmonic". \throw Error kInvalidArgument for other names.
+MappingMethod parse_mapping_method(std::string_view name);
+std::string_view mapping_method_name(MappingMethod m);
+
+struct MappingOptions {
+  MappingMethod method = MappingMethod::kArea;
+  int area_iterations = 12;     ///< maximum reweighting iterations of kArea
+  double area_exponent = 0.75;  ///< weight update w *= ratio^exponent (halved when a step fails)
+};
+
+/// Arc-length parametrization of one chain on both meshes, shared by the two patches beside it.
+/// Parameters are forward (0 at chain.from, 1 at chain.to). `knots` are exact parameters that
+/// are polygon corners of the patches with fewer than 3 chains; between consecutive knots the
+/// parameter is proportional to arc length on each mesh, so a knot has the same parameter on
+/// A and on B exactly.
+struct ChainParam {
+  std::vector<double> knots;               ///< sorted; front 0, back 1
+  std::vector<int> knot_index_a, knot_index_b;  ///< index into path_a / path_b per knot
+  std::vector<double> t_a, t_b;            ///< parameter per vertex of path_a / path_b
+};
+
+/// What the preparation did to the Decomposition and the shared chain parameters.
+struct MappingPlan {
+  std::vector<ChainParam> chains;
+  std::vector<char> patch_uses_knots;  ///< per patch: its chains' knots are polygon corners
+  int split_chain_edges = 0;           ///< edges split (on A and B) to place extra corners
+  int split_interior_edges = 0;        ///< interior edges joining two vertices of one side
+  int split_faces = 0;                 ///< triangles with all corners on one side
+};
+
+/// Refines d.mesh_a / d.mesh_b in place (SurfaceMesh::split_edge / split_face) and keeps d
+/// consistent: chain paths, patches' face lists and face_patch_* arrays (new faces belong to
+/// the patch of the face they were cut from). Call it once per Decomposition.
+/// \throw Error kMappingFailed when a patch boundary is not a simple cycle of its chains, or a
+///        chain has zero length; kInvalidArgument when d is inconsistent (sizes, handles).
+MappingPlan prepare_for_mapping(Decomposition& d);
+
+/// Maps patch `patch` of both meshes. `plan` must come from prepare_for_mapping(d) with no
+/// change to d since.
+/// \throw Error kMappingFailed naming the patch and mesh when the map is not a bijection
+///        (harmonic with negative weights, or a numerical failure of a positive-weight map).
+PatchMap map_patch(const Decomposition& d, const MappingPlan& plan, int patch,
+                   const MappingOptions& opt = {});
+
+/// prepare_for_mapping(d), then map_patch for every patch, in patch order.
+std::vector<PatchMap> map_patches(Decomposition& d, const MappingOptions& opt = {});
+
+/// Distortion and flips of a mapped side against its mesh (also filled by map_patch).
+/// flips uses the exact orientation predicate. Triangles of zero 3D area are left out of the
+/// area distortion (their log ratio is undefined).
+PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side);
+
+/// Exact sign of the orientation of (p, q, r): +1 counter-clockwise, -1 clockwise, 0 collinear.
+int orientation_2d(const Vec2& p, const Vec2& q, const Vec2& r);
+
+}  // namespace polymorph
