@@ -14,6 +14,7 @@ import { Playback } from '../morph/Playback.js';
 import { TangentHandles } from '../morph/TangentHandles.js';
 import { GeometryLoader } from '../view/GeometryLoader.js';
 import { patchColor } from '../view/SurfaceMesh.js';
+import { paintPatches } from '../view/PatchPainter.js';
 import { Viewport } from '../view/Viewport.js';
 import { namedElements } from './namedElements.js';
 
@@ -184,9 +185,9 @@ export class App {
 
 			const chainHit = this._chainAt( side, pick.vertexId );
 			const result = this.session.pick( side, pick.vertexId, chainHit );
-			if ( result && result.message ) this.info( result.message );
 			this.decomposition = null;
 			this.redrawNet();
+			if ( result && result.message ) $( 'pick-hint' ).textContent = result.message + ' ' + this.session.hint();
 
 		} catch ( e ) {
 
@@ -265,10 +266,10 @@ export class App {
 			view.clearOverlay();
 			if ( this.decomposition ) {
 
-				view.surface.colorFaces( this.decomposition[ 'face_patch_' + side ], ( i ) => patchColor( i ), this.highlight.patch );
+				view.surface.colorFaces( this._facePatches( side ), ( i ) => patchColor( i ), this.highlight.patch );
 				for ( const c of this.decomposition.chains ) {
 
-					view.addPolyline( c[ 'points_' + side ], { color: c.added ? 0x99ccff : 0xff5533, dashed: c.added } );
+					view.addPolyline( c[ 'points_' + side ], { color: c.added ? 0x99ccff : 0xff3b2f, dashed: c.added, ids: c[ 'path_' + side ], width: 3 } );
 
 				}
 
@@ -686,7 +687,25 @@ export class App {
 
 		}
 
-		if ( entry.value ) this.views[ side ].addPolyline( entry.value.points, { color: 0xff8844 } );
+		if ( entry.value ) this.views[ side ].addPolyline( entry.value.points, { color: 0xff8844, ids: entry.value.vertices } );
+
+	}
+
+	/** Patch of every displayed face of one side, from the decomposition's chains (cached). */
+	_facePatches( side ) {
+
+		const d = this.decomposition;
+		d._painted = d._painted || {};
+		if ( ! d._painted[ side ] ) {
+
+			const s = this.views[ side ].surface;
+			const out = paintPatches( s.cornerIds, s.positions, d, side, { locateFace: ( p ) => s.locateFace( p ) } );
+			if ( out.unmatched.length ) this.warn( 'Mesh ' + side.toUpperCase() + ': could not place patch' + ( out.unmatched.length > 1 ? 'es ' : ' ' ) + out.unmatched.join( ', ' ) + ' on the display mesh.' );
+			d._painted[ side ] = out.facePatch;
+
+		}
+
+		return d._painted[ side ];
 
 	}
 

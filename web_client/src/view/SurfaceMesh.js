@@ -65,7 +65,7 @@ export class SurfaceMesh {
 		const colors = new Float32Array( corners * 3 );
 		geometry.setAttribute( 'color', new BufferAttribute( colors, 3 ) );
 		geometry.computeVertexNormals();
-		geometry.boundsTree = new MeshBVH( geometry );
+		geometry.boundsTree = new MeshBVH( geometry, { indirect: true } ); // keeps face order: faceIndex = display face
 		geometry.computeBoundingBox();
 		geometry.computeBoundingSphere();
 		this.geometry = geometry;
@@ -113,6 +113,48 @@ export class SurfaceMesh {
 		}
 
 		return { vertexId: best, point: this.position( best ) };
+
+	}
+
+	/** Display faces around a vertex id (built on first use). */
+	facesAround( id ) {
+
+		if ( ! this._vertexFaces ) {
+
+			const count = new Uint32Array( this.vertexCount + 1 );
+			for ( const v of this.cornerIds ) count[ v + 1 ] ++;
+			for ( let i = 0; i < this.vertexCount; i ++ ) count[ i + 1 ] += count[ i ];
+			const faces = new Uint32Array( this.cornerIds.length );
+			const fill = count.slice( 0, this.vertexCount );
+			this.cornerIds.forEach( ( v, c ) => {
+
+				faces[ fill[ v ] ++ ] = ( c / 3 ) | 0;
+
+			} );
+			this._vertexFaces = { start: count, faces };
+
+		}
+
+		const { start, faces } = this._vertexFaces;
+		return faces.subarray( start[ id ], start[ id + 1 ] );
+
+	}
+
+	/** Centroid of a display face. */
+	faceCentroid( f, target = new Vector3() ) {
+
+		const a = new Vector3();
+		target.set( 0, 0, 0 );
+		for ( let k = 0; k < 3; k ++ ) target.add( this.position( this.cornerIds[ 3 * f + k ], a ) );
+		return target.multiplyScalar( 1 / 3 );
+
+	}
+
+	/** Display face nearest to a point (BVH query), or -1. */
+	locateFace( point ) {
+
+		const hit = this.geometry.boundsTree.closestPointToPoint( point );
+		return hit ? hit.faceIndex : - 1;
 
 	}
 

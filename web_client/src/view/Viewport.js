@@ -3,11 +3,13 @@
 // and turns clicks into picks. Viewports can be linked so that orbiting one turns the other.
 
 import {
-	AmbientLight, BufferGeometry, Color, DirectionalLight, Float32BufferAttribute, Group, Line,
-	LineBasicMaterial, Mesh, MeshBasicMaterial, PerspectiveCamera, Raycaster, Scene, SphereGeometry,
+	AmbientLight, Color, DirectionalLight, Group, Mesh, MeshBasicMaterial, PerspectiveCamera, Raycaster, Scene, SphereGeometry,
 	Spherical, Vector2, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { Line2 } from 'three/examples/jsm/lines/Line2.js';
+import { LineGeometry } from 'three/examples/jsm/lines/LineGeometry.js';
+import { LineMaterial } from 'three/examples/jsm/lines/LineMaterial.js';
 
 const PREFIX = 'Viewport: ';
 const CLICK_SLOP = 5; // pixels a press may move and still count as a click
@@ -150,18 +152,51 @@ export class Viewport {
 
 	}
 
-	/** Client coordinates of a vertex of the shown surface, or null when it is hidden. */
+	/** Client coordinates of a vertex of the shown surface, or null when something hides it. */
 	projectVertex( id ) {
 
 		if ( ! this.surface ) return null;
 		const p = this.surface.position( id );
 		const s = this.project( p );
 		if ( ! s.inFront ) return null;
-		// visible when the first hit along the ray from the camera is at this vertex
+		// Hidden when the first hit along the ray from the camera lies clearly in front of it.
+		// (A ray through a vertex exactly may slip past its own triangles: that counts as visible.)
 		const hit = this.raycast( s.x, s.y );
-		if ( ! hit ) return null;
-		const tol = this.radius * 0.02;
-		return hit.point.distanceTo( p ) <= tol ? s : null;
+		const dist = this.camera.position.distanceTo( p );
+		return ! hit || hit.distance >= dist - this.radius * 0.01 ? s : null;
+
+	}
+
+	/**
+	 * Where to click so that the pick snaps to vertex `id`: a point a little inside one of its
+	 * faces (clicking the vertex itself can graze past it). null when no such point is visible.
+	 */
+	clickPointForVertex( id ) {
+
+		if ( ! this.projectVertex( id ) ) return null;
+		const p = this.surface.position( id );
+		const c = new Vector3();
+		const toCam = new Vector3();
+		let best = null, bestFacing = - Infinity;
+		for ( const f of this.surface.facesAround( id ) ) {
+
+			this.surface.faceCentroid( f, c );
+			const q = p.clone().lerp( c, 0.2 );
+			const s = this.project( q );
+			const pick = this.pickAt( s.x, s.y );
+			if ( ! pick || pick.vertexId !== id ) continue;
+			toCam.subVectors( this.camera.position, q ).normalize();
+			const facing = toCam.dot( this.surface.normal( id ) );
+			if ( facing > bestFacing ) {
+
+				bestFacing = facing;
+				best = { x: s.x, y: s.y };
+
+			}
+
+		}
+
+		return best;
 
 	}
 
@@ -225,19 +260,32 @@ export class Viewport {
 
 	}
 
-	/** A polyline on the surface through 3D points (lifted a little along the view). */
-	addPolyline( points, { color = 0xff5533, dashed = false, opacity = 1 } = {} ) {
+	/**
+	 * A polyline on the surface through 3D points, drawn as a screen-space wide line lifted a
+	 * little off the surface (along the vertex normals when `ids` gives the welded vertex ids).
+	 */
+	addPolyline( points, { color = 0xff5533, dashed = false, width = 2.5, ids = null } = {} ) {
 
+		const lift = this.radius * 0.004;
 		const arr = [];
-		for ( const p of points ) arr.push( p[ 0 ], p[ 1 ], p[ 2 ] );
-		const g = new BufferGeometry();
-		g.setAttribute( 'position', new Float32BufferAttribute( arr, 3 ) );
-		const mat = new LineBasicMaterial( { color, transparent: opacity < 1 || dashed, opacity: dashed ? 0.6 : opacity, depthTest: true } );
-		// polygonOffset does not apply to lines; draw lines slightly scaled out from the centre.
-		const line = new Line( g, mat );
-		const c = this.surface ? this.surface.center : new Vector3();
-		line.position.copy( c ).multiplyScalar( - 0.004 );
-		line.scale.setScalar( 1.004 );
+		const n = new Vector3(), q = new Vector3();
+		const surface = this.surface;
+		points.forEach( ( p, k ) => {
+
+			q.fromArray( p );
+			const id = ids ? ids[ k ] : - 1;
+			if ( surface && id >= 0 && id < surface.vertexCount ) surface.normal( id, n );
+			else if ( surface ) n.subVectors( q, surface.center ).normalize();
+			else n.set( 0, 0, 0 );
+			q.addScaledVector( n, lift );
+			arr.push( q.x, q.y, q.z );
+
+		} );
+		const g = new LineGeometry();
+		g.setPositions( arr );
+		const mat = new LineMaterial( { color, linewidth: width, dashed, dashSize: this.radius * 0.03, gapSize: this.radius * 0.02, depthTest: true } );
+		const line = new Line2( g, mat );
+		if ( dashed ) line.computeLineDistances();
 		line.renderOrder = 1;
 		this.overlay.add( line );
 		this.requestRender();

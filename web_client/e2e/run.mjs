@@ -1,0 +1,433 @@
+// End-to-end test of the web client against a real polymorphd, in headless Debian Chromium.
+//
+//   POLYMORPH_BIN=../build/release/server/polymorphd npm run e2e
+//
+// Starts polymorphd on a free port with a temporary data dir, opens the page, uploads spot and
+// blub, picks an octahedral feature net by clicking the projected positions of the meshes'
+// axis-extreme vertices (loop, multi-chain and single-chain modes), decomposes, runs the job,
+// follows the stream to done, scrubs the timeline, drags a tangent handle, downloads the .glb
+// and validates it. Screenshots go to web_client/test-output/.
+//
+// Environment: POLYMORPH_BIN (polymorphd), POLYMORPH_CHROMIUM (default /usr/bin/chromium),
+// POLYMORPH_E2E_MESH_A / _B (mesh files; default the shared spot and blub, else examples/),
+// POLYMORPH_E2E_TIMEOUT (seconds for the job, default 300), POLYMORPH_E2E_DOCS=1 also copies
+// one screenshot of each kind to docs/images/.
+
+import { spawn } from 'node:child_process';
+import { copyFileSync, existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+import validator from 'gltf-validator';
+
+const here = dirname( fileURLToPath( import.meta.url ) );
+const client = resolve( here, '..' );
+const repo = resolve( client, '..' );
+const out = join( client, 'test-output' );
+const shared = process.env.POLYMORPH_SHARED_DATA || resolve( repo, '../shared/data' );
+const firstExisting = ( ...paths ) => paths.find( ( p ) => p && existsSync( p ) );
+const meshA = firstExisting( process.env.POLYMORPH_E2E_MESH_A, join( shared, 'genus0/small/spot_dec600.obj' ), join( repo, 'examples/spot_dec300.obj' ) );
+const meshB = firstExisting( process.env.POLYMORPH_E2E_MESH_B, join( shared, 'genus0/small/blub_dec600.obj' ), join( repo, 'examples/blub_dec300.obj' ) );
+const bin = process.env.POLYMORPH_BIN || resolve( repo, 'build/release/server/polymorphd' );
+const chromiumPath = process.env.POLYMORPH_CHROMIUM || '/usr/bin/chromium';
+const jobTimeout = 1000 * Number( process.env.POLYMORPH_E2E_TIMEOUT || 300 );
+
+const results = [];
+let failures = 0;
+function check( name, ok, detail = '' ) {
+
+	results.push( { name, ok, detail } );
+	if ( ! ok ) failures ++;
+	console.log( ( ok ? 'ok   ' : 'FAIL ' ) + name + ( detail ? ' — ' + detail : '' ) );
+	return ok;
+
+}
+
+function freePort() {
+
+	return new Promise( ( res, rej ) => {
+
+		const s = createServer();
+		s.once( 'error', rej );
+		s.listen( 0, '127.0.0.1', () => {
+
+			const { port } = s.address();
+			s.close( () => res( port ) );
+
+		} );
+
+	} );
+
+}
+
+async function waitForHealth( url, proc, ms = 30000 ) {
+
+	const end = Date.now() + ms;
+	while ( Date.now() < end ) {
+
+		if ( proc.exitCode !== null ) throw new Error( 'e2e: polymorphd exited with code ' + proc.exitCode );
+		try {
+
+			const r = await fetch( url + '/healthz' );
+			if ( r.ok ) return r.json();
+
+		} catch ( e ) {
+
+			// not up yet
+		}
+
+		await new Promise( ( r ) => setTimeout( r, 150 ) );
+
+	}
+
+	throw new Error( 'e2e: polymorphd did not answer /healthz within ' + ms + ' ms' );
+
+}
+
+function ensureBuilt() {
+
+	if ( existsSync( join( client, 'dist/index.html' ) ) ) return Promise.resolve();
+	console.log( 'e2e: building web_client/dist' );
+	return new Promise( ( res, rej ) => {
+
+		const p = spawn( process.execPath, [ join( client, 'node_modules/vite/bin/vite.js' ), 'build' ], { cwd: client, stdio: 'inherit' } );
+		p.on( 'exit', ( code ) => ( code === 0 ? res() : rej( new Error( 'e2e: vite build failed' ) ) ) );
+
+	} );
+
+}
+
+const AXES = [ [ 1, 0, 0 ], [ 0, 1, 0 ], [ - 1, 0, 0 ], [ 0, - 1, 0 ], [ 0, 0, 1 ], [ 0, 0, - 1 ] ];
+const NAMES = [ '+x', '+y', '-x', '-y', '+z', '-z' ];
+
+async function main() {
+
+	const external = process.env.POLYMORPH_E2E_URL; // test a running server instead of starting one
+	if ( ! external && ! existsSync( bin ) ) throw new Error( 'e2e: no polymorphd at ' + bin + ' (set POLYMORPH_BIN)' );
+	if ( ! existsSync( chromiumPath ) ) throw new Error( 'e2e: no Chromium at ' + chromiumPath + ' (apt-get install chromium)' );
+	await ensureBuilt();
+	mkdirSync( out, { recursive: true } );
+	const dataDir = mkdtempSync( join( tmpdir(), 'polymorph-e2e-' ) );
+	const port = await freePort();
+	const base = external || 'http://127.0.0.1:' + port;
+	const server = external ? spawn( process.execPath, [ '-e', 'setTimeout(()=>{},1e9)' ] ) : spawn( bin, [ '--bind', '127.0.0.1', '--port', String( port ), '--data-dir', dataDir, '--static-dir', join( client, 'dist' ) ], { stdio: [ 'ignore', 'pipe', 'pipe' ] } );
+	const serverLog = [];
+	if ( server.stdout ) server.stdout.on( 'data', ( d ) => serverLog.push( d.toString() ) );
+	if ( server.stderr ) server.stderr.on( 'data', ( d ) => serverLog.push( d.toString() ) );
+	let browser = null;
+	try {
+
+		const health = await waitForHealth( base, server );
+		console.log( 'e2e: polymorphd up on ' + base + ' ' + JSON.stringify( health ) );
+		browser = await chromium.launch( {
+			executablePath: chromiumPath,
+			args: [ '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic', '--use-angle=swiftshader', '--enable-unsafe-swiftshader' ],
+			headless: true,
+		} );
+		const context = await browser.newContext( { viewport: { width: 1400, height: 900 }, acceptDownloads: true } );
+		const page = await context.newPage();
+		const consoleErrors = [];
+		page.on( 'console', ( m ) => {
+
+			if ( m.type() === 'error' ) consoleErrors.push( m.text() );
+
+		} );
+		page.on( 'pageerror', ( e ) => consoleErrors.push( 'pageerror: ' + e.message ) );
+		await page.goto( base + '/' );
+		await page.waitForSelector( 'body[data-ready="1"]', { timeout: 30000 } );
+		check( 'page loads from polymorphd', true );
+
+		// Upload A and B through the page's file inputs.
+		await page.setInputFiles( '#upload-a', meshA );
+		await page.waitForFunction( () => window.polymorph.viewA.surface && window.polymorph.mesh.a, null, { timeout: 30000 } );
+		await page.setInputFiles( '#upload-b', meshB );
+		await page.waitForFunction( () => window.polymorph.viewB.surface && window.polymorph.mesh.b, null, { timeout: 30000 } );
+		const info = await page.evaluate( () => [ document.getElementById( 'info-a' ).textContent, document.getElementById( 'info-b' ).textContent ] );
+		check( 'both meshes shown with counts and genus', /vertices .* faces .* genus 0/.test( info[ 0 ] ) && /genus 0/.test( info[ 1 ] ), info.join( ' | ' ) );
+		const listed = await page.evaluate( () => document.querySelectorAll( '#mesh-a option' ).length - 1 );
+		check( 'stored meshes listed', listed >= 2, listed + ' meshes' );
+
+		// The vertex farthest along each axis from each mesh's bounding-box centre.
+		const targets = await page.evaluate( ( axes ) => {
+
+			const pick = ( s ) => {
+
+				const c = s.bbox.getCenter( s.center.clone() );
+				return axes.map( ( d ) => {
+
+					let best = - 1, bestV = - Infinity;
+					for ( let v = 0; v < s.vertexCount; v ++ ) {
+
+						const x = ( s.positions[ 3 * v ] - c.x ) * d[ 0 ] + ( s.positions[ 3 * v + 1 ] - c.y ) * d[ 1 ] + ( s.positions[ 3 * v + 2 ] - c.z ) * d[ 2 ];
+						if ( x > bestV ) {
+
+							bestV = x;
+							best = v;
+
+						}
+
+					}
+
+					return best;
+
+				} );
+
+			};
+
+			return { a: pick( window.polymorph.viewA.surface ), b: pick( window.polymorph.viewB.surface ) };
+
+		}, AXES );
+
+		// Clicks the projected position of vertex `id` on one side, after looking from `axis`.
+		const clickVertex = async ( side, axisIndex, id ) => {
+
+			const pos = await page.evaluate( ( [ side, axis, id ] ) => {
+
+				const app = window.polymorph;
+				const view = side === 'a' ? app.viewA : app.viewB;
+				view.lookFrom( axis.map( ( x, k ) => x + [ 0.05, 0.08, 0.03 ][ k ] ) );
+				view.render( true );
+				return view.clickPointForVertex( id );
+
+			}, [ side, AXES[ axisIndex ], id ] );
+			if ( ! pos ) throw new Error( 'e2e: vertex ' + id + ' on ' + side.toUpperCase() + ' (' + NAMES[ axisIndex ] + ') is not visible' );
+			await page.mouse.click( pos.x, pos.y );
+
+		};
+
+		const choose = async ( axisIndex, newPair ) => {
+
+			await clickVertex( 'a', axisIndex, targets.a[ axisIndex ] );
+			if ( newPair ) await clickVertex( 'b', axisIndex, targets.b[ axisIndex ] );
+
+		};
+
+		const setRadio = ( name, value ) => page.locator( 'label', { has: page.locator( `input[name="${ name }"][value="${ value }"]` ) } ).click();
+		await page.uncheck( '#link-cameras' );
+		// Equator as a loop: +x, +y, -x, -y, then +x again closes it.
+		await setRadio( 'mode', 'loop' );
+		for ( const i of [ 0, 1, 2, 3 ] ) await choose( i, true );
+		await choose( 0, false );
+		// +z -> +x -> -z as a multi-chain.
+		await setRadio( 'mode', 'multi' );
+		await choose( 4, true );
+		await choose( 0, false );
+		await choose( 5, true );
+		await page.click( '#finish' );
+		// The remaining six edges as single chains.
+		await setRadio( 'mode', 'single' );
+		for ( const [ i, j ] of [ [ 4, 1 ], [ 4, 2 ], [ 4, 3 ], [ 5, 1 ], [ 5, 2 ], [ 5, 3 ] ] ) {
+
+			await choose( i, false );
+			await choose( j, false );
+
+		}
+
+		const net = await page.evaluate( () => window.polymorph.net.toJSON() );
+		const featureIds = net.features.map( ( f ) => [ f.a, f.b ] );
+		const expected = [ 0, 1, 2, 3, 4, 5 ].map( ( i ) => [ targets.a[ i ], targets.b[ i ] ] );
+		check( 'clicks snapped to the intended vertices', JSON.stringify( featureIds ) === JSON.stringify( expected ), JSON.stringify( featureIds ) );
+		const edgeCount = ( net.chains || [] ).length + ( net.multichains || [] ).reduce( ( s, m ) => s + m.length - 1, 0 ) + ( net.loops || [] ).reduce( ( s, l ) => s + l.length, 0 );
+		check( 'octahedral net: 6 features, 12 chains (loop + multi-chain + chains)', net.features.length === 6 && edgeCount === 12 && ( net.loops || [] ).length === 1 && ( net.multichains || [] ).length === 1, JSON.stringify( { chains: net.chains, multichains: net.multichains, loops: net.loops } ) );
+		await page.evaluate( () => window.polymorph.previewsSettled() );
+		await page.check( '#link-cameras' );
+		await page.evaluate( () => {
+
+			window.polymorph.viewA.lookFrom( [ 0.6, 0.35, 1 ] );
+
+		} );
+		await page.waitForTimeout( 300 );
+		const previewLines = await page.evaluate( () => [ window.polymorph.viewA.overlay.children.filter( ( o ) => o.isLine2 ).length, window.polymorph.viewB.overlay.children.filter( ( o ) => o.isLine2 ).length ] );
+		check( 'chain previews drawn on both meshes', previewLines[ 0 ] === 12 && previewLines[ 1 ] === 12, previewLines.join( ', ' ) );
+		await page.screenshot( { path: join( out, 'picking.png' ) } );
+		if ( process.env.POLYMORPH_E2E_STOP_AFTER === 'picking' ) return;
+
+		// Save the feature file through the page.
+		const [ saved ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#save-features' ) ] );
+		const savedPath = join( out, 'features.json' );
+		await saved.saveAs( savedPath );
+		const savedJson = JSON.parse( readFileSync( savedPath, 'utf8' ) );
+		check( 'saved feature file equals the net', JSON.stringify( savedJson ) === JSON.stringify( net ) );
+
+		// Decompose: patches in matching colours.
+		await page.click( '#decompose' );
+		await page.waitForFunction( () => window.polymorph.decomposition || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } );
+		const dec = await page.evaluate( () => {
+
+			const d = window.polymorph.decomposition;
+			const err = document.querySelector( '#messages .msg.error' );
+			if ( ! d ) return { error: err ? err.textContent : 'no decomposition' };
+			const painted = [ 'a', 'b' ].map( ( s ) => Array.from( d._painted[ s ] ) );
+			return { patches: d.patches.length, painted: painted.map( ( p ) => new Set( p.filter( ( x ) => x >= 0 ) ).size ), unpainted: painted.map( ( p ) => p.filter( ( x ) => x < 0 ).length ) };
+
+		} );
+		check( 'decomposition: 8 patches, all shown on both meshes', dec.patches === 8 && dec.painted[ 0 ] === 8 && dec.painted[ 1 ] === 8 && dec.unpainted[ 0 ] === 0 && dec.unpainted[ 1 ] === 0, JSON.stringify( dec ) );
+		await page.waitForTimeout( 200 );
+		await page.screenshot( { path: join( out, 'patches.png' ) } );
+
+		// A bad net shows the server's message: a copy with one chain removed and routing sequential is
+		// still valid, so instead ask the server about a feature on a vertex that does not exist.
+		const badMessage = await page.evaluate( async () => {
+
+			const app = window.polymorph;
+			try {
+
+				await app.api.decompose( app.mesh.a.id, app.mesh.b.id, { features: [ { a: 999999, b: 0 } ], options: {} } );
+				return null;
+
+			} catch ( e ) {
+
+				return { status: e.status, code: e.code, message: e.message };
+
+			}
+
+		} );
+		check( 'a bad feature file gets a 4xx with a message naming the field', badMessage && badMessage.status >= 400 && badMessage.status < 500 && /feature|999999/.test( badMessage.message ), JSON.stringify( badMessage ) );
+
+		// Run: progress, streamed patches, done.
+		const t0 = Date.now();
+		await page.click( '#run-job' );
+		await page.waitForFunction( () => {
+
+			const j = window.polymorph.job;
+			return j && [ 'done', 'failed', 'canceled' ].includes( j.state ) && ( j.state !== 'done' || ! document.getElementById( 'play' ).disabled );
+
+		}, null, { timeout: jobTimeout, polling: 250 } );
+		const job = await page.evaluate( () => ( {
+			state: window.polymorph.job.state,
+			error: window.polymorph.job.error,
+			patches: window.polymorph.morph.patches.size,
+			faces: window.polymorph.morph.faceCount,
+			events: window.polymorph.events.map( ( e ) => e.type ),
+			label: document.getElementById( 'progress-label' ).textContent,
+		} ) );
+		check( 'job done', job.state === 'done', JSON.stringify( { state: job.state, error: job.error, ms: Date.now() - t0 } ) );
+		check( 'every patch streamed and shown', job.patches === 8 && job.events.filter( ( e ) => e === 'patch' ).length >= 8, job.patches + ' patches, ' + job.faces + ' triangles' );
+		check( 'progress events with stage names', job.events.includes( 'progress' ) && job.events.includes( 'hello' ), job.events.filter( ( e ) => e !== 'patch' ).slice( 0, 8 ).join( ',' ) + ' … ' + job.label );
+
+		// Scrub the timeline through the UI and compare frames.
+		const scrub = async ( t ) => {
+
+			await page.evaluate( ( t ) => {
+
+				const el = document.getElementById( 'timeline' );
+				el.value = String( t );
+				el.dispatchEvent( new Event( 'input', { bubbles: true } ) );
+
+			}, t );
+			await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
+
+		};
+
+		const pixels = () => page.evaluate( () => {
+
+			const src = window.polymorph.viewMorph.canvas;
+			const c = document.createElement( 'canvas' );
+			c.width = src.width;
+			c.height = src.height;
+			const g = c.getContext( '2d' );
+			g.drawImage( src, 0, 0 );
+			return Array.from( g.getImageData( 0, 0, c.width, c.height ).data );
+
+		} );
+		const diff = ( p, q ) => {
+
+			let n = 0;
+			for ( let i = 0; i < p.length; i += 4 ) if ( Math.abs( p[ i ] - q[ i ] ) + Math.abs( p[ i + 1 ] - q[ i + 1 ] ) + Math.abs( p[ i + 2 ] - q[ i + 2 ] ) > 30 ) n ++;
+			return n / ( p.length / 4 );
+
+		};
+
+		await page.uncheck( '#show-handles' );
+		await scrub( 0 );
+		const f0 = await pixels();
+		await page.screenshot( { path: join( out, 'morph-t0.png' ) } );
+		await scrub( 1 );
+		const f1 = await pixels();
+		await page.screenshot( { path: join( out, 'morph-t1.png' ) } );
+		await scrub( 0 );
+		const f0again = await pixels();
+		const d01 = diff( f0, f1 );
+		check( 'canvas differs between t=0 and t=1', d01 > 0.01, ( 100 * d01 ).toFixed( 2 ) + '% of pixels' );
+		check( 'scrubbing back to t=0 gives the same frame', diff( f0, f0again ) < 0.001 );
+		await page.check( '#show-handles' );
+		await scrub( 0.5 );
+		const fHalf = await pixels();
+		await page.screenshot( { path: join( out, 'morph.png' ) } );
+		check( 'mid-morph differs from both ends', diff( fHalf, f0 ) > 0.002 && diff( fHalf, f1 ) > 0.002 );
+
+		// Play for a moment: time advances.
+		await page.click( '#play' );
+		await page.waitForTimeout( 700 );
+		const tPlaying = await page.evaluate( () => window.polymorph.playback.time );
+		await page.click( '#play' );
+		check( 'play advances the timeline', tPlaying !== 0.5, 't = ' + tPlaying.toFixed( 3 ) );
+		await scrub( 0.5 );
+
+		// Drag a green tangent handle: PUT trajectories, a new revision streams in.
+		const before = await page.evaluate( () => window.polymorph.job.revision );
+		const handle = await page.evaluate( () => window.polymorph.handles.handleScreenPosition( 4, 'a' ) );
+		const framesBefore = await pixels();
+		await page.mouse.move( handle.x, handle.y );
+		await page.mouse.down();
+		for ( let k = 1; k <= 8; k ++ ) await page.mouse.move( handle.x + 10 * k, handle.y - 6 * k );
+		await page.mouse.up();
+		await page.waitForFunction( ( rev ) => window.polymorph.job.revision > rev && window.polymorph.lastTrajectoryUpdateMs !== undefined, before, { timeout: 60000 } );
+		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
+		const after = await page.evaluate( () => ( { revision: window.polymorph.job.revision, ms: window.polymorph.lastTrajectoryUpdateMs, traj: window.polymorph.net.toJSON().trajectories } ) );
+		const framesAfter = await pixels();
+		check( 'tangent drag makes a new revision', after.revision === before + 1 && after.traj && after.traj[ 0 ].feature === 4, 'revision ' + after.revision + ', ' + after.ms.toFixed( 0 ) + ' ms round trip' );
+		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
+		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
+
+		// Download the .glb and validate it.
+		const [ download ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#download-glb' ) ] );
+		const glbPath = join( out, 'morph.glb' );
+		await download.saveAs( glbPath );
+		const glb = readFileSync( glbPath );
+		const report = await validator.validateBytes( new Uint8Array( glb ) );
+		writeFileSync( join( out, 'morph.glb.validation.json' ), JSON.stringify( report, null, 2 ) );
+		check( 'downloaded glb is valid glTF (Khronos validator: 0 errors)', glb.subarray( 0, 4 ).toString() === 'glTF' && report.issues.numErrors === 0, glb.length + ' bytes, ' + report.issues.numErrors + ' errors, ' + report.issues.numWarnings + ' warnings' );
+
+		check( 'no console errors', consoleErrors.length === 0, consoleErrors.slice( 0, 5 ).join( ' | ' ) );
+		if ( process.env.POLYMORPH_E2E_DOCS === '1' ) {
+
+			const docs = join( repo, 'docs/images' );
+			mkdirSync( docs, { recursive: true } );
+			for ( const f of [ 'picking.png', 'patches.png', 'morph.png' ] ) copyFileSync( join( out, f ), join( docs, 'client-' + f ) );
+
+		}
+
+	} finally {
+
+		if ( browser ) await browser.close();
+		server.kill( 'SIGTERM' );
+		await new Promise( ( r ) => {
+
+			if ( server.exitCode !== null ) r();
+			else server.once( 'exit', r );
+			setTimeout( r, 5000 );
+
+		} );
+		writeFileSync( join( out, 'polymorphd.log' ), serverLog.join( '' ) );
+		rmSync( dataDir, { recursive: true, force: true } );
+
+	}
+
+}
+
+main().then( () => {
+
+	const passed = results.filter( ( r ) => r.ok ).length;
+	console.log( `e2e: ${ passed } passed, ${ failures } failed` );
+	process.exit( failures ? 1 : 0 );
+
+} ).catch( ( e ) => {
+
+	console.error( e.stack || String( e ) );
+	console.log( `e2e: ${ results.filter( ( r ) => r.ok ).length } passed, ${ failures + 1 } failed` );
+	process.exit( 1 );
+
+} );
