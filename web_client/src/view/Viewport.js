@@ -59,6 +59,23 @@ export class Viewport {
 
 		} );
 		this.canvas.addEventListener( 'pointerup', ( e ) => this._onPointerUp( e ) );
+		// Hover: show which vertex a click would snap to.
+		this.hoverLabel = document.createElement( 'div' );
+		this.hoverLabel.className = 'hover-label';
+		container.appendChild( this.hoverLabel );
+		this._hoverAt = null;
+		this.canvas.addEventListener( 'pointermove', ( e ) => {
+
+			if ( e.buttons ) return;
+			if ( ! this._hoverAt ) requestAnimationFrame( () => this._updateHover() );
+			this._hoverAt = [ e.clientX, e.clientY ];
+
+		} );
+		this.canvas.addEventListener( 'pointerleave', () => {
+
+			this.hoverLabel.textContent = '';
+
+		} );
 		this._resizeObserver = new ResizeObserver( () => this.resize() );
 		this._resizeObserver.observe( container );
 		this.resize();
@@ -332,6 +349,7 @@ export class Viewport {
 		this.renderer.dispose();
 		this.canvas.remove();
 		this.labels.remove();
+		this.hoverLabel.remove();
 
 	}
 
@@ -352,6 +370,16 @@ export class Viewport {
 		}
 
 		return rect;
+
+	}
+
+	_updateHover() {
+
+		const at = this._hoverAt;
+		this._hoverAt = null;
+		if ( ! at || ! this.surface ) return;
+		const pick = this.pickAt( at[ 0 ], at[ 1 ] );
+		this.hoverLabel.textContent = pick ? 'vertex ' + pick.vertexId : '';
 
 	}
 
