@@ -40,6 +40,7 @@ struct MergedMesh {
   // per face
   std::vector<std::array<int, 3>> faces;   ///< counter-clockwise seen from outside
   std::vector<int> face_patch;
+  std::vector<std::array<Vec2, 3>> face_uv;  ///< corner positions in the face's patch polygon
   size_t n_vertices() const { return pos_a.size(); }
   size_t n_faces() const { return faces.size(); }
 };
