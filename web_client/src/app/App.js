@@ -533,6 +533,22 @@ export class App {
 
 	}
 
+	/** Saves result.glb of the current revision as morph.glb. */
+	async downloadResult() {
+
+		if ( ! this.job || this.job.state !== 'done' ) throw new Error( 'No finished job to download.' );
+		const bytes = await this.api.getResultGlb( this.job.id, this.job.revision || undefined );
+		const a = document.createElement( 'a' );
+		a.href = URL.createObjectURL( new Blob( [ bytes ], { type: 'model/gltf-binary' } ) );
+		a.download = 'morph-' + this.job.id.slice( 0, 8 ) + ( this.job.revision ? '-r' + this.job.revision : '' ) + '.glb';
+		document.body.appendChild( a );
+		a.click();
+		a.remove();
+		setTimeout( () => URL.revokeObjectURL( a.href ), 5000 );
+		return bytes.byteLength;
+
+	}
+
 	setEasing( text ) {
 
 		this.morph.setEasing( parseEasing( text ) );
@@ -808,6 +824,13 @@ export class App {
 
 		} ) );
 		$( 'run-job' ).addEventListener( 'click', guard( () => this.runJob() ) );
+		$( 'download-glb' ).addEventListener( 'click', ( e ) => {
+
+			// Fetch through the API client (it carries the bearer token), then save as a file.
+			e.preventDefault();
+			this.downloadResult().catch( ( err ) => this.error( err ) );
+
+		} );
 		$( 'cancel-job' ).addEventListener( 'click', guard( () => this.cancelJob() ) );
 		$( 'play' ).addEventListener( 'click', () => this.playback.toggle() );
 		$( 'timeline' ).addEventListener( 'input', ( e ) => this.playback.seek( parseFloat( e.target.value ) ) );

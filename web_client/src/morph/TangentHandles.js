@@ -188,7 +188,7 @@ export class TangentHandles extends Group {
 		}
 
 		if ( ! best ) return;
-		e.stopPropagation();
+		e.stopImmediatePropagation(); // before OrbitControls' own listener on the canvas
 		e.preventDefault();
 		const normal = new Vector3();
 		this.viewport.camera.getWorldDirection( normal );
