@@ -157,7 +157,7 @@ Decomposition octahedral(SurfaceMesh a, SurfaceMesh b) {
 
 /// A sphere with extra vertices: some faces split inside (projected to the sphere or not),
 /// and optionally chain edges split (collinear chain vertices).
-SurfaceMesh perturbed_sphere(int levels, int n_splits, unsigned seed, bool slivers) {
+SurfaceMesh perturbed_sphere(int levels, int n_splits, unsigned seed, bool slivers, bool nested = false) {
   SurfaceMesh m = mesh_of(sphere_data(levels));
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0.05, 0.9);
@@ -166,8 +166,8 @@ SurfaceMesh perturbed_sphere(int levels, int n_splits, unsigned seed, bool slive
   for (int k = 0; k < n_splits; ++k) {
     // Slivers are cut from distinct original faces (a sliver of a sliver would be degenerate
     // beyond double precision in 3D already).
-    const Face f(static_cast<int>(rng() % (slivers ? n0 : m.n_faces())));
-    if (slivers && !done.insert(f.idx()).second) continue;
+    const Face f(static_cast<int>(rng() % (slivers && !nested ? n0 : m.n_faces())));
+    if (slivers && !nested && !done.insert(f.idx()).second) continue;
     Vec3 bary;
     if (slivers) {
       const double e = 1e-7 * (1 + k % 5);
@@ -505,15 +505,21 @@ TEST(Mapping, HarmonicOnNiceSpheresAndRefusalNamesThePatch) {
   Decomposition d = octahedral(mesh_of(sphere_data(2)), mesh_of(sphere_data(3)));
   const auto maps = map_patches(d, {.method = MappingMethod::kHarmonic});
   check_all(d, maps);
-  // Slivers make cotangent weights strongly negative; the harmonic map either stays valid
-  // or is refused with kMappingFailed naming the patch, never returned inverted.
-  Decomposition bad = octahedral(mesh_of(sphere_data(2)), perturbed_sphere(3, 200, 23, true));
+  // Off-sphere split vertices make obtuse triangles with negative cotangent weights: the
+  // harmonic map of one patch inverts triangles and is refused (the other methods are fine).
+  const Decomposition bad = octahedral(perturbed_sphere(4, 100, 3, false), perturbed_sphere(3, 300, 4, false));
   try {
-    const auto hm = map_patches(bad, {.method = MappingMethod::kHarmonic});
-    check_all(bad, hm);
+    Decomposition copy = bad;
+    map_patches(copy, {.method = MappingMethod::kHarmonic});
+    FAIL() << "harmonic map accepted";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kMappingFailed);
-    EXPECT_NE(std::string(e.what()).find("patch"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("patch "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("inverts"), std::string::npos) << e.what();
+  }
+  for (MappingMethod method : kPositive) {
+    Decomposition copy = bad;
+    check_all(copy, map_patches(copy, {.method = method}));
   }
 }
 
@@ -531,4 +537,29 @@ TEST(Mapping, RejectsInconsistentDecompositions) {
     EXPECT_EQ(e.code(), ErrorCode::kMappingFailed);
     EXPECT_NE(std::string(e.what()).find("patch 0"), std::string::npos);
   }
+}
+
+TEST(Mapping, NestedSliversNeverReturnAnInvertedMap) {
+  // Slivers cut from slivers: heights of 1e-14 relative, at the limit of double precision.
+  // Mean-value weights may then flip numerically: that must be an error, never a result; the
+  // area mapping falls back to a Tutte start when needed. Every returned map is valid.
+  int failures = 0, fallbacks = 0;
+  for (unsigned seed : {13u, 29u, 31u}) {
+    const Decomposition base = octahedral(mesh_of(sphere_data(2)), perturbed_sphere(3, 120, seed, true, true));
+    for (MappingMethod method : kPositive) {
+      Decomposition d = base;
+      try {
+        const auto maps = map_patches(d, {.method = method});
+        check_all(d, maps);
+        for (const auto& pm : maps) fallbacks += pm.stats_b.started_from_uniform;
+      } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ErrorCode::kMappingFailed) << e.what();
+        EXPECT_NE(method, MappingMethod::kArea) << e.what();
+        ++failures;
+      }
+    }
+  }
+  EXPECT_GT(fallbacks, 0);  // the fallback path is exercised by these inputs
+  RecordProperty("mean_value_failures", failures);
+  RecordProperty("area_fallbacks", fallbacks);
 }

@@ -69,7 +69,8 @@ class InteriorSystem {
   int unknowns() const { return n_; }
 
   /// Directed weights (i -> j, i interior) of a method, summed over the faces beside each edge.
-  void build_weights(MappingMethod method) {
+  /// force_general: treat the system as non-symmetric (weights will be reweighted per edge).
+  void build_weights(MappingMethod method, bool force_general = false) {
     std::vector<std::tuple<int, int, double>> contrib;
     auto p3 = [&](int l) { return mesh_.position(side_.vertices[static_cast<size_t>(l)]); };
     for (const auto& t : side_.triangles)
@@ -128,7 +129,7 @@ class InteriorSystem {
         r0 = r1;
       }
     }
-    symmetric_ = method == MappingMethod::kUniform || method == MappingMethod::kHarmonic;
+    symmetric_ = !force_general && (method == MappingMethod::kUniform || method == MappingMethod::kHarmonic);
     build_pattern();
   }
 
@@ -319,10 +320,18 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
 
   InteriorSystem sys(s, mesh, nb);
   if (sys.unknowns() > 0) {
-    const MappingMethod base_method = opt.method;
+    MappingMethod base_method = opt.method;
     sys.build_weights(base_method);
     sys.solve(sys.base(), s.uv, at);
-    const int flips = count_flips(s);
+    int flips = count_flips(s);
+    if (flips > 0 && base_method == MappingMethod::kArea) {
+      // Mean-value weights of a nearly degenerate patch can be too skewed for double
+      // precision; the area mapping then starts from Tutte's weights instead.
+      sys.build_weights(MappingMethod::kUniform, /*force_general=*/true);
+      sys.solve(sys.base(), s.uv, at);
+      flips = count_flips(s);
+      stats.started_from_uniform = true;
+    }
     if (flips > 0) {
       if (base_method == MappingMethod::kHarmonic)
         throw Error(ErrorCode::kMappingFailed,
@@ -376,10 +385,12 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
         const double dist = ok ? rms(log_area_ratios(mesh, s)) : 0.0;
         std::swap(s.uv, trial_uv);
         if (ok && dist < best) {
+          const bool small_gain = dist > best * (1.0 - opt.area_tolerance);
           best = dist;
           best_uv = trial_uv;
           factor = trial_factor;
           ++accepted;
+          if (small_gain) break;
         } else {
           step *= 0.5;
         }
@@ -389,8 +400,10 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
     }
   }
   const int iterations = stats.iterations;
+  const bool from_uniform = stats.started_from_uniform;
   stats = mapping_stats(mesh, s);
   stats.iterations = iterations;
+  stats.started_from_uniform = from_uniform;
   if (stats.flips > 0)
     throw Error(ErrorCode::kMappingFailed,
                 at + ": " + std::to_string(stats.flips) + " inverted or zero-area triangles in the plane",

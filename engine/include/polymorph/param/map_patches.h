@@ -31,8 +31,9 @@ std::string_view mapping_method_name(MappingMethod m);
 
 struct MappingOptions {
   MappingMethod method = MappingMethod::kArea;
-  int area_iterations = 12;     ///< maximum reweighting iterations of kArea
+  int area_iterations = 8;      ///< maximum reweighting iterations of kArea
   double area_exponent = 0.75;  ///< weight update w *= ratio^exponent (halved when a step fails)
+  double area_tolerance = 1e-3; ///< kArea stops when an iteration gains less than this (relative)
 };
 
 /// Arc-length parametrization of one chain on both meshes, shared by the two patches beside it.
