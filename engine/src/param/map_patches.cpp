@@ -8,6 +8,7 @@
 #include <string>
 #include <tuple>
 
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
@@ -59,6 +60,27 @@ double cot(const Vec3& a, const Vec3& b) {
   const double s = a.cross(b).norm();
   return a.dot(b) / std::max(s, 1e-300);
 }
+
+using SparseLu = Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>;
+
+/// Preconditions an iterative solve with the LU factors of a nearby matrix (the previous
+/// reweighting iterate), so most iterations of the area mapping need no new factorization.
+class FactorPreconditioner {
+ public:
+  using StorageIndex = int;
+  enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic };
+  FactorPreconditioner() = default;
+  template <class M> explicit FactorPreconditioner(const M&) {}
+  void set(const SparseLu* lu) { lu_ = lu; }
+  template <class M> FactorPreconditioner& analyzePattern(const M&) { return *this; }
+  template <class M> FactorPreconditioner& factorize(const M&) { return *this; }
+  template <class M> FactorPreconditioner& compute(const M&) { return *this; }
+  template <class R> Eigen::VectorXd solve(const R& b) const { return lu_->solve(Eigen::VectorXd(b)); }
+  Eigen::ComputationInfo info() const { return lu_ ? Eigen::Success : Eigen::InvalidInput; }
+
+ private:
+  const SparseLu* lu_ = nullptr;
+};
 
 /// The linear system of one mesh side of a patch: unknowns are the interior vertices.
 class InteriorSystem {
@@ -138,8 +160,11 @@ class InteriorSystem {
   const std::vector<double>& base() const { return base_; }
 
   /// Solves for the interior positions with weights w (one per directed edge) and writes them
-  /// into uv. Reuses the symbolic factorization between calls.
-  void solve(const std::vector<double>& w, std::vector<Vec2>& uv, const std::string& where) {
+  /// into uv. Reuses the symbolic factorization between calls. With `iterative`, first tries
+  /// BiCGSTAB preconditioned by the last factorization, started at the current uv; when that
+  /// does not converge tightly it factorizes anew. Callers verify every result exactly.
+  void solve(const std::vector<double>& w, std::vector<Vec2>& uv, const std::string& where,
+             bool iterative = false) {
     std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
     Mat2 rhs = Mat2::Zero(n_, 2);
     std::vector<double> rowsum(static_cast<size_t>(n_), 0.0);
@@ -167,11 +192,13 @@ class InteriorSystem {
       const Mat2 r = rhs - A_ * x;
       x += ldlt_.solve(r);
     } else {
+      if (iterative && lu_factored_ && try_iterative(rhs, uv)) return;
       if (!lu_analyzed_) {
         lu_.analyzePattern(A_);
         lu_analyzed_ = true;
       }
       lu_.factorize(A_);
+      lu_factored_ = lu_.info() == Eigen::Success;
       if (lu_.info() != Eigen::Success)
         throw Error(ErrorCode::kMappingFailed, where + ": the linear system could not be factorized");
       x = lu_.solve(rhs);
@@ -186,6 +213,26 @@ class InteriorSystem {
   }
 
  private:
+  bool try_iterative(const Mat2& rhs, std::vector<Vec2>& uv) {
+    Eigen::BiCGSTAB<SpMat, FactorPreconditioner> it;
+    it.preconditioner().set(&lu_);
+    it.compute(A_);
+    it.setTolerance(1e-14);
+    it.setMaxIterations(12);
+    Mat2 x(n_, 2);
+    for (int c = 0; c < 2; ++c) {
+      Eigen::VectorXd guess(n_);
+      for (int i = 0; i < n_; ++i) guess[i] = uv[static_cast<size_t>(nb_ + i)][c];
+      x.col(c) = it.solveWithGuess(rhs.col(c), guess);
+      if (it.info() != Eigen::Success) return false;
+    }
+    for (int i = 0; i < n_; ++i) {
+      if (!std::isfinite(x(i, 0)) || !std::isfinite(x(i, 1))) return false;
+    }
+    for (int i = 0; i < n_; ++i) uv[static_cast<size_t>(nb_ + i)] = Vec2(x(i, 0), x(i, 1));
+    return true;
+  }
+
   void build_pattern() {
     std::vector<Eigen::Triplet<double>> trip;
     for (int i = 0; i < n_; ++i) trip.emplace_back(i, i, 1.0);
@@ -205,7 +252,7 @@ class InteriorSystem {
     slot_.assign(from_.size(), -1);
     for (size_t e = 0; e < from_.size(); ++e)
       if (to_[e] >= nb_) slot_[e] = find(from_[e] - nb_, to_[e] - nb_);
-    lu_analyzed_ = ldlt_analyzed_ = false;
+    lu_analyzed_ = lu_factored_ = ldlt_analyzed_ = false;
   }
 
   const MappedPatchSide& side_;
@@ -216,9 +263,9 @@ class InteriorSystem {
   bool symmetric_ = false;
   SpMat A_;
   std::vector<int> diag_, slot_;
-  Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu_;
+  SparseLu lu_;
   Eigen::SimplicialLDLT<SpMat> ldlt_;
-  bool lu_analyzed_ = false, ldlt_analyzed_ = false;
+  bool lu_analyzed_ = false, lu_factored_ = false, ldlt_analyzed_ = false;
 };
 
 int count_flips(const MappedPatchSide& s) {
@@ -379,7 +426,7 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
           w[e] = base[e] * trial_factor[e];
         }
         trial_uv = best_uv;
-        sys.solve(w, trial_uv, at);
+        sys.solve(w, trial_uv, at, /*iterative=*/true);
         std::swap(s.uv, trial_uv);
         const bool ok = count_flips(s) == 0;
         const double dist = ok ? rms(log_area_ratios(mesh, s)) : 0.0;
