@@ -365,6 +365,12 @@ TEST(Mapping, AreaBeatsMeanValueOnSpheres) {
   for (const auto& pm : ar) iterations += pm.stats_a.iterations + pm.stats_b.iterations;
   EXPECT_GT(iterations, 0);
   EXPECT_LT(summed_distortion(ar), summed_distortion(mv));
+  const auto j = mapping_stats_json(ar, MappingMethod::kArea);
+  EXPECT_EQ(j["method"], "area");
+  EXPECT_EQ(j["flips"], 0);
+  EXPECT_EQ(j["patches"].size(), ar.size());
+  EXPECT_NEAR(j["area_distortion_sum"].get<double>(), summed_distortion(ar), 1e-12);
+  EXPECT_EQ(j["patches"][0]["a"]["triangles"], ar[0].a.triangles.size());
 }
 
 TEST(Mapping, SelfMergeGivesIdenticalMaps) {

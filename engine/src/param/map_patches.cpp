@@ -482,6 +482,35 @@ PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side
   return st;
 }
 
+nlohmann::json mapping_stats_json(const std::vector<PatchMap>& maps, MappingMethod method) {
+  nlohmann::json out;
+  out["method"] = std::string(mapping_method_name(method));
+  int flips = 0;
+  double area = 0, angle = 0;
+  nlohmann::json patches = nlohmann::json::array();
+  auto side = [&](const MappedPatchSide& s, const PatchMapStats& st) {
+    flips += st.flips;
+    area += st.area_distortion;
+    angle += st.angle_distortion;
+    return nlohmann::json{{"flips", st.flips},
+                          {"area_distortion", st.area_distortion},
+                          {"angle_distortion", st.angle_distortion},
+                          {"iterations", st.iterations},
+                          {"started_from_uniform", st.started_from_uniform},
+                          {"vertices", s.vertices.size()},
+                          {"triangles", s.triangles.size()}};
+  };
+  for (const PatchMap& pm : maps)
+    patches.push_back({{"patch", pm.patch}, {"sides", pm.sides.size()}, {"a", side(pm.a, pm.stats_a)}, {"b", side(pm.b, pm.stats_b)}});
+  const double n = maps.empty() ? 1.0 : 2.0 * static_cast<double>(maps.size());
+  out["flips"] = flips;
+  out["area_distortion"] = area / n;
+  out["area_distortion_sum"] = area;
+  out["angle_distortion"] = angle / n;
+  out["patches"] = std::move(patches);
+  return out;
+}
+
 PatchMap map_patch(const Decomposition& d, const MappingPlan& plan, int patch, const MappingOptions& opt) {
   if (patch < 0 || patch >= static_cast<int>(d.patches.size()))
     throw Error(ErrorCode::kInvalidArgument, "map_patch: no patch " + std::to_string(patch));

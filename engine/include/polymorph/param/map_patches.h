@@ -12,6 +12,8 @@
 #include <string_view>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "polymorph/decompose/decomposition.h"
 #include "polymorph/param/patch_map.h"
 
@@ -77,6 +79,13 @@ std::vector<PatchMap> map_patches(Decomposition& d, const MappingOptions& opt = 
 /// flips uses the exact orientation predicate. Triangles of zero 3D area are left out of the
 /// area distortion (their log ratio is undefined).
 PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side);
+
+/// Stats of a whole mapping as JSON:
+/// {"method": "area", "flips": 0, "area_distortion": mean over patch sides,
+///  "area_distortion_sum": sum over patch sides, "angle_distortion": mean over patch sides,
+///  "patches": [{"patch": 0, "sides": 3, "a": {"flips", "area_distortion", "angle_distortion",
+///              "iterations", "started_from_uniform", "vertices", "triangles"}, "b": {...}}]}
+nlohmann::json mapping_stats_json(const std::vector<PatchMap>& maps, MappingMethod method);
 
 /// Exact sign of the orientation of (p, q, r): +1 counter-clockwise, -1 clockwise, 0 collinear.
 int orientation_2d(const Vec2& p, const Vec2& q, const Vec2& r);
