@@ -41,6 +41,11 @@ struct MergedMesh {
   std::vector<std::array<int, 3>> faces;   ///< counter-clockwise seen from outside
   std::vector<int> face_patch;
   std::vector<std::array<Vec2, 3>> face_uv;  ///< corner positions in the face's patch polygon
+  /// Optional (empty when the producer does not fill them): the face of the refined A / B mesh
+  /// that contains each merged face. Per-corner attributes (UV seams) are read through them.
+  std::vector<Face> face_a, face_b;
+  // per chain (optional; empty when unknown)
+  std::vector<std::array<int, 2>> chain_ends;  ///< feature at chain_t = 0 and at the other end
   size_t n_vertices() const { return pos_a.size(); }
   size_t n_faces() const { return faces.size(); }
 };

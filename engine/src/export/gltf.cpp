@@ -1,0 +1,300 @@
+#include "polymorph/export/gltf.h"
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <sstream>
+
+#include "glb_builder.h"
+#include "polymorph/core/error.h"
+
+namespace polymorph::exporter {
+namespace {
+
+using detail::GlbBuilder;
+
+// One morph target: positions relative to the base, and per merged vertex the factor lambda with
+// which linear attributes (normals, colors, UVs) move: attribute = A + lambda (B - A).
+struct Target {
+  std::vector<Vec3> delta;      // per merged vertex
+  std::vector<double> lambda;   // per merged vertex
+};
+
+Vec3 unit_or_up(const Vec3& n) {
+  const double l = n.norm();
+  return l > 1e-300 && std::isfinite(l) ? Vec3(n / l) : Vec3(0, 0, 1);
+}
+
+template <class F>
+std::vector<float> flatten(size_t n, int comps, F&& value) {
+  std::vector<float> out;
+  out.reserve(n * static_cast<size_t>(comps));
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::VectorXd v = value(i);
+    for (int c = 0; c < comps; ++c) out.push_back(static_cast<float>(v[c]));
+  }
+  return out;
+}
+
+int add_material(GlbBuilder& b, const std::string& name, const TextureImage& image, bool blend) {
+  auto& doc = b.doc();
+  nlohmann::json pbr = {{"metallicFactor", 0.0}, {"roughnessFactor", 0.8}};
+  if (!image.empty()) {
+    if (image.mime_type != "image/png" && image.mime_type != "image/jpeg")
+      throw Error(ErrorCode::kInvalidArgument, "glTF export: texture of " + name + " has MIME type '" +
+                                                   image.mime_type + "' (image/png or image/jpeg)");
+    if (!doc.contains("images")) doc["images"] = nlohmann::json::array();
+    if (!doc.contains("textures")) doc["textures"] = nlohmann::json::array();
+    if (!doc.contains("samplers")) doc["samplers"] = nlohmann::json::array({{{"magFilter", 9729}, {"minFilter", 9987}}});
+    const int view = b.add_view(image.bytes);
+    doc["images"].push_back({{"bufferView", view}, {"mimeType", image.mime_type}, {"name", name}});
+    doc["textures"].push_back({{"source", doc["images"].size() - 1}, {"sampler", 0}});
+    pbr["baseColorTexture"] = {{"index", doc["textures"].size() - 1}};
+  }
+  if (!doc.contains("materials")) doc["materials"] = nlohmann::json::array();
+  nlohmann::json mat = {{"name", name}, {"pbrMetallicRoughness", pbr}};
+  if (blend) mat["alphaMode"] = "BLEND";
+  doc["materials"].push_back(mat);
+  return static_cast<int>(doc["materials"].size() - 1);
+}
+
+}  // namespace
+
+std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, const MorphGlbOptions& opt,
+                            MorphGlbInfo* info) {
+  const size_t n = m.n_vertices();
+  if (n == 0 || m.faces.empty()) throw Error(ErrorCode::kInvalidArgument, "glTF export: the merged mesh is empty");
+  if (tr.size() != n || m.pos_b.size() != n || tr.start.size() != n || tr.end.size() != n)
+    throw Error(ErrorCode::kInvalidArgument, "glTF export: trajectories for " + std::to_string(tr.size()) +
+                                                 " vertices, merged mesh has " + std::to_string(n));
+  if (!(opt.duration > 0.0)) throw Error(ErrorCode::kInvalidArgument, "glTF export: duration must be positive");
+  const morph::MorphAttributes* at = opt.attributes;
+
+  // Output vertices and faces.
+  std::vector<int> ov;
+  std::vector<std::array<int, 3>> faces;
+  if (at) {
+    if (at->faces.size() != m.faces.size())
+      throw Error(ErrorCode::kInvalidArgument, "glTF export: attributes have " + std::to_string(at->faces.size()) +
+                                                   " faces, merged mesh has " + std::to_string(m.faces.size()));
+    for (int v : at->vertex)
+      if (v < 0 || static_cast<size_t>(v) >= n)
+        throw Error(ErrorCode::kInvalidArgument, "glTF export: attribute vertex refers to merged vertex " + std::to_string(v));
+    ov = at->vertex;
+    faces = at->faces;
+  } else {
+    ov.resize(n);
+    for (size_t i = 0; i < n; ++i) ov[i] = static_cast<int>(i);
+    faces = m.faces;
+  }
+  const size_t no = ov.size();
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int v : faces[f])
+      if (v < 0 || static_cast<size_t>(v) >= no)
+        throw Error(ErrorCode::kInvalidArgument, "glTF export: face " + std::to_string(f) + " uses vertex " +
+                                                     std::to_string(v) + " out of range");
+  auto mv = [&](size_t i) { return static_cast<size_t>(ov[i]); };
+
+  // Attributes at A and B per output vertex.
+  std::vector<Vec3> na, nb;
+  if (opt.normals) {
+    if (at && at->has_normals()) {
+      na = at->normal_a;
+      nb = at->normal_b;
+    } else {
+      const auto va = morph::vertex_normals(m.pos_a, m.faces), vb = morph::vertex_normals(m.pos_b, m.faces);
+      na.resize(no);
+      nb.resize(no);
+      for (size_t i = 0; i < no; ++i) {
+        na[i] = va[mv(i)];
+        nb[i] = vb[mv(i)];
+      }
+    }
+    for (auto& x : na) x = unit_or_up(x);
+    for (auto& x : nb) x = unit_or_up(x);
+  }
+  const bool colors = at && at->has_colors();
+  const bool uvs = at && at->has_uvs();
+  const bool crossfade = uvs && !at->same_texture;
+
+  // Targets.
+  const bool bezier = opt.keyframes <= 0 && tr.uniform_timing();
+  const int K = opt.keyframes > 0 ? opt.keyframes : opt.fallback_keyframes;
+  if (!bezier && K < 2) throw Error(ErrorCode::kInvalidArgument, "glTF export: keyframes must be >= 2 (got " + std::to_string(K) + ")");
+  std::vector<Target> targets;
+  std::vector<float> times, weights;
+  if (bezier) {
+    const std::vector<Vec3>* cps[3] = {&tr.p1, &tr.p2, &tr.p3};
+    for (int k = 0; k < 3; ++k) {
+      Target t;
+      t.delta.resize(n);
+      for (size_t v = 0; v < n; ++v) t.delta[v] = (*cps[k])[v] - tr.p0[v];
+      t.lambda.assign(n, (k + 1) / 3.0);
+      targets.push_back(std::move(t));
+    }
+    const int S = std::max(2, opt.samples);
+    for (int i = 0; i < S; ++i) {
+      const double time = static_cast<double>(i) / (S - 1);
+      const double t = tr.parameter(0, time), r = 1.0 - t;
+      times.push_back(static_cast<float>(time * opt.duration));
+      weights.push_back(static_cast<float>(3.0 * r * r * t));
+      weights.push_back(static_cast<float>(3.0 * r * t * t));
+      weights.push_back(static_cast<float>(t * t * t));
+    }
+  } else {
+    for (int k = 1; k < K; ++k) {
+      const double time = static_cast<double>(k) / (K - 1);
+      Target t;
+      t.delta.resize(n);
+      t.lambda.resize(n);
+      for (size_t v = 0; v < n; ++v) {
+        const double p = tr.parameter(v, time);
+        t.delta[v] = tr.point(v, p) - tr.p0[v];
+        t.lambda[v] = p;
+      }
+      targets.push_back(std::move(t));
+    }
+    for (int k = 0; k < K; ++k) {
+      times.push_back(static_cast<float>(static_cast<double>(k) / (K - 1) * opt.duration));
+      for (int j = 1; j < K; ++j) weights.push_back(j == k ? 1.0f : 0.0f);
+    }
+  }
+
+  GlbBuilder b;
+  auto& doc = b.doc();
+  // Shared accessors.
+  const int pos = b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(tr.p0[mv(i)]); }), 3, true, true);
+  const int nrm = opt.normals ? b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(na[i]); }), 3, true, false) : -1;
+  std::vector<int> t_pos, t_nrm, t_uv_a, t_col_a, t_col_b;
+  for (const Target& t : targets) {
+    t_pos.push_back(b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(t.delta[mv(i)]); }), 3, true, true));
+    if (opt.normals)
+      t_nrm.push_back(b.add_floats(
+          flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(t.lambda[mv(i)] * (nb[i] - na[i])); }), 3, true, false));
+  }
+  // Per primitive: colors (rgb blend; alpha 1 on A, fading in on B when cross-fading) and UVs.
+  auto color_base = [&](bool fade_in) {
+    return b.add_floats(flatten(no, 4, [&](size_t i) {
+                          Vec4 c = colors ? at->color_a[i] : Vec4(1, 1, 1, 1);
+                          c[3] = fade_in ? 0.0 : (colors ? at->color_a[i][3] : 1.0);
+                          return Eigen::VectorXd(c);
+                        }), 4, true, false);
+  };
+  auto color_target = [&](const Target& t, bool fade_in) {
+    return b.add_floats(flatten(no, 4, [&](size_t i) {
+                          const double l = t.lambda[mv(i)];
+                          Vec4 d = colors ? Vec4(l * (at->color_b[i] - at->color_a[i])) : Vec4::Zero();
+                          d[3] = fade_in ? l : (colors ? l * (at->color_b[i][3] - at->color_a[i][3]) : 0.0);
+                          return Eigen::VectorXd(d);
+                        }), 4, true, false);
+  };
+  std::vector<uint32_t> idx;
+  idx.reserve(faces.size() * 3);
+  for (const auto& f : faces)
+    for (int v : f) idx.push_back(static_cast<uint32_t>(v));
+  const int ind = b.add_indices(idx);
+
+  nlohmann::json prims = nlohmann::json::array();
+  auto make_prim = [&](bool is_b) {
+    nlohmann::json attrs = {{"POSITION", pos}};
+    if (nrm >= 0) attrs["NORMAL"] = nrm;
+    const bool fade_in = crossfade && is_b;
+    const bool want_color = colors || fade_in;
+    if (want_color) attrs["COLOR_0"] = color_base(fade_in);
+    int uv_base = -1;
+    const std::vector<Vec2>* uv0 = uvs ? (is_b ? &at->uv_b : &at->uv_a) : nullptr;
+    if (uv0) {
+      uv_base = b.add_floats(flatten(no, 2, [&](size_t i) { return Eigen::VectorXd((*uv0)[i]); }), 2, true, false);
+      attrs["TEXCOORD_0"] = uv_base;
+    }
+    nlohmann::json tjs = nlohmann::json::array();
+    for (size_t k = 0; k < targets.size(); ++k) {
+      nlohmann::json tj = {{"POSITION", t_pos[k]}};
+      if (nrm >= 0) tj["NORMAL"] = t_nrm[k];
+      if (want_color) tj["COLOR_0"] = color_target(targets[k], fade_in);
+      if (uvs && !crossfade)  // one texture: UVs interpolate
+        tj["TEXCOORD_0"] = b.add_floats(flatten(no, 2, [&](size_t i) {
+                                          return Eigen::VectorXd(targets[k].lambda[mv(i)] * (at->uv_b[i] - at->uv_a[i]));
+                                        }), 2, true, false);
+      tjs.push_back(tj);
+    }
+    const TextureImage& img = is_b ? opt.texture_b : opt.texture_a;
+    const int mat = add_material(b, is_b ? "B" : (crossfade ? "A" : "morph"), uvs ? img : TextureImage{}, fade_in);
+    prims.push_back({{"attributes", attrs}, {"indices", ind}, {"material", mat}, {"mode", 4}, {"targets", tjs}});
+  };
+  make_prim(false);
+  if (crossfade) make_prim(true);
+
+  nlohmann::json names = nlohmann::json::array();
+  if (bezier) names = {"bezier_p1", "bezier_p2", "bezier_p3"};
+  else
+    for (size_t k = 1; k <= targets.size(); ++k) names.push_back("key_" + std::to_string(k));
+  nlohmann::json extras = {{"targetNames", names},
+                           {"polymorph", {{"mode", bezier ? "bezier" : "keyshapes"},
+                                          {"duration", opt.duration},
+                                          {"easing", tr.easing.to_string()},
+                                          {"crossfade", crossfade}}}};
+  doc["meshes"] = nlohmann::json::array(
+      {{{"name", opt.name}, {"primitives", prims}, {"weights", std::vector<double>(targets.size(), 0.0)}, {"extras", extras}}});
+  doc["nodes"] = nlohmann::json::array({{{"name", opt.name}, {"mesh", 0}}});
+  doc["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
+  doc["scene"] = 0;
+  const int in = b.add_floats(times, 1, false, true);
+  const int out = b.add_floats(weights, 1, false, false);
+  doc["animations"] = nlohmann::json::array(
+      {{{"name", "morph"},
+        {"samplers", {{{"input", in}, {"output", out}, {"interpolation", "LINEAR"}}}},
+        {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}}}});
+  if (info) {
+    info->bezier = bezier;
+    info->targets = static_cast<int>(targets.size());
+    info->primitives = crossfade ? 2 : 1;
+    info->vertices = no;
+  }
+  return b.finish();
+}
+
+std::string write_morph_glb(const MergedMesh& m, const MorphGlbOptions& opt) {
+  return write_morph_glb(m, morph::straight_trajectories(m), opt);
+}
+
+std::string write_static_glb(const std::vector<Vec3>& positions, const std::vector<std::array<int, 3>>& faces,
+                             const std::string& name) {
+  if (positions.empty() || faces.empty()) throw Error(ErrorCode::kInvalidArgument, "glTF export: empty mesh");
+  for (size_t f = 0; f < faces.size(); ++f)
+    for (int v : faces[f])
+      if (v < 0 || static_cast<size_t>(v) >= positions.size())
+        throw Error(ErrorCode::kInvalidArgument, "glTF export: face " + std::to_string(f) + " uses vertex " +
+                                                     std::to_string(v) + " out of range");
+  const auto normals = morph::vertex_normals(positions, faces);
+  GlbBuilder b;
+  auto& doc = b.doc();
+  const size_t n = positions.size();
+  const int pos = b.add_floats(flatten(n, 3, [&](size_t i) { return Eigen::VectorXd(positions[i]); }), 3, true, true);
+  const int nrm = b.add_floats(flatten(n, 3, [&](size_t i) { return Eigen::VectorXd(unit_or_up(normals[i])); }), 3, true, false);
+  std::vector<uint32_t> idx;
+  for (const auto& f : faces)
+    for (int v : f) idx.push_back(static_cast<uint32_t>(v));
+  const int ind = b.add_indices(idx);
+  const int mat = add_material(b, name, TextureImage{}, false);
+  nlohmann::json prim = {{"indices", ind}, {"material", mat}, {"mode", 4}};
+  prim["attributes"] = {{"POSITION", pos}, {"NORMAL", nrm}};
+  nlohmann::json mesh = {{"name", name}};
+  mesh["primitives"] = nlohmann::json::array({prim});
+  doc["meshes"] = nlohmann::json::array({mesh});
+  doc["nodes"] = nlohmann::json::array({{{"name", name}, {"mesh", 0}}});
+  doc["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
+  doc["scene"] = 0;
+  return b.finish();
+}
+
+std::string write_obj(const std::vector<Vec3>& positions, const std::vector<std::array<int, 3>>& faces) {
+  std::ostringstream os;
+  os.precision(9);
+  os << "# polymorph frame: " << positions.size() << " vertices, " << faces.size() << " faces\n";
+  for (const auto& p : positions) os << "v " << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
+  for (const auto& f : faces) os << "f " << f[0] + 1 << ' ' << f[1] + 1 << ' ' << f[2] + 1 << '\n';
+  return os.str();
+}
+
+}  // namespace polymorph::exporter

@@ -1,0 +1,528 @@
+#include "polymorph/morph/trajectory.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <string>
+
+#include "polymorph/core/error.h"
+
+namespace polymorph::morph {
+namespace {
+
+int at_or(const std::vector<int>& v, size_t i, int def = -1) { return i < v.size() ? v[i] : def; }
+
+// Vertex -> incident faces, compressed rows.
+struct VertexFaces {
+  std::vector<size_t> offsets;
+  std::vector<int> faces;
+  std::span<const int> of(size_t v) const { return {faces.data() + offsets[v], offsets[v + 1] - offsets[v]}; }
+};
+
+VertexFaces vertex_faces(const MergedMesh& m) {
+  VertexFaces vf;
+  const size_t n = m.n_vertices();
+  vf.offsets.assign(n + 1, 0);
+  for (const auto& f : m.faces)
+    for (int v : f) ++vf.offsets[static_cast<size_t>(v) + 1];
+  std::partial_sum(vf.offsets.begin(), vf.offsets.end(), vf.offsets.begin());
+  vf.faces.resize(vf.offsets[n]);
+  std::vector<size_t> fill(vf.offsets.begin(), vf.offsets.end() - 1);
+  for (size_t f = 0; f < m.faces.size(); ++f)
+    for (int v : m.faces[f]) vf.faces[fill[static_cast<size_t>(v)]++] = static_cast<int>(f);
+  return vf;
+}
+
+double edge_length(const MergedMesh& m, int i, int j) {
+  const auto a = static_cast<size_t>(i), b = static_cast<size_t>(j);
+  return 0.5 * ((m.pos_a[a] - m.pos_a[b]).norm() + (m.pos_b[a] - m.pos_b[b]).norm());
+}
+
+void check_mesh(const MergedMesh& m) {
+  const size_t n = m.n_vertices();
+  auto need = [&](size_t got, const char* name, bool optional) {
+    if (got != n && !(optional && got == 0))
+      throw Error(ErrorCode::kInvalidArgument, std::string("merged mesh: ") + name + " has " + std::to_string(got) +
+                                                   " entries for " + std::to_string(n) + " vertices");
+  };
+  need(m.pos_b.size(), "pos_b", false);
+  need(m.feature.size(), "feature", true);
+  need(m.chain.size(), "chain", true);
+  need(m.chain_t.size(), "chain_t", true);
+  need(m.patch.size(), "patch", true);
+  if (!m.face_patch.empty() && m.face_patch.size() != m.faces.size())
+    throw Error(ErrorCode::kInvalidArgument, "merged mesh: face_patch has " + std::to_string(m.face_patch.size()) +
+                                                 " entries for " + std::to_string(m.faces.size()) + " faces");
+  for (size_t f = 0; f < m.faces.size(); ++f)
+    for (int v : m.faces[f])
+      if (v < 0 || static_cast<size_t>(v) >= n)
+        throw Error(ErrorCode::kInvalidArgument,
+                    "merged mesh: face " + std::to_string(f) + " uses vertex " + std::to_string(v) + " out of range");
+}
+
+struct Row {
+  std::vector<std::pair<int, double>> entries;
+};
+
+void normalize(Row& r) {
+  double s = 0;
+  for (auto& e : r.entries) s += e.second;
+  if (s > 0)
+    for (auto& e : r.entries) e.second /= s;
+  else
+    r.entries.clear();
+}
+
+// Finds the feature vertex adjacent to `v` (through a face) nearest to it, excluding `not_this`.
+int nearest_adjacent_feature(const MergedMesh& m, const VertexFaces& vf, int v, int not_this) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int f : vf.of(static_cast<size_t>(v)))
+    for (int u : m.faces[static_cast<size_t>(f)]) {
+      if (u == v || at_or(m.feature, static_cast<size_t>(u)) < 0) continue;
+      const int feat = m.feature[static_cast<size_t>(u)];
+      if (feat == not_this) continue;
+      const double d = edge_length(m, u, v);
+      if (d < best_d) {
+        best_d = d;
+        best = feat;
+      }
+    }
+  return best;
+}
+
+void chain_weights(const MergedMesh& m, const VertexFaces& vf, const std::vector<int>& feature_vertex,
+                   std::vector<Row>& rows) {
+  const size_t n = m.n_vertices();
+  if (m.chain.empty()) return;
+  int n_chains = 0;
+  for (size_t v = 0; v < n; ++v) n_chains = std::max(n_chains, m.chain[v] + 1);
+  std::vector<std::vector<int>> members(static_cast<size_t>(n_chains));
+  for (size_t v = 0; v < n; ++v)
+    if (m.chain[v] >= 0 && at_or(m.feature, v) < 0) members[static_cast<size_t>(m.chain[v])].push_back(static_cast<int>(v));
+  for (int c = 0; c < n_chains; ++c) {
+    auto& vs = members[static_cast<size_t>(c)];
+    if (vs.empty()) continue;
+    if (!m.chain_t.empty())
+      std::stable_sort(vs.begin(), vs.end(), [&](int x, int y) {
+        return m.chain_t[static_cast<size_t>(x)] < m.chain_t[static_cast<size_t>(y)];
+      });
+    int from = -1, to = -1;
+    if (static_cast<size_t>(c) < m.chain_ends.size()) {
+      from = m.chain_ends[static_cast<size_t>(c)][0];
+      to = m.chain_ends[static_cast<size_t>(c)][1];
+    } else {
+      from = nearest_adjacent_feature(m, vf, vs.front(), -1);
+      to = nearest_adjacent_feature(m, vf, vs.back(), from);
+    }
+    auto fv = [&](int f) {
+      return f >= 0 && static_cast<size_t>(f) < feature_vertex.size() ? feature_vertex[static_cast<size_t>(f)] : -1;
+    };
+    const int vfrom = fv(from), vto = fv(to);
+    // Arc length along from -> members -> to.
+    std::vector<double> s(vs.size(), 0.0);
+    double acc = 0;
+    int prev = vfrom >= 0 ? vfrom : vs.front();
+    for (size_t i = 0; i < vs.size(); ++i) {
+      acc += edge_length(m, prev, vs[i]);
+      s[i] = acc;
+      prev = vs[i];
+    }
+    const double total = acc + (vto >= 0 ? edge_length(m, prev, vto) : 0.0);
+    for (size_t i = 0; i < vs.size(); ++i) {
+      Row& r = rows[static_cast<size_t>(vs[i])];
+      r.entries.clear();
+      const double w_to = total > 0 ? s[i] / total : 0.5;
+      if (vfrom >= 0) r.entries.emplace_back(from, 1.0 - w_to);
+      if (vto >= 0) r.entries.emplace_back(to, w_to);
+      if (vfrom >= 0 && vto >= 0 && from == to) {  // a loop chain: one feature at both ends
+        r.entries.clear();
+        r.entries.emplace_back(from, 1.0);
+      }
+      normalize(r);
+    }
+  }
+}
+
+void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>& rows) {
+  const size_t n = m.n_vertices();
+  if (m.face_patch.empty()) return;
+  int n_patches = 0;
+  for (int p : m.face_patch) n_patches = std::max(n_patches, p + 1);
+  std::vector<std::vector<int>> patch_faces(static_cast<size_t>(n_patches));
+  for (size_t f = 0; f < m.faces.size(); ++f)
+    if (m.face_patch[f] >= 0) patch_faces[static_cast<size_t>(m.face_patch[f])].push_back(static_cast<int>(f));
+
+  std::vector<int> local(n, -1);
+  std::vector<char> assigned(n, 0);  // interior vertex already weighted by an earlier patch
+  std::vector<int> verts;
+  std::vector<size_t> adj_off;
+  std::vector<std::pair<int, double>> adj;
+  std::vector<double> dist;
+  using QItem = std::pair<double, int>;
+  for (int p = 0; p < n_patches; ++p) {
+    const auto& fs = patch_faces[static_cast<size_t>(p)];
+    verts.clear();
+    for (int f : fs)
+      for (int v : m.faces[static_cast<size_t>(f)])
+        if (local[static_cast<size_t>(v)] < 0) {
+          local[static_cast<size_t>(v)] = static_cast<int>(verts.size());
+          verts.push_back(v);
+        }
+    const size_t nl = verts.size();
+    // Local adjacency from the patch's face edges.
+    adj_off.assign(nl + 1, 0);
+    for (int f : fs)
+      for (int k = 0; k < 3; ++k) {
+        const auto& t = m.faces[static_cast<size_t>(f)];
+        ++adj_off[static_cast<size_t>(local[static_cast<size_t>(t[k])]) + 1];
+        ++adj_off[static_cast<size_t>(local[static_cast<size_t>(t[(k + 1) % 3])]) + 1];
+      }
+    std::partial_sum(adj_off.begin(), adj_off.end(), adj_off.begin());
+    adj.resize(adj_off[nl]);
+    {
+      std::vector<size_t> fill(adj_off.begin(), adj_off.end() - 1);
+      for (int f : fs)
+        for (int k = 0; k < 3; ++k) {
+          const auto& t = m.faces[static_cast<size_t>(f)];
+          const int i = t[k], j = t[(k + 1) % 3];
+          const double len = edge_length(m, i, j);
+          const int li = local[static_cast<size_t>(i)], lj = local[static_cast<size_t>(j)];
+          adj[fill[static_cast<size_t>(li)]++] = {lj, len};
+          adj[fill[static_cast<size_t>(lj)]++] = {li, len};
+        }
+    }
+    // Interior vertices of this patch.
+    std::vector<int> interior;
+    for (size_t l = 0; l < nl; ++l) {
+      const auto v = static_cast<size_t>(verts[l]);
+      if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0 || assigned[v]) continue;
+      const int pv = at_or(m.patch, v);
+      if (pv >= 0 && pv != p) continue;
+      assigned[v] = 1;
+      interior.push_back(static_cast<int>(l));
+    }
+    if (!interior.empty()) {
+      for (size_t l = 0; l < nl; ++l) {
+        const auto v = static_cast<size_t>(verts[l]);
+        const int feat = at_or(m.feature, v);
+        if (feat < 0) continue;
+        dist.assign(nl, std::numeric_limits<double>::infinity());
+        std::priority_queue<QItem, std::vector<QItem>, std::greater<>> q;
+        dist[l] = 0;
+        q.emplace(0.0, static_cast<int>(l));
+        while (!q.empty()) {
+          auto [d, u] = q.top();
+          q.pop();
+          if (d > dist[static_cast<size_t>(u)]) continue;
+          for (size_t k = adj_off[static_cast<size_t>(u)]; k < adj_off[static_cast<size_t>(u) + 1]; ++k) {
+            const auto [w, len] = adj[k];
+            const double nd = d + len;
+            if (nd < dist[static_cast<size_t>(w)]) {
+              dist[static_cast<size_t>(w)] = nd;
+              q.emplace(nd, w);
+            }
+          }
+        }
+        for (int l2 : interior) {
+          const double d = dist[static_cast<size_t>(l2)];
+          if (!std::isfinite(d)) continue;
+          rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])].entries.emplace_back(feat, std::pow(1.0 / (a + d), b));
+        }
+      }
+      for (int l2 : interior) normalize(rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])]);
+    }
+    for (int v : verts) local[static_cast<size_t>(v)] = -1;
+  }
+}
+
+Vec3 json_vec3(const nlohmann::json& j, const std::string& path) {
+  if (!j.is_array() || j.size() != 3)
+    throw Error(ErrorCode::kInvalidTrajectory, path + " must be an array of 3 numbers");
+  Vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[static_cast<size_t>(i)].is_number())
+      throw Error(ErrorCode::kInvalidTrajectory, path + "[" + std::to_string(i) + "] must be a number");
+    v[i] = j[static_cast<size_t>(i)].get<double>();
+    if (!std::isfinite(v[i]))
+      throw Error(ErrorCode::kInvalidTrajectory, path + "[" + std::to_string(i) + "] must be finite");
+  }
+  return v;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+bool Trajectories::uniform_timing(double tol) const {
+  for (size_t v = 1; v < start.size(); ++v)
+    if (std::abs(start[v] - start[0]) > tol || std::abs(end[v] - end[0]) > tol) return false;
+  return true;
+}
+
+double Trajectories::parameter(size_t v, double time) const {
+  const double s = start[v], e = end[v];
+  const double u = e > s ? (time - s) / (e - s) : (time >= e ? 1.0 : 0.0);
+  return easing(std::clamp(u, 0.0, 1.0));
+}
+
+Vec3 Trajectories::point(size_t v, double t) const {
+  if (t <= 0.0) return p0[v];
+  if (t >= 1.0) return p3[v];
+  const double r = 1.0 - t;
+  return r * r * r * p0[v] + 3.0 * r * r * t * p1[v] + 3.0 * r * t * t * p2[v] + t * t * t * p3[v];
+}
+
+std::vector<Vec3> Trajectories::positions(double time) const {
+  std::vector<Vec3> out(size());
+  for (size_t v = 0; v < size(); ++v) out[v] = position(v, time);
+  return out;
+}
+
+Trajectories straight_trajectories(const MergedMesh& m) {
+  if (m.pos_b.size() != m.pos_a.size())
+    throw Error(ErrorCode::kInvalidArgument, "merged mesh: pos_b has " + std::to_string(m.pos_b.size()) +
+                                                 " entries for " + std::to_string(m.pos_a.size()) + " vertices");
+  Trajectories t;
+  const size_t n = m.n_vertices();
+  t.p0 = m.pos_a;
+  t.p3 = m.pos_b;
+  t.p1.resize(n);
+  t.p2.resize(n);
+  for (size_t v = 0; v < n; ++v) {
+    t.p1[v] = (2.0 * m.pos_a[v] + m.pos_b[v]) / 3.0;
+    t.p2[v] = (m.pos_a[v] + 2.0 * m.pos_b[v]) / 3.0;
+  }
+  t.start.assign(n, 0.0);
+  t.end.assign(n, 1.0);
+  return t;
+}
+
+TrajectoryWeights compute_trajectory_weights(const MergedMesh& m, const WeightOptions& opt) {
+  check_mesh(m);
+  if (!(opt.b > 0.0) || !std::isfinite(opt.b))
+    throw Error(ErrorCode::kInvalidTrajectory, "falloff b = " + std::to_string(opt.b) + " must be positive");
+  const size_t n = m.n_vertices();
+  TrajectoryWeights w;
+  int n_features = 0;
+  for (size_t v = 0; v < m.feature.size(); ++v) n_features = std::max(n_features, m.feature[v] + 1);
+  for (const auto& ce : m.chain_ends) n_features = std::max({n_features, ce[0] + 1, ce[1] + 1});
+  w.feature_vertex.assign(static_cast<size_t>(n_features), -1);
+  for (size_t v = 0; v < m.feature.size(); ++v)
+    if (m.feature[v] >= 0) {
+      auto& slot = w.feature_vertex[static_cast<size_t>(m.feature[v])];
+      if (slot >= 0)
+        throw Error(ErrorCode::kInvalidArgument, "merged mesh: feature " + std::to_string(m.feature[v]) +
+                                                     " sits on vertices " + std::to_string(slot) + " and " +
+                                                     std::to_string(v));
+      slot = static_cast<int>(v);
+    }
+
+  double a = opt.a;
+  if (!(a > 0.0)) {
+    double sum = 0;
+    size_t cnt = 0;
+    for (const auto& f : m.faces)
+      for (int k = 0; k < 3; ++k) {
+        sum += edge_length(m, f[static_cast<size_t>(k)], f[static_cast<size_t>((k + 1) % 3)]);
+        ++cnt;
+      }
+    a = cnt ? sum / static_cast<double>(cnt) : 1.0;
+    if (!(a > 0.0)) a = 1.0;
+  }
+  w.falloff_a = a;
+
+  std::vector<Row> rows(n);
+  for (size_t v = 0; v < m.feature.size(); ++v)
+    if (m.feature[v] >= 0) rows[v].entries.emplace_back(m.feature[v], 1.0);
+  const VertexFaces vf = vertex_faces(m);
+  chain_weights(m, vf, w.feature_vertex, rows);
+  interior_weights(m, a, opt.b, rows);
+
+  w.offsets.resize(n + 1);
+  w.offsets[0] = 0;
+  for (size_t v = 0; v < n; ++v) w.offsets[v + 1] = w.offsets[v] + rows[v].entries.size();
+  w.features.resize(w.offsets[n]);
+  w.weights.resize(w.offsets[n]);
+  for (size_t v = 0; v < n; ++v)
+    for (size_t k = 0; k < rows[v].entries.size(); ++k) {
+      w.features[w.offsets[v] + k] = rows[v].entries[k].first;
+      w.weights[w.offsets[v] + k] = rows[v].entries[k].second;
+    }
+  return w;
+}
+
+Trajectories compute_trajectories(const MergedMesh& m, const TrajectoryWeights& w, const TrajectorySettings& s) {
+  const size_t n = m.n_vertices();
+  if (w.n_vertices() != n || m.pos_b.size() != n)
+    throw Error(ErrorCode::kInvalidArgument, "trajectory weights are for " + std::to_string(w.n_vertices()) +
+                                                 " vertices, the merged mesh has " + std::to_string(n));
+  const size_t nf = w.feature_vertex.size();
+  // Per-feature tangent deviations (offset blend) or tangents (absolute blend), and windows.
+  std::vector<Vec3> fa(nf), fb(nf);
+  std::vector<double> fs(nf, 0.0), fe(nf, 1.0);
+  std::vector<char> seen(nf, 0);
+  for (size_t f = 0; f < nf; ++f) {
+    const int v = w.feature_vertex[f];
+    const Vec3 d = v >= 0 ? Vec3(m.pos_b[static_cast<size_t>(v)] - m.pos_a[static_cast<size_t>(v)]) : Vec3::Zero();
+    fa[f] = fb[f] = s.blend == TangentBlend::kOffset ? Vec3::Zero() : d;
+  }
+  for (size_t i = 0; i < s.features.size(); ++i) {
+    const FeatureTrajectory& ft = s.features[i];
+    const std::string path = "trajectories[" + std::to_string(i) + "]";
+    if (ft.feature < 0 || static_cast<size_t>(ft.feature) >= nf || w.feature_vertex[static_cast<size_t>(ft.feature)] < 0)
+      throw Error(ErrorCode::kInvalidTrajectory,
+                  path + ".feature: feature " + std::to_string(ft.feature) + " is not in the merged mesh (" +
+                      std::to_string(nf) + " features)");
+    const auto f = static_cast<size_t>(ft.feature);
+    if (seen[f])
+      throw Error(ErrorCode::kInvalidTrajectory, path + ".feature: feature " + std::to_string(ft.feature) + " has two entries");
+    seen[f] = 1;
+    if (!(ft.start >= 0.0 && ft.end <= 1.0 && ft.start < ft.end))
+      throw Error(ErrorCode::kInvalidTrajectory, path + ": window [" + std::to_string(ft.start) + ", " +
+                                                     std::to_string(ft.end) + "] of feature " +
+                                                     std::to_string(ft.feature) + " must satisfy 0 <= start < end <= 1");
+    const auto v = static_cast<size_t>(w.feature_vertex[f]);
+    const Vec3 d = m.pos_b[v] - m.pos_a[v];
+    const Vec3 ta = ft.tangent_a.value_or(d), tb = ft.tangent_b.value_or(d);
+    if (!ta.allFinite() || !tb.allFinite())
+      throw Error(ErrorCode::kInvalidTrajectory, path + ": tangents of feature " + std::to_string(ft.feature) + " must be finite");
+    fa[f] = s.blend == TangentBlend::kOffset ? Vec3(ta - d) : ta;
+    fb[f] = s.blend == TangentBlend::kOffset ? Vec3(tb - d) : tb;
+    fs[f] = ft.start;
+    fe[f] = ft.end;
+  }
+
+  Trajectories t;
+  t.easing = s.easing;
+  t.p0 = m.pos_a;
+  t.p3 = m.pos_b;
+  t.p1.resize(n);
+  t.p2.resize(n);
+  t.start.resize(n);
+  t.end.resize(n);
+  for (size_t v = 0; v < n; ++v) {
+    const Vec3 d = m.pos_b[v] - m.pos_a[v];
+    const size_t b = w.offsets[v], e = w.offsets[v + 1];
+    Vec3 ta, tb;
+    double st = 0.0, en = 1.0;
+    if (b == e) {
+      ta = tb = d;
+    } else {
+      Vec3 sa = Vec3::Zero(), sb = Vec3::Zero();
+      st = en = 0.0;
+      for (size_t k = b; k < e; ++k) {
+        const auto f = static_cast<size_t>(w.features[k]);
+        const double wk = w.weights[k];
+        sa += wk * fa[f];
+        sb += wk * fb[f];
+        st += wk * fs[f];
+        en += wk * fe[f];
+      }
+      if (s.blend == TangentBlend::kOffset) {
+        ta = d + sa;
+        tb = d + sb;
+      } else {
+        ta = sa;
+        tb = sb;
+      }
+    }
+    t.p1[v] = m.pos_a[v] + ta / 3.0;
+    t.p2[v] = m.pos_b[v] - tb / 3.0;
+    st = std::clamp(st, 0.0, 1.0);
+    en = std::clamp(en, 0.0, 1.0);
+    t.start[v] = st;
+    t.end[v] = en > st ? en : std::min(1.0, st + 1e-12);
+  }
+  return t;
+}
+
+Trajectories compute_trajectories(const MergedMesh& m, const TrajectorySettings& s, const WeightOptions& opt) {
+  return compute_trajectories(m, compute_trajectory_weights(m, opt), s);
+}
+
+TrajectorySettings parse_trajectory_settings(const nlohmann::json& doc, int n_features) {
+  TrajectorySettings s;
+  if (!doc.is_object()) throw Error(ErrorCode::kInvalidTrajectory, "feature file must be a JSON object");
+  if (doc.contains("trajectories")) {
+    const auto& arr = doc["trajectories"];
+    if (!arr.is_array()) throw Error(ErrorCode::kInvalidTrajectory, "trajectories must be an array");
+    for (size_t i = 0; i < arr.size(); ++i) {
+      const auto& e = arr[i];
+      const std::string path = "trajectories[" + std::to_string(i) + "]";
+      if (!e.is_object()) throw Error(ErrorCode::kInvalidTrajectory, path + " must be an object");
+      for (const auto& [key, val] : e.items())
+        if (key != "feature" && key != "tangent_a" && key != "tangent_b" && key != "start" && key != "end")
+          throw Error(ErrorCode::kInvalidTrajectory, path + "." + key + ": unknown field");
+      FeatureTrajectory ft;
+      if (!e.contains("feature") || !e["feature"].is_number_integer())
+        throw Error(ErrorCode::kInvalidTrajectory, path + ".feature must be an integer feature index");
+      ft.feature = e["feature"].get<int>();
+      if (ft.feature < 0 || (n_features >= 0 && ft.feature >= n_features))
+        throw Error(ErrorCode::kInvalidTrajectory, path + ".feature: " + std::to_string(ft.feature) +
+                                                       " is out of range (features: " + std::to_string(n_features) + ")");
+      if (e.contains("tangent_a")) ft.tangent_a = json_vec3(e["tangent_a"], path + ".tangent_a");
+      if (e.contains("tangent_b")) ft.tangent_b = json_vec3(e["tangent_b"], path + ".tangent_b");
+      for (const char* key : {"start", "end"})
+        if (e.contains(key) && !e[key].is_number())
+          throw Error(ErrorCode::kInvalidTrajectory, path + "." + key + " must be a number");
+      ft.start = e.value("start", 0.0);
+      ft.end = e.value("end", 1.0);
+      if (!(ft.start >= 0.0 && ft.end <= 1.0 && ft.start < ft.end))
+        throw Error(ErrorCode::kInvalidTrajectory,
+                    path + ": window [" + std::to_string(ft.start) + ", " + std::to_string(ft.end) +
+                        "] must satisfy 0 <= start < end <= 1");
+      for (size_t j = 0; j < s.features.size(); ++j)
+        if (s.features[j].feature == ft.feature)
+          throw Error(ErrorCode::kInvalidTrajectory, path + ".feature: feature " + std::to_string(ft.feature) +
+                                                         " already has an entry (trajectories[" + std::to_string(j) + "])");
+      s.features.push_back(ft);
+    }
+  }
+  if (doc.contains("options") && doc["options"].is_object()) {
+    const auto& o = doc["options"];
+    if (o.contains("easing")) {
+      if (!o["easing"].is_string()) throw Error(ErrorCode::kInvalidTrajectory, "options.easing must be a string");
+      s.easing = Easing::parse(o["easing"].get<std::string>());
+    }
+    if (o.contains("tangent_blend")) {
+      const std::string b = o["tangent_blend"].is_string() ? o["tangent_blend"].get<std::string>() : "";
+      if (b == "offset") s.blend = TangentBlend::kOffset;
+      else if (b == "absolute") s.blend = TangentBlend::kAbsolute;
+      else throw Error(ErrorCode::kInvalidTrajectory, "options.tangent_blend must be \"offset\" or \"absolute\"");
+    }
+  }
+  return s;
+}
+
+WeightOptions parse_weight_options(const nlohmann::json& doc) {
+  WeightOptions w;
+  if (!doc.is_object() || !doc.contains("options") || !doc["options"].is_object()) return w;
+  const auto& o = doc["options"];
+  if (!o.contains("falloff")) return w;
+  const auto& f = o["falloff"];
+  if (!f.is_object()) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff must be an object {\"a\", \"b\"}");
+  for (const auto& [key, val] : f.items()) {
+    if (key != "a" && key != "b") throw Error(ErrorCode::kInvalidTrajectory, "options.falloff." + key + ": unknown field");
+    if (!val.is_number()) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff." + key + " must be a number");
+  }
+  w.a = f.value("a", 0.0);
+  w.b = f.value("b", 2.0);
+  if (!(w.b > 0.0)) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff.b must be positive");
+  if (w.a < 0.0) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff.a must be >= 0 (0: automatic)");
+  return w;
+}
+
+nlohmann::json trajectories_to_json(const TrajectorySettings& s) {
+  nlohmann::json arr = nlohmann::json::array();
+  for (const auto& f : s.features) {
+    nlohmann::json e = {{"feature", f.feature}, {"start", f.start}, {"end", f.end}};
+    if (f.tangent_a) e["tangent_a"] = {(*f.tangent_a)[0], (*f.tangent_a)[1], (*f.tangent_a)[2]};
+    if (f.tangent_b) e["tangent_b"] = {(*f.tangent_b)[0], (*f.tangent_b)[1], (*f.tangent_b)[2]};
+    arr.push_back(e);
+  }
+  return arr;
+}
+
+}  // namespace polymorph::morph
