@@ -84,7 +84,7 @@ inline nlohmann::json validate_gltf(const std::string& bytes, const std::string&
   const std::string tools = std::string(POLYMORPH_SOURCE_DIR) + "/tests/tools";
   int st = 0;
   const std::string install = "cd '" + tools +
-                              "' && flock .install.lock sh -c 'test -d node_modules/gltf-validator || npm ci "
+                              "' && flock /tmp/polymorph_tests_tools_npm.lock sh -c 'test -d node_modules/gltf-validator || npm ci "
                               "--no-audit --no-fund --silent' 2>&1";
   const std::string log = run_capture(install, &st);
   if (st != 0) throw std::runtime_error("npm ci in tests/tools failed: " + log);
