@@ -2,6 +2,7 @@
 // The result of routing a feature net on both meshes and cutting them into patches.
 // This is the contract between features/decompose (producer) and param/overlay (consumers).
 
+#include <string>
 #include <vector>
 
 #include "polymorph/mesh/surface_mesh.h"
@@ -40,6 +41,12 @@ struct Decomposition {
   std::vector<int> face_patch_a;   ///< patch id of every face of mesh_a
   std::vector<int> face_patch_b;
   int genus = 0;
+  /// Per feature, the darts of its chains in counter-clockwise order (same on both meshes):
+  /// dart 2c leaves along chain c from its `from` end, dart 2c+1 from its `to` end.
+  std::vector<std::vector<int>> rotation;
+  std::vector<std::string> warnings;  ///< e.g. features that sit mirror-wise on B
+  size_t added_vertices_a = 0;        ///< vertices routing added to mesh_a by splitting edges
+  size_t added_vertices_b = 0;
 };
 
 }  // namespace polymorph

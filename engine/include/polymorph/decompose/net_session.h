@@ -1,0 +1,95 @@
+#pragma once
+// A feature net on two meshes that can be routed, decomposed and edited locally.
+//
+// decompose() is NetSession(a, b, spec, options).route_all() + decomposition(). The edits
+// (paper, section 7) change the net and re-route only the chains they touch; decomposition()
+// then recomputes only the patches whose chain cycle changed.
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "polymorph/decompose/decomposition.h"
+#include "polymorph/features/feature_spec.h"
+#include "polymorph/features/net_graph.h"
+#include "polymorph/features/routing.h"
+
+namespace polymorph {
+
+class NetSession {
+ public:
+  /// Resolves the features on both meshes and checks the net's shape (every feature on at
+  /// least two chains, equal genus). \throw Error kInvalidFeatures, kNotHomeomorphic.
+  NetSession(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const NetOptions& options);
+
+  /// Routes every chain on both meshes. \throw Error kRoutingFailed, kInconsistentNet, kCanceled.
+  void route_all();
+  /// Patches of the routed net. \throw Error kInconsistentNet, kPatchNotDisk.
+  Decomposition decomposition();
+
+  // --- local edits (after route_all) ---
+  /// Adds and routes a chain between two features; returns its id.
+  int add_chain(int from, int to);
+  /// Removes chain c (ids of the others stay; removed chains are dropped from decomposition()).
+  void remove_chain(int c);
+  /// Splits chain c at vertex v of mesh `side` ('a' or 'b'), which must be an inner vertex of
+  /// the chain there; on the other mesh the new feature sits at the same relative arc length
+  /// (splitting an edge when needed). Returns the new feature; the halves are chain c (from
+  /// its `from` end to the new feature) and a new chain (to its `to` end).
+  int split_chain(int c, char side, Vertex v);
+  /// Moves feature i on mesh `side` to vertex v and re-routes its chains.
+  void move_feature(int i, char side, Vertex v);
+  /// Deletes feature i and its chains (feature ids of the others stay).
+  void delete_feature(int i);
+
+  const MeshNet& net_a() const { return *a_; }
+  const MeshNet& net_b() const { return *b_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  /// How many patches the last decomposition() reused from the one before.
+  size_t reused_patches() const { return reused_; }
+  /// Which routing produced the rotation: "planar_embedding", "geometry_of_a", "routed_on_a",
+  /// or "sequential".
+  const std::string& rotation_source() const { return rotation_source_; }
+
+ private:
+  struct CachedPatch {
+    std::vector<int> chains, versions;  // chain ids of the cycle and their versions when cached
+    std::vector<Face> faces_a, faces_b;
+  };
+  NetGraph graph() const;  // all chains (removed ones too), for dart bookkeeping
+  NetGraph live_graph(std::vector<int>* chain_ids = nullptr) const;  // live chains only
+  bool spec_chain_touches(size_t c, int f) const;
+  void check_shape() const;
+  void compute_geometry();
+  std::vector<int> routing_order() const;
+  void route_chain(int c, const Rotation* target_a, const Rotation* target_b);
+  void route_on(MeshNet& net, int c, const Rotation* target);
+  void straighten(int c);
+  void check_rotations() const;
+  void mirror_warning();
+  std::string chain_name(int c) const;
+  std::string order_text(const std::vector<int>& darts) const;
+  std::vector<Vec3> vertex_normals_near(const SurfaceMesh& m, const std::vector<Vertex>& vs) const;
+  void throw_if_canceled() const;
+
+  NetOptions options_;
+  FeatureSpec spec_;
+  int genus_ = 0;
+  std::unique_ptr<MeshNet> a_, b_;
+  std::vector<char> chain_alive_, feature_alive_;
+  std::vector<std::string> origin_;
+  // Geometry of the unrefined inputs: rotation of straight estimates, and estimated lengths.
+  Rotation geo_a_, geo_b_;
+  std::vector<double> est_len_;
+  Rotation target_;
+  bool have_target_ = false;
+  std::string rotation_source_;
+  std::vector<std::string> warnings_;
+  // Cache of patches by their chain cycle (as dart list), for local recomputation.
+  std::map<std::vector<int>, CachedPatch> cache_;
+  std::vector<int> chain_version_;  // bumped whenever a chain's path changes
+  size_t reused_ = 0;
+};
+
+}  // namespace polymorph

@@ -1,0 +1,99 @@
+#pragma once
+// A feature net embedded on one mesh: chains as simple edge paths that meet only at features.
+//
+// Darts: chain c traversed from its `from` feature is dart 2c, from its `to` feature dart 2c+1.
+// A rotation lists, per feature, the darts leaving it in counter-clockwise order (seen from
+// outside). Routing keeps the invariant that no mesh edge outside the net joins two net
+// vertices (such "chords" are split as soon as they appear), so inside every region of the net
+// the free vertices are connected and each corner of the region has a free neighbour: a chain
+// that must leave a feature between two given chains always finds a free edge there.
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "polymorph/mesh/surface_mesh.h"
+
+namespace polymorph {
+
+using Rotation = std::vector<std::vector<int>>;  ///< per feature: darts in CCW order
+
+inline int dart_of(int chain, bool reversed) { return 2 * chain + (reversed ? 1 : 0); }
+inline int dart_chain(int dart) { return dart >> 1; }
+inline bool dart_reversed(int dart) { return (dart & 1) != 0; }
+
+/// True when `a` and `b` are the same cyclic sequence.
+bool same_cyclic_order(const std::vector<int>& a, const std::vector<int>& b);
+
+class MeshNet {
+ public:
+  /// Takes the mesh and its features; splits every edge that joins two features.
+  MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std::pair<int, int>> chain_ends,
+          std::string name);
+
+  const SurfaceMesh& mesh() const { return mesh_; }
+  SurfaceMesh& mesh() { return mesh_; }
+  SurfaceMesh release_mesh() { return std::move(mesh_); }
+  const std::string& name() const { return name_; }
+  const std::vector<Vertex>& features() const { return features_; }
+  size_t n_chains() const { return ends_.size(); }
+  std::pair<int, int> chain_ends(int c) const { return ends_[static_cast<size_t>(c)]; }
+  bool routed(int c) const { return !paths_[static_cast<size_t>(c)].empty(); }
+  const std::vector<Vertex>& path(int c) const { return paths_[static_cast<size_t>(c)]; }
+  double path_length(int c) const;
+  /// Vertices the routing added by splitting edges.
+  size_t added_vertices() const { return mesh_.n_vertices() - initial_vertices_; }
+
+  /// Routes chain c as the shortest path through free vertices. With a target rotation, the
+  /// chain leaves and enters each end between the embedded chains the target puts beside it.
+  /// With `refine_after`, chords along the new chain are split at once (keeps the invariant).
+  /// Returns false (and changes nothing) when no admissible path exists.
+  bool route(int c, const Rotation* target, bool refine_after = true);
+  /// Removes chain c from the mesh (its inner vertices become free again).
+  void unroute(int c);
+  /// Embeds a given path for chain c (vertices from its `from` feature to its `to` feature;
+  /// consecutive ones adjacent, inner ones free). \throw Error kInternal when it is not valid.
+  void embed(int c, const std::vector<Vertex>& path, bool refine_after = true);
+  /// Splits every chord of the mesh; returns how many edges were split.
+  size_t split_all_chords();
+  /// Moves feature i to vertex v (v free, feature i on no routed chain).
+  void move_feature(int i, Vertex v);
+  /// Adds a feature at a free vertex; returns its index.
+  int add_feature(Vertex v);
+  /// Adds a chain (unrouted); returns its index.
+  int add_chain(int from, int to);
+  /// Changes the ends of an unrouted chain.
+  void set_chain_ends(int c, int from, int to);
+  /// Splits the edge of chain c at parameter t in (0,1) of its arc length when no vertex lies
+  /// there; returns the path index of the vertex at that arc length fraction.
+  size_t vertex_at_arclength(int c, double fraction);
+
+  /// CCW darts of routed chains around feature i.
+  std::vector<int> rotation_at(int i) const;
+  Rotation rotation() const;
+  /// Chain id of the net edge e, or -1.
+  int edge_chain(Edge e) const { return emark_[static_cast<size_t>(e.idx())]; }
+  /// -1 free, -2 feature, else the chain whose interior holds v.
+  int vertex_mark(Vertex v) const { return vmark_[static_cast<size_t>(v.idx())]; }
+
+ private:
+  void grow_marks();
+  void split_chords_along(const std::vector<Vertex>& path);
+  std::vector<Halfedge> allowed_out(int feature, int dart, const Rotation* target) const;
+  int dart_at(Vertex v, Halfedge h) const;  // dart of the net edge of h leaving feature vertex v
+
+  SurfaceMesh mesh_;
+  std::vector<Vertex> features_;
+  std::vector<std::pair<int, int>> ends_;
+  std::vector<std::vector<Vertex>> paths_;
+  std::vector<int> vmark_, emark_;
+  std::string name_;
+  size_t initial_vertices_ = 0;
+  // A* scratch, stamped per query.
+  std::vector<double> dist_;
+  std::vector<int> parent_;
+  std::vector<unsigned> stamp_, closed_, goal_;
+  unsigned query_ = 0;
+};
+
+}  // namespace polymorph

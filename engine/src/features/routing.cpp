@@ -1,0 +1,311 @@
+#include "polymorph/features/routing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+namespace polymorph {
+
+namespace {
+constexpr int kFree = -1;
+constexpr int kFeature = -2;
+}  // namespace
+
+bool same_cyclic_order(const std::vector<int>& a, const std::vector<int>& b) {
+  if (a.size() != b.size()) return false;
+  if (a.empty()) return true;
+  auto it = std::find(b.begin(), b.end(), a[0]);
+  if (it == b.end()) return false;
+  const size_t off = static_cast<size_t>(it - b.begin()), n = a.size();
+  for (size_t k = 0; k < n; ++k)
+    if (a[k] != b[(k + off) % n]) return false;
+  return true;
+}
+
+MeshNet::MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std::pair<int, int>> chain_ends,
+                 std::string name)
+    : mesh_(std::move(mesh)), features_(std::move(features)), ends_(std::move(chain_ends)),
+      paths_(ends_.size()), name_(std::move(name)) {
+  initial_vertices_ = mesh_.n_vertices();
+  grow_marks();
+  for (Vertex f : features_) vmark_[static_cast<size_t>(f.idx())] = kFeature;
+  // Edges between two features are chords from the start.
+  std::vector<Edge> chords;
+  for (Vertex f : features_)
+    for (Halfedge h : mesh_.outgoing(f))
+      if (vmark_[static_cast<size_t>(mesh_.to_vertex(h).idx())] == kFeature && mesh_.to_vertex(h) > f)
+        chords.push_back(SurfaceMesh::edge(h));
+  for (Edge e : chords) {
+    mesh_.split_edge(e, 0.5);
+    grow_marks();
+  }
+}
+
+void MeshNet::grow_marks() {
+  vmark_.resize(mesh_.n_vertices(), kFree);
+  emark_.resize(mesh_.n_edges(), -1);
+  dist_.resize(mesh_.n_vertices());
+  parent_.resize(mesh_.n_vertices());
+  stamp_.resize(mesh_.n_vertices(), 0);
+  closed_.resize(mesh_.n_vertices(), 0);
+  goal_.resize(mesh_.n_vertices(), 0);
+}
+
+double MeshNet::path_length(int c) const {
+  const auto& p = path(c);
+  double len = 0;
+  for (size_t k = 0; k + 1 < p.size(); ++k) len += (mesh_.position(p[k + 1]) - mesh_.position(p[k])).norm();
+  return len;
+}
+
+int MeshNet::dart_at(Vertex v, Halfedge h) const {
+  const int c = emark_[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+  if (c < 0) return -1;
+  const Vertex from = features_[static_cast<size_t>(ends_[static_cast<size_t>(c)].first)];
+  return dart_of(c, from != v);
+}
+
+std::vector<int> MeshNet::rotation_at(int i) const {
+  std::vector<int> out;
+  const Vertex v = features_[static_cast<size_t>(i)];
+  for (Halfedge h : mesh_.outgoing(v)) {
+    const int d = dart_at(v, h);
+    if (d >= 0) out.push_back(d);
+  }
+  return out;
+}
+
+Rotation MeshNet::rotation() const {
+  Rotation r(features_.size());
+  for (size_t i = 0; i < features_.size(); ++i) r[i] = rotation_at(static_cast<int>(i));
+  return r;
+}
+
+std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation* target) const {
+  const Vertex v = features_[static_cast<size_t>(feature)];
+  const std::vector<Halfedge> outs = mesh_.outgoing(v);
+  const size_t n = outs.size();
+  std::vector<int> darts(n, -1);
+  bool any = false;
+  for (size_t k = 0; k < n; ++k) {
+    darts[k] = dart_at(v, outs[k]);
+    any = any || darts[k] >= 0;
+  }
+  auto free_edge = [&](size_t k) {
+    return darts[k] < 0 && vmark_[static_cast<size_t>(mesh_.to_vertex(outs[k]).idx())] == kFree;
+  };
+  std::vector<Halfedge> res;
+  if (!target || !any) {
+    for (size_t k = 0; k < n; ++k)
+      if (free_edge(k)) res.push_back(outs[k]);
+    return res;
+  }
+  const std::vector<int>& t = (*target)[static_cast<size_t>(feature)];
+  const auto pos = std::find(t.begin(), t.end(), dart);
+  POLYMORPH_CHECK(pos != t.end(), "target rotation of feature " + std::to_string(feature) + " lacks dart " + std::to_string(dart));
+  const size_t m = t.size(), p = static_cast<size_t>(pos - t.begin());
+  auto slot_of = [&](int d) -> int {
+    for (size_t k = 0; k < n; ++k)
+      if (darts[k] == d) return static_cast<int>(k);
+    return -1;
+  };
+  int kp = -1, ks = -1;
+  for (size_t s = 1; s < m && kp < 0; ++s) kp = slot_of(t[(p + m - s) % m]);
+  for (size_t s = 1; s < m && ks < 0; ++s) ks = slot_of(t[(p + s) % m]);
+  POLYMORPH_CHECK(kp >= 0 && ks >= 0, "embedded chains at feature " + std::to_string(feature) + " are not in the target rotation");
+  // Halfedges strictly counter-clockwise after kp and before ks.
+  for (size_t s = 1; s < n; ++s) {
+    const size_t k = (static_cast<size_t>(kp) + s) % n;
+    if (static_cast<int>(k) == ks) break;
+    if (free_edge(k)) res.push_back(outs[k]);
+  }
+  return res;
+}
+
+bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
+  POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is already routed");
+  const auto [fa, fb] = ends_[static_cast<size_t>(c)];
+  const Vertex s = features_[static_cast<size_t>(fa)], g = features_[static_cast<size_t>(fb)];
+  const auto out_s = allowed_out(fa, dart_of(c, false), target);
+  const auto out_g = allowed_out(fb, dart_of(c, true), target);
+  if (out_s.empty() || out_g.empty()) return false;
+  if (++query_ == 0) {
+    std::fill(stamp_.begin(), stamp_.end(), 0u);
+    std::fill(closed_.begin(), closed_.end(), 0u);
+    std::fill(goal_.begin(), goal_.end(), 0u);
+    query_ = 1;
+  }
+  const unsigned q = query_;
+  for (Halfedge h : out_g) goal_[static_cast<size_t>(mesh_.to_vertex(h).idx())] = q;
+  const Vec3 gp = mesh_.position(g);
+  auto heur = [&](Vertex v) { return (mesh_.position(v) - gp).norm(); };
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  auto relax = [&](Vertex w, double d, Vertex from) {
+    const size_t wi = static_cast<size_t>(w.idx());
+    if (closed_[wi] == q) return;
+    if (stamp_[wi] != q || d < dist_[wi]) {
+      stamp_[wi] = q;
+      dist_[wi] = d;
+      parent_[wi] = from.idx();
+      open.push({d + heur(w), w.idx()});
+    }
+  };
+  for (Halfedge h : out_s) {
+    const Vertex w = mesh_.to_vertex(h);
+    relax(w, (mesh_.position(w) - mesh_.position(s)).norm(), s);
+  }
+  bool reached = false;
+  while (!open.empty()) {
+    const int vi = open.top().second;
+    open.pop();
+    const size_t vs = static_cast<size_t>(vi);
+    if (closed_[vs] == q) continue;
+    closed_[vs] = q;
+    const Vertex v(vi);
+    if (v == g) {
+      reached = true;
+      break;
+    }
+    const double dv = dist_[vs];
+    if (goal_[vs] == q) relax(g, dv + (mesh_.position(v) - gp).norm(), v);
+    const Halfedge start = mesh_.halfedge(v);
+    Halfedge h = start;
+    do {
+      const Vertex w = mesh_.to_vertex(h);
+      if (vmark_[static_cast<size_t>(w.idx())] == kFree)
+        relax(w, dv + (mesh_.position(w) - mesh_.position(v)).norm(), v);
+      h = mesh_.next(SurfaceMesh::opposite(h));
+    } while (h != start);
+  }
+  if (!reached) return false;
+  std::vector<Vertex> p;
+  for (int v = g.idx(); v != s.idx(); v = parent_[static_cast<size_t>(v)]) p.push_back(Vertex(v));
+  p.push_back(s);
+  std::reverse(p.begin(), p.end());
+  embed(c, p, refine_after);
+  return true;
+}
+
+void MeshNet::embed(int c, const std::vector<Vertex>& p, bool refine_after) {
+  const auto [fa, fb] = ends_[static_cast<size_t>(c)];
+  POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is already routed");
+  POLYMORPH_CHECK(p.size() >= 2 && p.front() == features_[static_cast<size_t>(fa)] &&
+                      p.back() == features_[static_cast<size_t>(fb)],
+                  "path of chain " + std::to_string(c) + " does not join its features");
+  std::vector<Edge> es;
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    const Edge e = mesh_.find_edge(p[k], p[k + 1]);
+    POLYMORPH_CHECK(e.is_valid() && emark_[static_cast<size_t>(e.idx())] < 0,
+                    "path of chain " + std::to_string(c) + " uses a missing or taken edge");
+    if (k > 0) POLYMORPH_CHECK(vmark_[static_cast<size_t>(p[k].idx())] == kFree, "path of chain " + std::to_string(c) + " crosses the net");
+    es.push_back(e);
+  }
+  for (size_t k = 1; k + 1 < p.size(); ++k) vmark_[static_cast<size_t>(p[k].idx())] = c;
+  for (Edge e : es) emark_[static_cast<size_t>(e.idx())] = c;
+  paths_[static_cast<size_t>(c)] = p;
+  if (refine_after) split_chords_along(p);
+}
+
+void MeshNet::unroute(int c) {
+  auto& p = paths_[static_cast<size_t>(c)];
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    if (k > 0) vmark_[static_cast<size_t>(p[k].idx())] = kFree;
+    emark_[static_cast<size_t>(mesh_.find_edge(p[k], p[k + 1]).idx())] = -1;
+  }
+  p.clear();
+}
+
+void MeshNet::split_chords_along(const std::vector<Vertex>& p) {
+  std::vector<Edge> chords;
+  for (Vertex v : p)
+    for (Halfedge h : mesh_.outgoing(v)) {
+      const Edge e = SurfaceMesh::edge(h);
+      if (emark_[static_cast<size_t>(e.idx())] < 0 && vmark_[static_cast<size_t>(mesh_.to_vertex(h).idx())] != kFree)
+        chords.push_back(e);
+    }
+  std::sort(chords.begin(), chords.end());
+  chords.erase(std::unique(chords.begin(), chords.end()), chords.end());
+  for (Edge e : chords) {
+    mesh_.split_edge(e, 0.5);
+    grow_marks();
+  }
+}
+
+size_t MeshNet::split_all_chords() {
+  std::vector<Edge> chords;
+  for (size_t i = 0; i < mesh_.n_edges(); ++i) {
+    const Edge e(static_cast<int>(i));
+    const Halfedge h = SurfaceMesh::halfedge(e, 0);
+    if (emark_[i] < 0 && vmark_[static_cast<size_t>(mesh_.to_vertex(h).idx())] != kFree &&
+        vmark_[static_cast<size_t>(mesh_.from_vertex(h).idx())] != kFree)
+      chords.push_back(e);
+  }
+  for (Edge e : chords) {
+    mesh_.split_edge(e, 0.5);
+    grow_marks();
+  }
+  return chords.size();
+}
+
+void MeshNet::move_feature(int i, Vertex v) {
+  POLYMORPH_CHECK(vmark_[static_cast<size_t>(v.idx())] == kFree, "vertex " + std::to_string(v.idx()) + " is on the net");
+  vmark_[static_cast<size_t>(features_[static_cast<size_t>(i)].idx())] = kFree;
+  features_[static_cast<size_t>(i)] = v;
+  vmark_[static_cast<size_t>(v.idx())] = kFeature;
+  split_chords_along({v});
+}
+
+int MeshNet::add_feature(Vertex v) {
+  POLYMORPH_CHECK(vmark_[static_cast<size_t>(v.idx())] == kFree, "vertex " + std::to_string(v.idx()) + " is on the net");
+  features_.push_back(v);
+  vmark_[static_cast<size_t>(v.idx())] = kFeature;
+  split_chords_along({v});
+  return static_cast<int>(features_.size() - 1);
+}
+
+int MeshNet::add_chain(int from, int to) {
+  ends_.emplace_back(from, to);
+  paths_.emplace_back();
+  return static_cast<int>(ends_.size() - 1);
+}
+
+void MeshNet::set_chain_ends(int c, int from, int to) {
+  POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is routed");
+  ends_[static_cast<size_t>(c)] = {from, to};
+}
+
+size_t MeshNet::vertex_at_arclength(int c, double fraction) {
+  auto& p = paths_[static_cast<size_t>(c)];
+  POLYMORPH_CHECK(p.size() >= 2, "chain " + std::to_string(c) + " is not routed");
+  const double total = path_length(c), target = std::clamp(fraction, 0.0, 1.0) * total;
+  double acc = 0;
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    const double len = (mesh_.position(p[k + 1]) - mesh_.position(p[k])).norm();
+    if (acc + len < target && k + 2 < p.size()) {
+      acc += len;
+      continue;
+    }
+    // The point lies on segment k..k+1: take an inner vertex close to it, else split the edge.
+    const double t = len > 0 ? std::clamp((target - acc) / len, 0.0, 1.0) : 0.5;
+    constexpr double kTol = 0.05;
+    if (t < kTol && k > 0) return k;
+    if (t > 1 - kTol && k + 2 < p.size()) return k + 1;
+    const double ts = std::clamp(t, 0.1, 0.9);
+    const Halfedge h = mesh_.find_halfedge(p[k], p[k + 1]);
+    const Edge e = SurfaceMesh::edge(h);
+    const bool along = SurfaceMesh::halfedge(e, 0) == h;
+    const Vertex b = mesh_.to_vertex(SurfaceMesh::halfedge(e, 0));
+    const Vertex m = mesh_.split_edge(e, along ? ts : 1 - ts);
+    grow_marks();
+    emark_[static_cast<size_t>(mesh_.find_edge(m, b).idx())] = c;
+    vmark_[static_cast<size_t>(m.idx())] = c;
+    p.insert(p.begin() + static_cast<std::ptrdiff_t>(k + 1), m);
+    split_chords_along({m});
+    return k + 1;
+  }
+  return p.size() / 2;
+}
+
+}  // namespace polymorph
