@@ -6,6 +6,7 @@
 #include <map>
 
 #include "fixtures.h"
+#include "net_cases.h"
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/decompose/net_session.h"
 #include "polymorph/features/routing.h"
@@ -75,32 +76,6 @@ void expect_valid(const Decomposition& d, size_t n_patches) {
   }
 }
 
-/// Octahedral net: features = farthest vertex along +-x, +-y, +-z from the bounding-box centre,
-/// given as 3D points; chains = the 12 octahedron edges.
-json octahedral_net(const SurfaceMesh& a, const SurfaceMesh& b) {
-  auto extremes = [](const SurfaceMesh& m) {
-    Vec3 lo = m.positions()[0], hi = lo;
-    for (const Vec3& p : m.positions()) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-    const Vec3 c = 0.5 * (lo + hi);
-    std::vector<Vec3> out;
-    for (int k = 0; k < 3; ++k)
-      for (double s : {1.0, -1.0}) {
-        Vec3 best = m.positions()[0];
-        for (const Vec3& p : m.positions())
-          if (s * (p[k] - c[k]) > s * (best[k] - c[k])) best = p;
-        out.push_back(best);
-      }
-    return out;
-  };
-  const auto ea = extremes(a), eb = extremes(b);
-  json j;
-  for (int i = 0; i < 6; ++i)
-    j["features"].push_back({{"a", {ea[static_cast<size_t>(i)].x(), ea[static_cast<size_t>(i)].y(), ea[static_cast<size_t>(i)].z()}},
-                             {"b", {eb[static_cast<size_t>(i)].x(), eb[static_cast<size_t>(i)].y(), eb[static_cast<size_t>(i)].z()}}});
-  j["chains"] = json::parse("[[0,2],[0,3],[0,4],[0,5],[1,2],[1,3],[1,4],[1,5],[2,4],[2,5],[3,4],[3,5]]");
-  return j;
-}
-
 SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(test::shared_data(rel)).mesh; }
 
 ErrorCode code_of(const std::function<void()>& f, std::string* msg = nullptr) {
@@ -119,7 +94,7 @@ TEST(Decompose, OctahedronToSphere) {
   const SurfaceMesh a = test::mesh_of(test::octahedron_data());
   const SurfaceMesh b = test::mesh_of(test::sphere_data(3));
   for (const char* routing : {"consistent", "sequential"}) {
-    json j = octahedral_net(a, b);
+    json j = test::octahedral_net(a, b);
     j["options"]["routing"] = routing;
     const Decomposition d = decompose(a, b, parse_features(j));
     expect_valid(d, 8);
@@ -133,7 +108,7 @@ TEST(Decompose, OctahedronToSphere) {
 
 TEST(Decompose, RealOctahedralNetsSpotBlub) {
   const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
-  const Decomposition d = decompose(a, b, parse_features(octahedral_net(a, b)));
+  const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
   expect_valid(d, 8);
   for (size_t f = 0; f < d.rotation.size(); ++f) EXPECT_EQ(d.rotation[f].size(), 4u);
 }
@@ -141,7 +116,7 @@ TEST(Decompose, RealOctahedralNetsSpotBlub) {
 TEST(Decompose, SummaryJson) {
   const SurfaceMesh a = test::mesh_of(test::octahedron_data());
   const SurfaceMesh b = test::mesh_of(test::sphere_data(2));
-  const Decomposition d = decompose(a, b, parse_features(octahedral_net(a, b)));
+  const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
   const json s = summary_json(d);
   ASSERT_EQ(s["patches"].size(), 8u);
   EXPECT_EQ(s["face_patch_a"].size(), d.mesh_a.n_faces());
@@ -158,4 +133,145 @@ TEST(Decompose, FeatureOnOneChainIsRejected) {
   std::string msg;
   EXPECT_EQ(code_of([&] { decompose(a, a, parse_features(j)); }, &msg), ErrorCode::kInvalidFeatures);
   EXPECT_NE(msg.find("feature 3 ends only one chain (chains[0])"), std::string::npos) << msg;
+}
+
+TEST(Decompose, RealOctahedralNets) {
+  const std::pair<const char*, const char*> pairs[] = {
+      {"genus0/medium/spot_triangulated.obj", "genus0/medium/blub_triangulated.obj"},
+      {"genus0/medium/spot_remeshed.obj", "genus0/medium/fish_remeshed.obj"},
+      {"genus0/medium/penguin.obj", "genus0/medium/bunny.obj"},
+      {"genus0/medium/spot_remeshed.obj", "genus0/medium/armadillo.obj"}};
+  for (const auto& [pa, pb] : pairs) {
+    SCOPED_TRACE(std::string(pa) + " <-> " + pb);
+    const SurfaceMesh a = load(pa), b = load(pb);
+    const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
+    expect_valid(d, 8);
+    for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 3u);
+    EXPECT_TRUE(d.warnings.empty()) << d.warnings.front();
+  }
+}
+
+TEST(Decompose, DenseBlobNets) {
+  const SurfaceMesh a = test::mesh_of(test::blob_data(25, 1));   // 5000 triangles
+  const SurfaceMesh b = test::mesh_of(test::blob_data(46, 2));   // 16928 triangles
+  const json net = test::dense_net(a, b, 45);
+  ASSERT_EQ(net["chains"].size(), 129u);
+  const Decomposition d = decompose(a, b, parse_features(net));
+  expect_valid(d, 86);
+  for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 3u);
+}
+
+TEST(Decompose, CubeNetToSphere) {
+  // Cube corners as features, its 12 edges as chains: 6 quadrilateral patches.
+  const SurfaceMesh a = load("genus0/small/cube.obj");
+  const SurfaceMesh b = test::mesh_of(test::sphere_data(3));
+  json j;
+  const int corner[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1}, {-1, -1, 1}, {1, -1, 1}, {1, 1, 1}, {-1, 1, 1}};
+  Vec3 lo = a.positions()[0], hi = lo;
+  for (const Vec3& p : a.positions()) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  for (const auto& c : corner) {
+    const Vec3 pa = 0.5 * (lo + hi) + 0.5 * Vec3(c[0], c[1], c[2]).cwiseProduct(hi - lo);
+    const Vec3 pb = Vec3(c[0], c[1], c[2]).normalized();
+    j["features"].push_back({{"a", {pa.x(), pa.y(), pa.z()}}, {"b", {pb.x(), pb.y(), pb.z()}}});
+  }
+  j["loops"] = json::parse("[[0, 1, 2, 3], [4, 5, 6, 7]]");
+  j["chains"] = json::parse("[[0, 4], [1, 5], [2, 6], [3, 7]]");
+  const Decomposition d = decompose(a, b, parse_features(j));
+  expect_valid(d, 6);
+  for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 4u);
+}
+
+TEST(Decompose, MirroredFeaturesWarnOrFailSequential) {
+  const SurfaceMesh a = test::mesh_of(test::sphere_data(2));
+  const SurfaceMesh b = test::mesh_of(test::sphere_data(3));
+  json j = test::octahedral_net(a, b);
+  std::swap(j["features"][2]["b"], j["features"][3]["b"]);  // +y and -y swapped on B: a mirror image
+  const Decomposition d = decompose(a, b, parse_features(j));
+  expect_valid(d, 8);
+  ASSERT_EQ(d.warnings.size(), 1u);
+  EXPECT_NE(d.warnings[0].find("mirror-wise"), std::string::npos) << d.warnings[0];
+  j["options"]["routing"] = "sequential";
+  std::string msg;
+  EXPECT_EQ(code_of([&] { decompose(a, b, parse_features(j)); }, &msg), ErrorCode::kInconsistentNet);
+  EXPECT_NE(msg.find("different counter-clockwise order on A ("), std::string::npos) << msg;
+  EXPECT_NE(msg.find(") and on B ("), std::string::npos) << msg;
+  EXPECT_EQ(msg.rfind("feature ", 0), 0u) << msg;
+}
+
+TEST(Decompose, BadNetsGivePreciseErrors) {
+  const SurfaceMesh s = test::mesh_of(test::sphere_data(3));
+  // Two separate loops (north and south): the band between them has a hole.
+  auto near = [&](double x, double y, double z) { return json::array({x, y, z}); };
+  json two;
+  const double r = std::sqrt(0.5);
+  for (double z : {r, -r})
+    for (int k = 0; k < 3; ++k) {
+      const double t = 2 * M_PI * k / 3;
+      two["features"].push_back({{"a", near(r * std::cos(t), r * std::sin(t), z)}, {"b", near(r * std::cos(t), r * std::sin(t), z)}});
+    }
+  two["loops"] = json::parse("[[0, 1, 2], [3, 4, 5]]");
+  std::string msg;
+  EXPECT_EQ(code_of([&] { decompose(s, s, parse_features(two)); }, &msg), ErrorCode::kPatchNotDisk);
+  EXPECT_NE(msg.find("2 boundary cycles (a hole)"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not connected"), std::string::npos) << msg;
+  // An equator loop drawn first, then chains from the north pole and the south pole to it and
+  // between the poles. Sequential routing closes the loop before the pole-to-pole chain and
+  // cannot route it even after refinement; consistent routing follows the planar embedding
+  // (the loop winds so that both poles are on one side) and succeeds.
+  json cut;
+  for (int k = 0; k < 4; ++k) cut["features"].push_back({{"a", near(std::cos(k * M_PI / 2), std::sin(k * M_PI / 2), 0)},
+                                                         {"b", near(std::cos(k * M_PI / 2), std::sin(k * M_PI / 2), 0)}});
+  cut["features"].push_back({{"a", near(0, 0, 1)}, {"b", near(0, 0, 1)}});
+  cut["features"].push_back({{"a", near(0, 0, -1)}, {"b", near(0, 0, -1)}});
+  cut["chains"] = json::parse("[[0, 1], [1, 2], [2, 3], [3, 0], [4, 0], [5, 2], [4, 5]]");
+  cut["options"]["routing"] = "sequential";
+  EXPECT_EQ(code_of([&] { decompose(s, s, parse_features(cut)); }, &msg), ErrorCode::kRoutingFailed) << msg;
+  EXPECT_NE(msg.find("chain 6 (chains[6], features 4-5) cannot be routed on mesh A"), std::string::npos) << msg;
+  cut["options"]["routing"] = "consistent";
+  expect_valid(decompose(s, s, parse_features(cut)), 3);
+  // K5 cannot be drawn on a sphere.
+  json k5;
+  for (int k = 0; k < 5; ++k) k5["features"].push_back({{"a", k}, {"b", k}});
+  k5["loops"] = json::parse("[[0, 1, 2, 3, 4]]");
+  k5["chains"] = json::parse("[[0, 2], [0, 3], [1, 3], [1, 4], [2, 4]]");
+  EXPECT_EQ(code_of([&] { decompose(s, s, parse_features(k5)); }, &msg), ErrorCode::kInconsistentNet);
+  EXPECT_NE(msg.find("not planar"), std::string::npos) << msg;
+  // Different genus.
+  const SurfaceMesh t = test::mesh_of(test::torus_data(16, 8));
+  EXPECT_EQ(code_of([&] { decompose(s, t, parse_features(k5)); }, &msg), ErrorCode::kNotHomeomorphic);
+}
+
+namespace {
+json torus_grid(int nu_a, int nv_a, int nu_b, int nv_b) {
+  json j;
+  auto id = [](int i, int j, int nu, int nv) { return ((i * nu / 4) % nu) * nv + (j * nv / 4) % nv; };
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) j["features"].push_back({{"a", id(i, k, nu_a, nv_a)}, {"b", id(i, k, nu_b, nv_b)}});
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) {
+      j["chains"].push_back({i * 4 + k, ((i + 1) % 4) * 4 + k});
+      j["chains"].push_back({i * 4 + k, i * 4 + (k + 1) % 4});
+    }
+  return j;
+}
+}  // namespace
+
+TEST(Decompose, TorusGrid) {
+  const SurfaceMesh a = test::mesh_of(test::torus_data(16, 8));
+  const SurfaceMesh b = test::mesh_of(test::torus_data(24, 12));
+  const Decomposition d = decompose(a, b, parse_features(torus_grid(16, 8, 24, 12)));
+  EXPECT_EQ(d.genus, 1);
+  expect_valid(d, 16);
+  for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 4u);
+}
+
+TEST(Decompose, TorusNetThatDoesNotCutTheHandle) {
+  const SurfaceMesh a = test::mesh_of(test::torus_data(16, 8));
+  // A loop around the tube only: both sides are one annulus.
+  json j;
+  for (int k = 0; k < 4; ++k) j["features"].push_back({{"a", 2 * k}, {"b", 2 * k}});
+  j["loops"] = json::parse("[[0, 1, 2, 3]]");
+  std::string msg;
+  EXPECT_EQ(code_of([&] { decompose(a, a, parse_features(j)); }, &msg), ErrorCode::kPatchNotDisk);
+  EXPECT_NE(msg.find("a handle the net does not cut"), std::string::npos) << msg;
 }

@@ -248,31 +248,42 @@ void NetSession::route_all() {
   int ncomp = 0;
   g.components(&ncomp);
   std::optional<Rotation> target;
+  auto euler_fits = [&](const Rotation& rot) {
+    const long v = static_cast<long>(std::count(feature_alive_.begin(), feature_alive_.end(), 1));
+    const long e = static_cast<long>(ids.size());
+    const long f = static_cast<long>(g.faces(rot).size());
+    return ncomp == 1 && v - e + f == 2 - 2 * genus_;
+  };
+  auto oriented_by_a = [&](const Rotation& rot) {
+    // Take the orientation that A's geometry votes for.
+    int vote = 0;
+    for (size_t i = 0; i < rot.size(); ++i) {
+      if (rot[i].size() < 3) continue;
+      if (same_cyclic_order(rot[i], geo_a_[i])) ++vote;
+      else if (same_cyclic_order(mirrored(rot)[i], geo_a_[i])) --vote;
+    }
+    return vote >= 0 ? rot : mirrored(rot);
+  };
   if (genus_ == 0) {
+    // On a sphere every planar embedding can be routed: a connected partial net whose chains
+    // leave each feature in target order always has the ends of the next chain on one region.
     auto pr = g.planar_rotation();
     if (!pr)
       throw Error(ErrorCode::kInconsistentNet,
                   "the net is not planar: its chains cannot be drawn on a genus-0 surface without crossing");
     if (ncomp == 1 && g.is_three_connected()) {
-      // Unique up to mirror image: take the orientation A's geometry votes for.
-      int vote = 0;
-      for (size_t i = 0; i < pr->size(); ++i) {
-        if ((*pr)[i].size() < 3) continue;
-        if (same_cyclic_order((*pr)[i], geo_a_[i])) ++vote;
-        else if (same_cyclic_order(mirrored(*pr)[i], geo_a_[i])) --vote;
-      }
-      target = vote >= 0 ? *pr : mirrored(*pr);
+      target = oriented_by_a(*pr);  // unique up to mirror image
       rotation_source_ = "planar_embedding";
-    }
-  }
-  if (!target && ncomp == 1) {
-    const long v = static_cast<long>(std::count(feature_alive_.begin(), feature_alive_.end(), 1));
-    const long e = static_cast<long>(ids.size());
-    const long f = static_cast<long>(g.faces(geo_a_).size());
-    if (v - e + f == 2 - 2 * genus_) {
+    } else if (euler_fits(geo_a_)) {
       target = geo_a_;
       rotation_source_ = "geometry_of_a";
+    } else {
+      target = oriented_by_a(*pr);
+      rotation_source_ = "planar_embedding";
     }
+  } else if (euler_fits(geo_a_)) {
+    target = geo_a_;
+    rotation_source_ = "geometry_of_a";
   }
   const std::vector<int> order = routing_order();
   if (target) {
@@ -464,7 +475,9 @@ Decomposition NetSession::decomposition() {
                         ": patches " + join(members) + " are one region bounded by " + std::to_string(members.size()) +
                         " cycles of chains " + bounds + "; Euler characteristic " + std::to_string(st.chi()) + ", " +
                         std::to_string(members.size()) + " boundary cycles (" +
-                        (st.chi() + static_cast<long>(members.size()) == 2 ? "a hole" : "a handle the net does not cut") + ")" +
+                        (st.chi() + static_cast<long>(members.size()) < 2 ? "a handle the net does not cut"
+                         : genus_ == 0                                        ? "a hole"
+                                                                              : "a hole, or a handle the net does not cut") + ")" +
                         disconnected,
                     {{"patch", std::min<int>(clash, static_cast<int>(p))}, {"mesh", net.name()}, {"euler", st.chi()},
                      {"boundaries", members.size()}});
