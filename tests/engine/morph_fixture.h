@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -33,11 +34,11 @@ struct SphereMorph {
 };
 
 /// `levels` of subdivision (8 * 4^levels faces). Roles follow the octahedral net exactly.
-inline SphereMorph sphere_morph(int levels) {
+inline SphereMorph sphere_morph(int levels, Vec3 (*shape_b)(const Vec3&) = &deform) {
   SphereMorph s;
   s.data_a = sphere_data(levels);
   s.data_b = s.data_a;
-  for (auto& p : s.data_b.positions) p = deform(p);
+  for (auto& p : s.data_b.positions) p = shape_b(p);
   MergedMesh& m = s.merged;
   const size_t n = s.data_a.positions.size();
   m.pos_a = s.data_a.positions;

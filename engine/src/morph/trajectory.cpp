@@ -430,8 +430,12 @@ Trajectories compute_trajectories(const MergedMesh& m, const TrajectoryWeights& 
     }
     t.p1[v] = m.pos_a[v] + ta / 3.0;
     t.p2[v] = m.pos_b[v] - tb / 3.0;
+    // Blending rounds: snap to the ends (and to the windows the features share) so default
+    // windows stay exactly [0, 1] and uniform timing stays uniform.
     st = std::clamp(st, 0.0, 1.0);
     en = std::clamp(en, 0.0, 1.0);
+    if (st < 1e-12) st = 0.0;
+    if (en > 1.0 - 1e-12) en = 1.0;
     t.start[v] = st;
     t.end[v] = en > st ? en : std::min(1.0, st + 1e-12);
   }
