@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <set>
 
 #include "gltf_reader.h"
 #include "morph_fixture.h"
+#include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
 #include "polymorph/morph/trajectory.h"
 
@@ -145,6 +148,113 @@ TEST(ExportGltf, RejectsMismatchedTrajectories) {
   }
   MergedMesh empty;
   EXPECT_THROW(exporter::write_morph_glb(empty), Error);
+}
+
+}  // namespace
+}  // namespace polymorph
+
+namespace polymorph {
+namespace {
+
+// Rotates a face so its smallest index comes first (same orientation).
+std::array<int, 3> canonical(std::array<int, 3> f) {
+  while (f[0] > f[1] || f[0] > f[2]) f = {f[1], f[2], f[0]};
+  return f;
+}
+
+double range_of(const std::vector<Vec3>& pts, const std::vector<size_t>& which) {
+  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+  for (size_t i : which) {
+    lo = lo.cwiseMin(pts[i]);
+    hi = hi.cwiseMax(pts[i]);
+  }
+  return (hi - lo).maxCoeff();
+}
+
+TEST(ExportDraco, RoundTripWithinQuantizationAndSameConnectivity) {
+  const auto s = test::sphere_morph(4);
+  const auto& m = s.merged;
+  morph::TrajectorySettings set;
+  set.features.push_back({.feature = 4, .tangent_a = Vec3(0, 0, 2), .tangent_b = Vec3(1, 1, 0), .start = 0.1, .end = 0.8});
+  const auto tr = morph::compute_trajectories(m, set);
+  const exporter::DracoPatchOptions opt;
+  const auto patches = exporter::encode_draco_patches(m, tr, opt);
+  ASSERT_EQ(patches.size(), 8u);
+  size_t bytes = 0, raw = 0, faces_total = 0;
+  for (const auto& p : patches) {
+    bytes += p.bytes.size();
+    raw += p.raw_bytes;
+    const auto d = exporter::decode_draco_patch(p.bytes);
+    EXPECT_EQ(d.patch, p.patch);
+    EXPECT_EQ(d.points, p.vertices);
+    ASSERT_EQ(d.faces.size(), p.faces);
+    faces_total += d.faces.size();
+    for (const char* name : {"position_a", "position_b", "control_1", "control_2", "timing", "vertex_id"}) {
+      ASSERT_TRUE(d.attributes.count(name)) << name;
+      EXPECT_EQ(p.header["attributes"][name], d.unique_ids.at(name)) << name;
+    }
+    // Map decoded points back to merged vertices and compare.
+    std::vector<size_t> ids;
+    for (const auto& row : d.attributes.at("vertex_id")) ids.push_back(static_cast<size_t>(row[0]));
+    const std::pair<const char*, const std::vector<Vec3>*> checks[] = {
+        {"position_a", &tr.p0}, {"position_b", &tr.p3}, {"control_1", &tr.p1}, {"control_2", &tr.p2}};
+    for (const auto& [name, ref] : checks) {
+      const double tol = range_of(*ref, ids) / ((1 << opt.position_bits) - 1) + 1e-6;
+      const auto& rows = d.attributes.at(name);
+      double err = 0;
+      for (size_t i = 0; i < ids.size(); ++i)
+        err = std::max(err, (Vec3(rows[i][0], rows[i][1], rows[i][2]) - (*ref)[ids[i]]).lpNorm<Eigen::Infinity>());
+      EXPECT_LE(err, tol) << name << " patch " << p.patch;
+    }
+    for (size_t i = 0; i < ids.size(); ++i) {
+      EXPECT_NEAR(d.attributes.at("timing")[i][0], tr.start[ids[i]], 1.0 / 1023 + 1e-6);
+      EXPECT_NEAR(d.attributes.at("timing")[i][1], tr.end[ids[i]], 1.0 / 1023 + 1e-6);
+    }
+    std::multiset<std::array<int, 3>> want, got;
+    for (size_t f = 0; f < m.faces.size(); ++f)
+      if (m.face_patch[f] == p.patch) want.insert(canonical(m.faces[f]));
+    for (const auto& f : d.faces)
+      got.insert(canonical({static_cast<int>(ids[static_cast<size_t>(f[0])]), static_cast<int>(ids[static_cast<size_t>(f[1])]),
+                            static_cast<int>(ids[static_cast<size_t>(f[2])])}));
+    EXPECT_EQ(got, want) << "patch " << p.patch;
+  }
+  EXPECT_EQ(faces_total, m.n_faces());
+  EXPECT_LT(bytes, raw / 3);
+  // Frames: envelope + payload.
+  const std::string frames = exporter::stream_frames(patches);
+  EXPECT_EQ(frames.size(), bytes + 24 * patches.size());
+  EXPECT_EQ(frames.substr(0, 4), "PMPF");
+}
+
+TEST(ExportDraco, StreamIsAtMostFifteenPercentOfRawFloat32) {
+  // 32k merged faces in 8 patches, curved trajectories and per-feature timing, vertex ids on.
+  const auto s = test::sphere_morph(6);
+  morph::TrajectorySettings set;
+  set.features.push_back({.feature = 4, .tangent_a = Vec3(0, 0, 2), .tangent_b = Vec3(1, 1, 0), .start = 0.1, .end = 0.8});
+  set.features.push_back({.feature = 1, .tangent_a = Vec3(0, 1, 0), .tangent_b = std::nullopt, .start = 0.3, .end = 1.0});
+  const auto tr = morph::compute_trajectories(s.merged, set);
+  size_t bytes = 0, raw = 0;
+  for (const auto& p : exporter::encode_draco_patches(s.merged, tr)) {
+    bytes += p.bytes.size();
+    raw += p.raw_bytes;
+  }
+  const double ratio = static_cast<double>(bytes) / static_cast<double>(raw);
+  std::printf("draco: %zu bytes for %zu raw float32 bytes (%.1f%%), %zu merged vertices\n", bytes, raw, 100.0 * ratio,
+              s.merged.n_vertices());
+  EXPECT_LE(ratio, 0.15);
+}
+
+TEST(ExportDraco, RejectsBadInput) {
+  const auto s = test::sphere_morph(1);
+  const auto tr = morph::straight_trajectories(s.merged);
+  EXPECT_THROW(exporter::encode_draco_patch(s.merged, tr, 42), Error);
+  EXPECT_THROW(exporter::encode_draco_patch(s.merged, tr, 0, {.position_bits = 40}), Error);
+  try {
+    exporter::decode_draco_patch("not draco at all");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kParseError);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,69 @@
+#pragma once
+// Draco stream of a morph: one Draco mesh per patch carrying, per vertex, the positions on A and
+// on B, both inner Bezier control points and the time window (and normals, UVs, colors of A and B
+// when given), so a client evaluates the morph on the GPU. Layout: proto/stream-frames.md,
+// section "Draco patch payload".
+//
+// Every attribute carries Draco attribute metadata {"name": ...}; the geometry metadata records
+// the patch id, the format version and the quantization, so the payload describes itself.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "polymorph/morph/attributes.h"
+#include "polymorph/morph/trajectory.h"
+#include "polymorph/overlay/merged_mesh.h"
+
+namespace polymorph::exporter {
+
+struct DracoPatchOptions {
+  int position_bits = 14;   ///< position_a, position_b, control_1, control_2 (each over its own box)
+  int timing_bits = 10;     ///< timing (start, end)
+  int normal_bits = 10;     ///< normal_a, normal_b (octahedral)
+  int uv_bits = 12;         ///< uv_a, uv_b
+  int color_bits = 8;       ///< color_a, color_b
+  bool vertex_ids = true;   ///< add "vertex_id" (merged vertex index, exact) for edits and seams
+  int encoding_speed = 0;   ///< Draco speed 0 (smallest) .. 10 (fastest)
+  int decoding_speed = 0;
+};
+
+/// One encoded patch.
+struct DracoPatch {
+  int patch = -1;
+  std::string bytes;          ///< the Draco buffer (the frame payload)
+  size_t vertices = 0, faces = 0;
+  size_t raw_bytes = 0;       ///< the same data as float32 attributes + uint32 indices
+  nlohmann::json header;      ///< {"patch", "format", "vertices", "faces", "attributes": {name: unique id}, "quantization": {name: bits}}
+};
+
+/// Encodes the faces with face_patch == patch. \throw Error kInvalidArgument (no such patch,
+/// inconsistent sizes), kExportFailed (Draco refused).
+DracoPatch encode_draco_patch(const MergedMesh& mesh, const morph::Trajectories& trajectories, int patch,
+                              const DracoPatchOptions& opt = {}, const morph::MorphAttributes* attributes = nullptr);
+/// Every patch, in patch order (patches without faces are skipped).
+std::vector<DracoPatch> encode_draco_patches(const MergedMesh& mesh, const morph::Trajectories& trajectories,
+                                             const DracoPatchOptions& opt = {},
+                                             const morph::MorphAttributes* attributes = nullptr);
+
+/// The WebSocket binary frame of one patch (24-byte "PMPF" envelope of proto/stream-frames.md).
+std::string stream_frame(const DracoPatch& patch, std::uint32_t patches_total, std::uint32_t revision = 0);
+/// result.drc: every patch's frame back to back.
+std::string stream_frames(const std::vector<DracoPatch>& patches, std::uint32_t revision = 0);
+
+/// A decoded payload (for tests and tools): faces, and every named attribute as float rows.
+struct DecodedDracoPatch {
+  int patch = -1;
+  std::vector<std::array<int, 3>> faces;
+  std::map<std::string, std::vector<std::vector<float>>> attributes;  ///< name -> per point values
+  std::map<std::string, int> unique_ids;
+  size_t points = 0;
+};
+/// \throw Error kParseError when the bytes are not a polymorph Draco patch.
+DecodedDracoPatch decode_draco_patch(std::string_view bytes);
+
+}  // namespace polymorph::exporter
