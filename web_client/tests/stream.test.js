@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { FRAME_HEADER_BYTES, PatchSet, StreamFrameParser } from '../src/stream/StreamFrameParser.js';
 import { JobStream } from '../src/stream/JobStream.js';
 import { decodeDraco } from '../src/draco/dracoDecode.js';
-import { mapPayloadAttributes } from '../src/morph/MorphPatches.js';
+import { PAYLOAD_DECODE_REQUEST, mapPayloadAttributes } from '../src/morph/MorphPatches.js';
 import { bezier3 } from '../src/morph/bezier.js';
 import { decoderModule, encodeMesh } from './support/draco.js';
 
@@ -147,10 +147,11 @@ describe( 'Draco patch payloads', () => {
 			control_2: { array: c2, itemSize: 3 },
 			position_b: { array: pb, itemSize: 3 },
 			timing: { array: timing, itemSize: 2 },
+			vertex_id: { array: new Uint32Array( [ 40, 41, 42, 43 ] ), itemSize: 1 },
 		} );
 		const frame = new StreamFrameParser().parse( StreamFrameParser.encode( { patch: 4, patchesTotal: 5, revision: 1 }, payload ) );
 		const draco = await decoderModule();
-		const decoded = decodeDraco( draco, frame.payload, { byMetadata: true } );
+		const decoded = decodeDraco( draco, frame.payload, PAYLOAD_DECODE_REQUEST );
 		expect( decoded.vertexCount ).toBe( 4 );
 		expect( decoded.faceCount ).toBe( 2 );
 		const mapped = mapPayloadAttributes( decoded, frame.patch );
@@ -158,6 +159,8 @@ describe( 'Draco patch payloads', () => {
 		expect( Array.from( mapped.attributes.positionB.array ) ).toEqual( Array.from( pb ) );
 		for ( let i = 0; i < c1.length; i ++ ) expect( mapped.attributes.control1.array[ i ] ).toBeCloseTo( c1[ i ], 6 );
 		expect( Array.from( mapped.attributes.timing.array ) ).toEqual( Array.from( timing ) );
+		expect( mapped.attributes.vertexId.array ).toBeInstanceOf( Uint32Array );
+		expect( Array.from( mapped.attributes.vertexId.array ) ).toEqual( [ 40, 41, 42, 43 ] );
 		expect( Array.from( decoded.index ) ).toEqual( Array.from( faces ) );
 		// The Bezier at t = 0 and t = 1 lands on A and B for every decoded vertex.
 		const at = ( arr, v ) => [ arr[ 3 * v ], arr[ 3 * v + 1 ], arr[ 3 * v + 2 ] ];

@@ -9,7 +9,7 @@ import { DracoWorkerDecoder } from '../draco/DracoWorkerDecoder.js';
 import { FeatureFileBuilder } from '../features/FeatureFileBuilder.js';
 import { PickSession } from '../features/PickSession.js';
 import { parseEasing } from '../morph/bezier.js';
-import { MorphPatches } from '../morph/MorphPatches.js';
+import { MorphPatches, PAYLOAD_DECODE_REQUEST } from '../morph/MorphPatches.js';
 import { Playback } from '../morph/Playback.js';
 import { TangentHandles } from '../morph/TangentHandles.js';
 import { GeometryLoader } from '../view/GeometryLoader.js';
@@ -444,7 +444,7 @@ export class App {
 
 			try {
 
-				const decoded = await this.decoder.decodeAsync( payload, { byMetadata: true, includeAll: true } );
+				const decoded = await this.decoder.decodeAsync( payload, PAYLOAD_DECODE_REQUEST );
 				this.morph.setPatch( frame.patch, frame.revision, decoded );
 				$( 'info-morph' ).textContent = this.morph.patches.size + ' / ' + frame.patchesTotal + ' patches · ' + this.morph.vertexCount + ' vertices · ' + this.morph.faceCount + ' triangles' + ( frame.revision ? ' · revision ' + frame.revision : '' );
 				this.viewMorph.requestRender();

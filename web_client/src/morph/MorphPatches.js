@@ -8,14 +8,19 @@ import { patchColor } from '../view/SurfaceMesh.js';
 
 const PREFIX = 'MorphPatches: ';
 
-// Attribute names in the Draco payload (proto/stream-frames.md) -> shader attribute.
+// Attribute names of the Draco patch payload (proto/stream-frames.md, "Draco patch payload"),
+// read through Draco attribute metadata `name`, -> the shader's attribute names.
 export const PAYLOAD_ATTRIBUTES = {
-	position: [ 'position_a', 'p0', 'POSITION', 'position' ],
-	control1: [ 'control_1', 'control1', 'p1' ],
-	control2: [ 'control_2', 'control2', 'p2' ],
-	positionB: [ 'position_b', 'positionB', 'p3' ],
-	timing: [ 'timing', 'time_window' ],
+	position: [ 'position_a' ],
+	control1: [ 'control_1' ],
+	control2: [ 'control_2' ],
+	positionB: [ 'position_b' ],
+	timing: [ 'timing' ],
+	vertexId: [ 'vertex_id' ],
 };
+
+/** The decode request for a payload: every named attribute, vertex_id as uint32. */
+export const PAYLOAD_DECODE_REQUEST = { byMetadata: true, attributeTypes: { vertex_id: 'Uint32Array' } };
 
 /**
  * Maps a decode result's attributes to the shader's names. Returns
@@ -30,21 +35,6 @@ export function mapPayloadAttributes( decoded, patch = '?' ) {
 
 		const found = names.map( ( n ) => byName.get( n ) ).find( Boolean );
 		if ( found ) out[ target ] = found;
-
-	}
-
-	if ( ! out.timing && byName.has( 'start' ) && byName.has( 'end' ) ) {
-
-		const s = byName.get( 'start' ).array, e = byName.get( 'end' ).array;
-		const t = new Float32Array( 2 * s.length );
-		for ( let i = 0; i < s.length; i ++ ) {
-
-			t[ 2 * i ] = s[ i ];
-			t[ 2 * i + 1 ] = e[ i ];
-
-		}
-
-		out.timing = { name: 'timing', array: t, itemSize: 2 };
 
 	}
 

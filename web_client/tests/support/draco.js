@@ -33,7 +33,7 @@ export async function encodeMesh( faces, attributes, { quantizationBits = 0, seq
 
 		numPoints = a.array.length / a.itemSize;
 		const type = name === 'position_a' ? draco.POSITION : draco.GENERIC;
-		const id = builder.AddFloatAttributeToMesh( mesh, type, numPoints, a.itemSize, a.array );
+		const id = a.array instanceof Uint32Array ? builder.AddUInt32Attribute( mesh, type, numPoints, a.itemSize, a.array ) : builder.AddFloatAttributeToMesh( mesh, type, numPoints, a.itemSize, a.array );
 		const meta = new draco.Metadata();
 		metaBuilder.AddStringEntry( meta, 'name', name );
 		builder.SetMetadataForAttribute( mesh, id, meta );
