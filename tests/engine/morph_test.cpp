@@ -352,3 +352,105 @@ TEST(Trajectories, FeatureFileRoundTrip) {
 
 }  // namespace
 }  // namespace polymorph
+
+namespace polymorph {
+namespace {
+
+// A's corner UVs: longitude/latitude with a seam at longitude pi (faces across it wrap);
+// B's corner colors: a color per face (so every vertex is a color seam on B).
+void add_attributes(test::SphereMorph& s) {
+  auto& a = s.mesh_a;
+  a.enable_corner_uvs();
+  for (size_t f = 0; f < a.n_faces(); ++f) {
+    const auto hs = a.halfedges(Face(static_cast<int>(f)));
+    std::array<Vec2, 3> uv;
+    for (size_t i = 0; i < 3; ++i) {
+      const Vec3 p = a.position(a.to_vertex(hs[i]));
+      uv[i] = Vec2(std::atan2(p.y(), p.x()) / (2 * M_PI) + 0.5, 0.5 + 0.5 * p.z());
+    }
+    const double umax = std::max({uv[0].x(), uv[1].x(), uv[2].x()});
+    for (auto& t : uv)
+      if (umax - t.x() > 0.5) t.x() += 1.0;  // across the seam
+    for (size_t i = 0; i < 3; ++i) a.corner_uvs()[static_cast<size_t>(hs[i].idx())] = uv[i];
+  }
+  auto& b = s.mesh_b;
+  b.enable_corner_uvs();
+  b.enable_corner_colors();
+  for (size_t f = 0; f < b.n_faces(); ++f) {
+    const auto hs = b.halfedges(Face(static_cast<int>(f)));
+    const Vec4 c((f % 7) / 6.0, (f % 5) / 4.0, (f % 3) / 2.0, 1.0);
+    for (size_t i = 0; i < 3; ++i) {
+      const Vec3 p = b.position(b.to_vertex(hs[i]));
+      b.corner_colors()[static_cast<size_t>(hs[i].idx())] = c;
+      b.corner_uvs()[static_cast<size_t>(hs[i].idx())] = Vec2(0.1 * p.x(), 0.1 * p.y());
+    }
+  }
+}
+
+TEST(Attributes, CarriedPerCornerAndEqualToTheInputsAtTheEnds) {
+  auto s = test::sphere_morph(2);
+  add_attributes(s);
+  const auto& m = s.merged;
+  for (size_t f = 0; f < m.n_faces(); ++f) {  // the fixture's face ids are the input's
+    const auto vs = s.mesh_a.vertices(Face(static_cast<int>(f)));
+    ASSERT_EQ((std::set<int>{vs[0].idx(), vs[1].idx(), vs[2].idx()}), (std::set<int>(m.faces[f].begin(), m.faces[f].end())));
+  }
+  const auto at = morph::carry_attributes(m, s.mesh_a, s.mesh_b, {.texture_a = "a.png", .texture_b = "b.png"});
+  EXPECT_FALSE(at.same_texture);
+  ASSERT_TRUE(at.has_uvs());
+  ASSERT_TRUE(at.has_colors());
+  ASSERT_TRUE(at.has_normals());
+  EXPECT_GT(at.size(), m.n_vertices());  // seams split
+  ASSERT_EQ(at.faces.size(), m.n_faces());
+  for (size_t f = 0; f < m.n_faces(); ++f)
+    for (size_t k = 0; k < 3; ++k) {
+      const auto o = static_cast<size_t>(at.faces[f][k]);
+      const int v = m.faces[f][k];
+      EXPECT_EQ(at.vertex[o], v);
+      const Face F(static_cast<int>(f));
+      Halfedge ha, hb;
+      for (Halfedge h : s.mesh_a.halfedges(F))
+        if (s.mesh_a.to_vertex(h).idx() == v) ha = h;
+      for (Halfedge h : s.mesh_b.halfedges(F))
+        if (s.mesh_b.to_vertex(h).idx() == v) hb = h;
+      ASSERT_TRUE(ha.is_valid() && hb.is_valid());
+      // t = 0: A's corner values; t = 1: B's.
+      EXPECT_LT((at.uv_a[o] - s.mesh_a.corner_uvs()[static_cast<size_t>(ha.idx())]).norm(), 1e-12);
+      EXPECT_LT((at.uv_b[o] - s.mesh_b.corner_uvs()[static_cast<size_t>(hb.idx())]).norm(), 1e-12);
+      EXPECT_EQ(at.color(o, 1.0), s.mesh_b.corner_colors()[static_cast<size_t>(hb.idx())]);
+      EXPECT_EQ(at.color(o, 0.0), Vec4(1, 1, 1, 1));  // A has no colors: white
+      EXPECT_EQ(at.uv(o, 0.0), at.uv_a[o]);
+      EXPECT_EQ(at.uv(o, 1.0), at.uv_b[o]);
+      EXPECT_LT((at.normal(o, 0.0) - at.normal_a[o]).norm(), 1e-12);
+      EXPECT_LT((at.normal(o, 1.0) - at.normal_b[o]).norm(), 1e-12);
+    }
+  // A's normals without corner normals: the sphere's area-weighted vertex normals ~ radial.
+  for (size_t o = 0; o < at.size(); ++o) {
+    EXPECT_GT(at.normal_a[o].dot(m.pos_a[static_cast<size_t>(at.vertex[o])].normalized()), 0.99);
+    EXPECT_NEAR(at.normal_b[o].norm(), 1.0, 1e-12);
+  }
+  // Without face_a / face_b the containing faces are found from the surface points: same result.
+  MergedMesh bare = m;
+  bare.face_a.clear();
+  bare.face_b.clear();
+  const auto at2 = morph::carry_attributes(bare, s.mesh_a, s.mesh_b, {.texture_a = "a.png", .texture_b = "b.png"});
+  EXPECT_EQ(at2.vertex, at.vertex);
+  EXPECT_EQ(at2.faces, at.faces);
+  EXPECT_EQ(at2.uv_a, at.uv_a);
+  EXPECT_EQ(at2.color_b, at.color_b);
+}
+
+TEST(Attributes, SameTextureAndNoSeamsKeepOneVertexPerMergedVertex) {
+  auto s = test::sphere_morph(2);
+  const auto at = morph::carry_attributes(s.merged, s.mesh_a, s.mesh_b, {.colors = true, .uvs = true});
+  EXPECT_TRUE(at.same_texture);
+  EXPECT_FALSE(at.has_uvs());
+  EXPECT_FALSE(at.has_colors());
+  EXPECT_EQ(at.size(), s.merged.n_vertices());
+  MergedMesh bad = s.merged;
+  bad.on_a.pop_back();
+  expect_code(ErrorCode::kInvalidArgument, [&] { morph::carry_attributes(bad, s.mesh_a, s.mesh_b); });
+}
+
+}  // namespace
+}  // namespace polymorph

@@ -84,7 +84,7 @@ std::vector<int> parse_index_list(const nlohmann::json& j, const std::string& pa
 FeatureSpec parse_features(const nlohmann::json& j) {
   FeatureSpec spec;
   if (!j.is_object()) fail("(root)", "expected an object, got " + type_name(j));
-  only_keys(j, "", {"features", "chains", "multichains", "loops", "options"});
+  only_keys(j, "", {"features", "chains", "multichains", "loops", "options", "trajectories"});  // trajectories: morph/trajectory.h
   if (!j.contains("features")) fail("features", "is required");
   const auto& fs = j["features"];
   if (!fs.is_array()) fail("features", "expected an array, got " + type_name(fs));
@@ -138,7 +138,7 @@ FeatureSpec parse_features(const nlohmann::json& j) {
   if (j.contains("options")) {
     const auto& o = j["options"];
     if (!o.is_object()) fail("options", "expected an object, got " + type_name(o));
-    only_keys(o, "options", {"routing", "straighten"});
+    only_keys(o, "options", {"routing", "straighten", "easing", "tangent_blend", "falloff"});  // the last three: morph/trajectory.h
     if (o.contains("routing")) {
       const auto& r = o["routing"];
       if (!r.is_string()) fail("options.routing", "expected \"consistent\" or \"sequential\", got " + type_name(r));
