@@ -18,6 +18,9 @@ using overlay::orient2d;
 
 namespace {
 
+// The brute-force counts below use the unsnapped coordinates, so most cases run unsnapped.
+const OverlayOptions kExact{0};
+
 PatchMap polygon_map(int n, bool reverse_odd_sides = false) {
   PatchMap map;
   map.patch = 7;
@@ -371,7 +374,7 @@ TEST(Overlay, IdenticalInputsGiveTheSameTriangulation) {
     const auto xs = random_sides(n, rng, 4, nullptr);
     map.a = random_side(map, xs, rng, 25, Vec2(0.01, -0.02));
     map.b = map.a;
-    const PlanarOverlay ov = overlay_patch(map);
+    const PlanarOverlay ov = overlay_patch(map, kExact);
     check_overlay(map, ov);
     EXPECT_EQ(ov.stats.crossings, 0);
     EXPECT_EQ(ov.vertices.size(), map.a.uv.size());
@@ -398,12 +401,44 @@ TEST(Overlay, RandomTriangulationsOfTrianglesSquaresAndHexagons) {
       map.a = random_side(map, xa, rng, 10 + static_cast<int>(seed), random_inside(map, rng));
       map.b = random_side(map, xb, rng, 5 + 2 * static_cast<int>(seed), random_inside(map, rng));
       SCOPED_TRACE("n=" + std::to_string(n) + " seed=" + std::to_string(seed));
-      const PlanarOverlay ov = overlay_patch(map);
+      const PlanarOverlay ov = overlay_patch(map, kExact);
       check_overlay(map, ov);
       if (seed > 3) {
         EXPECT_GT(ov.stats.crossings, 0);
       }
     }
+  }
+}
+
+TEST(Overlay, SnappedInputStaysValid) {
+  for (unsigned seed = 0; seed < 10; ++seed) {
+    std::mt19937 rng(seed + 1000);
+    PatchMap map = polygon_map(5);
+    const auto xa = random_sides(5, rng, 3, nullptr);
+    const auto xb = random_sides(5, rng, 3, &xa);
+    map.a = random_side(map, xa, rng, 30, random_inside(map, rng));
+    map.b = random_side(map, xb, rng, 30, random_inside(map, rng));
+    // A copy of A's interior points off by round-off: snapping makes them identical to A's.
+    PatchMap noisy = map;
+    noisy.b = map.a;
+    for (size_t v = 0; v < noisy.b.uv.size(); ++v)
+      if (std::find(noisy.b.boundary.begin(), noisy.b.boundary.end(), static_cast<int>(v)) == noisy.b.boundary.end())
+        noisy.b.uv[v] += Vec2(1e-17 * static_cast<double>(v % 3), -1e-17 * static_cast<double>(v % 2));
+    for (const PatchMap* m : {&map, &noisy}) {
+      const PlanarOverlay ov = overlay_patch(*m);
+      EXPECT_EQ(ov.stats.snap_bits, 32);
+      double area = 0;
+      for (const auto& t : ov.triangles) {
+        const Vec2 &a = ov.vertices[static_cast<size_t>(t[0])].uv, &b = ov.vertices[static_cast<size_t>(t[1])].uv,
+                   &c = ov.vertices[static_cast<size_t>(t[2])].uv;
+        EXPECT_GT(orient2d(a, b, c), 0);
+        area += overlay::orient2d_value(a, b, c) / 2;
+      }
+      EXPECT_NEAR(area, polygon_area(*m), 1e-9);  // the corners moved onto the grid
+    }
+    const PlanarOverlay ov = overlay_patch(noisy);
+    EXPECT_EQ(ov.stats.crossings, 0);
+    EXPECT_EQ(ov.vertices.size(), noisy.a.uv.size());
   }
 }
 
@@ -417,7 +452,7 @@ TEST(Overlay, SameCentreIsOneVertex) {
   b.fan(Vec2(0, 0));
   map.a = a.done();
   map.b = b.done();
-  const PlanarOverlay ov = overlay_patch(map);
+  const PlanarOverlay ov = overlay_patch(map, kExact);
   check_overlay(map, ov);
   EXPECT_EQ(ov.stats.identical_vertices, 5 + 1);  // corners and the centre
   // All fan edges of both meshes meet at the centre: they overlap only when they share a direction.
@@ -432,7 +467,7 @@ TEST(Overlay, VertexOnEdgeAndCollinearOverlaps) {
     PatchMap map = base;
     map.a = diamond_grid(map, 4, false);
     map.b = diamond_grid(map, 8, flip);
-    const PlanarOverlay ov = overlay_patch(map);
+    const PlanarOverlay ov = overlay_patch(map, kExact);
     SCOPED_TRACE(flip ? "flipped diagonals" : "parallel diagonals");
     check_overlay(map, ov);
     EXPECT_GT(ov.stats.overlapping_pieces, 0);
@@ -448,7 +483,7 @@ TEST(Overlay, VertexOnEdgeAndCollinearOverlaps) {
   PatchMap map = base;
   map.a = diamond_grid(map, 3, false);
   map.b = diamond_grid(map, 5, true);
-  check_overlay(map, overlay_patch(map));
+  check_overlay(map, overlay_patch(map, kExact));
 }
 
 TEST(Overlay, VertexExactlyOnAnEdgeOfTheOther) {
@@ -462,7 +497,7 @@ TEST(Overlay, VertexExactlyOnAnEdgeOfTheOther) {
   b.fan(Vec2(0.25, 0));
   ASSERT_TRUE(b.insert(Vec2(-0.5, 0.25)));
   map.b = b.done();
-  const PlanarOverlay ov = overlay_patch(map);
+  const PlanarOverlay ov = overlay_patch(map, kExact);
   check_overlay(map, ov);
   EXPECT_EQ(ov.stats.b_on_a_edges, 2);  // the centre, and B's side point on A's border edge
   int on_edge = 0;
@@ -479,7 +514,7 @@ TEST(Overlay, BoundaryParametersMergeByValue) {
   b.fan(Vec2(-0.03, 0.01));
   map.a = a.done();
   map.b = b.done();
-  const PlanarOverlay ov = overlay_patch(map);
+  const PlanarOverlay ov = overlay_patch(map, kExact);
   check_overlay(map, ov);
   int on_border = 0, shared = 0;
   for (const auto& v : ov.vertices) {
@@ -500,7 +535,7 @@ TEST(Overlay, RejectsBrokenInput) {
   PatchMap inverted = map;
   std::swap(inverted.b.triangles[0][0], inverted.b.triangles[0][1]);
   try {
-    overlay_patch(inverted);
+    overlay_patch(inverted, kExact);
     FAIL() << "an inverted triangle was accepted";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kOverlayFailed);
@@ -508,8 +543,8 @@ TEST(Overlay, RejectsBrokenInput) {
   }
   PatchMap off_side = map;
   off_side.a.uv[1] += Vec2(0.1, 0.1);
-  EXPECT_THROW(overlay_patch(off_side), Error);
+  EXPECT_THROW(overlay_patch(off_side, kExact), Error);
   PatchMap wrong_order = map;
   std::swap(wrong_order.a.boundary[1], wrong_order.a.boundary[2]);
-  EXPECT_THROW(overlay_patch(wrong_order), Error);
+  EXPECT_THROW(overlay_patch(wrong_order, kExact), Error);
 }

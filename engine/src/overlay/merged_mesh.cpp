@@ -90,9 +90,9 @@ void MergedMeshBuilder::add(const PatchMap& map, const PlanarOverlay& ov) {
   }
 }
 
-MergedMesh merge_patches(const Decomposition& d, const std::vector<PatchMap>& maps) {
+MergedMesh merge_patches(const Decomposition& d, const std::vector<PatchMap>& maps, const OverlayOptions& opt) {
   MergedMeshBuilder builder(d);
-  for (const PatchMap& map : maps) builder.add(map, overlay_patch(map));
+  for (const PatchMap& map : maps) builder.add(map, overlay_patch(map, opt));
   return builder.take();
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <string>
 #include <unordered_map>
@@ -89,9 +91,19 @@ struct Tri2 {
   const Vec2& p(int v) const { return uv[static_cast<size_t>(v)]; }
 };
 
+// Chain parameters of an A and a B border vertex closer than this are one point.
+constexpr double kBorderParamTolerance = 1e-9;
+
 [[noreturn]] void fail(const std::string& msg) { throw Error(ErrorCode::kOverlayFailed, msg); }
 
-Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* which) {
+// Rounds to a multiple of 2^-bits (bits 0: unchanged).
+Vec2 snap(const Vec2& p, int bits) {
+  if (bits <= 0) return p;
+  return Vec2(std::ldexp(std::nearbyint(std::ldexp(p.x(), bits)), -bits),
+              std::ldexp(std::nearbyint(std::ldexp(p.y(), bits)), -bits));
+}
+
+Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* which, int snap_bits) {
   Tri2 T;
   T.name = "patch " + std::to_string(map.patch) + " mesh " + which;
   const int n = static_cast<int>(side.uv.size());
@@ -128,9 +140,9 @@ Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* whi
     if (!is_corner && !(s > prev_s && s < 1.0))
       fail(T.name + ": boundary vertex " + std::to_string(v) + " (entry " + std::to_string(k) + ") is out of order on side " +
            std::to_string(sd) + " (parameter " + std::to_string(t) + ")");
-    const Vec2& c0 = map.corners[static_cast<size_t>(sd)];
-    const Vec2& c1 = map.corners[static_cast<size_t>((sd + 1) % n_sides)];
-    const Vec2 snapped = is_corner ? c0 : Vec2(c0 + s * (c1 - c0));
+    const Vec2 c0 = snap(map.corners[static_cast<size_t>(sd)], snap_bits);
+    const Vec2 c1 = snap(map.corners[static_cast<size_t>((sd + 1) % n_sides)], snap_bits);
+    const Vec2 snapped = is_corner ? c0 : snap(Vec2(c0 + s * (c1 - c0)), snap_bits);
     if ((snapped - side.uv[static_cast<size_t>(v)]).norm() > 1e-6)
       fail(T.name + ": boundary vertex " + std::to_string(v) + " is not on polygon side " + std::to_string(sd) +
            " at its chain parameter");
@@ -143,6 +155,9 @@ Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* whi
     prev_s = s;
   }
   if (prev_side != n_sides - 1) fail(T.name + ": boundary does not visit every polygon side");
+  if (snap_bits > 0)
+    for (int v = 0; v < n; ++v)
+      if (T.side[static_cast<size_t>(v)] < 0) T.uv[static_cast<size_t>(v)] = snap(T.uv[static_cast<size_t>(v)], snap_bits);
 
   // Edges.
   const size_t nt = T.tri.size();
@@ -152,8 +167,6 @@ Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* whi
     const auto& tr = T.tri[f];
     for (int c : tr)
       if (c < 0 || c >= n) fail(T.name + ": triangle " + std::to_string(f) + " has an invalid vertex");
-    if (orient2d(T.p(tr[0]), T.p(tr[1]), T.p(tr[2])) <= 0)
-      fail(T.name + ": triangle " + std::to_string(f) + " is inverted or has zero area in the polygon");
     for (int k = 0; k < 3; ++k) {
       const int u = tr[static_cast<size_t>(k)], w = tr[static_cast<size_t>((k + 1) % 3)];
       auto [it, inserted] = T.edge_of.try_emplace(pair_key(u, w), static_cast<int>(T.ev.size()));
@@ -217,6 +230,14 @@ Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* whi
   if (static_cast<long>(n) - static_cast<long>(T.ev.size()) + static_cast<long>(nt) != 1)
     fail(T.name + ": the triangulation is not a disk");
   return T;
+}
+
+void check_triangles(const Tri2& T) {
+  for (size_t f = 0; f < T.tri.size(); ++f) {
+    const auto& tr = T.tri[f];
+    if (orient2d(T.p(tr[0]), T.p(tr[1]), T.p(tr[2])) <= 0)
+      fail(T.name + ": triangle " + std::to_string(f) + " is inverted or has zero area in the polygon");
+  }
 }
 
 // With p, q, r collinear and q != p: does r lie on the ray from p through q (r != p)?
@@ -400,7 +421,19 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
         moved = true;
       }
     }
-    if (!moved) lost("is lost in triangle " + std::to_string(f));
+    if (!moved) {
+      std::string info;
+      for (int k = 0; k < 3; ++k) {
+        const Vec2& x = T.p(tri[static_cast<size_t>(k)]);
+        char buf[160];
+        std::snprintf(buf, sizeof buf, " v%d(%.17g, %.17g) s=%d", tri[static_cast<size_t>(k)], x.x(), x.y(), sg[static_cast<size_t>(k)]);
+        info += buf;
+      }
+      char buf[200];
+      std::snprintf(buf, sizeof buf, " start kind %d id %d target kind %d id %d p (%.17g, %.17g) q (%.17g, %.17g)", start.kind, start.id,
+                    target.kind, target.id, p.x(), p.y(), q.x(), q.y());
+      lost("is lost in triangle " + std::to_string(f) + ":" + info + buf);
+    }
   }
   return tr;
 }
@@ -414,7 +447,9 @@ struct BoundaryPoint {
 };
 
 // Merges the boundary loops of A and B by chain parameter, side by side.
-std::vector<BoundaryPoint> merge_boundaries(const PatchMap& map, const Tri2& A, const Tri2& B) {
+// An A and a B vertex on one side whose chain parameters differ by at most `tol` are one point
+// (the same tolerance in every patch beside the chain, so both see the same identification).
+std::vector<BoundaryPoint> merge_boundaries(const PatchMap& map, const Tri2& A, const Tri2& B, double tol) {
   std::vector<BoundaryPoint> out;
   const auto& la = map.a.boundary;
   const auto& lb = map.b.boundary;
@@ -443,7 +478,7 @@ std::vector<BoundaryPoint> merge_boundaries(const PatchMap& map, const Tri2& A, 
     } else {
       const double ta = A.t[static_cast<size_t>(va)], tb = B.t[static_cast<size_t>(vb)];
       const double pa = A.s[static_cast<size_t>(va)], pb = B.s[static_cast<size_t>(vb)];
-      if (ta == tb || A.p(va) == B.p(vb)) {
+      if (std::abs(ta - tb) <= tol) {
         bp = {va, vb, sa, pa, ta, false};
         ++i;
         ++j;
@@ -636,6 +671,10 @@ std::vector<Trace> trace_all(const Tri2& S, const Tri2& T, std::vector<Loc>& loc
 
 }  // namespace
 
+namespace {
+PlanarOverlay overlay_snapped(const PatchMap& map, int bits);
+}  // namespace
+
 Vec2 side_point(const PatchMap& map, int side, double t) {
   const size_t n = map.corners.size();
   const auto& ps = map.sides[static_cast<size_t>(side)];
@@ -645,17 +684,55 @@ Vec2 side_point(const PatchMap& map, int side, double t) {
   return s == 0.0 ? c0 : Vec2(c0 + s * (c1 - c0));
 }
 
-PlanarOverlay overlay_patch(const PatchMap& map) {
-  const Tri2 A = build_tri(map, map.a, "A");
-  const Tri2 B = build_tri(map, map.b, "B");
+PlanarOverlay overlay_patch(const PatchMap& map, const OverlayOptions& opt) {
+  // All points go onto the snapping grid; when that breaks an input triangle or the overlay,
+  // a finer grid is tried, and the unsnapped input last (where genuine errors are reported).
+  int bits = std::clamp(opt.snap_bits, 0, 60);
+  for (;;) {
+    try {
+      return overlay_snapped(map, bits);
+    } catch (const Error& e) {
+      if (std::getenv("POLYMORPH_OVERLAY_DEBUG")) std::fprintf(stderr, "overlay snap %d: %s\n", bits, e.what());
+      if (bits == 0) throw;
+      bits = bits >= 50 ? 0 : bits + 10;
+    }
+  }
+}
+
+namespace {
+
+PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
+  const Tri2 A = build_tri(map, map.a, "A", bits);
+  Tri2 B = build_tri(map, map.b, "B", bits);
   const std::string where = "patch " + std::to_string(map.patch);
   PlanarOverlay out;
   out.patch = map.patch;
+  out.stats.snap_bits = bits;
   out.edges_a = A.ev;
   out.edges_b = B.ev;
 
-  // 1. Boundary: merge by chain parameter; symbolic locations of boundary vertices.
-  const std::vector<BoundaryPoint> bpts = merge_boundaries(map, A, B);
+  // 1. Boundary: merge by chain parameter; symbolic locations of boundary vertices. Identified
+  // border vertices take A's parameter and position on B too, so that the predicates see one
+  // point. The unsnapped last resort identifies equal parameters only.
+  const std::vector<BoundaryPoint> bpts = merge_boundaries(map, A, B, bits > 0 ? kBorderParamTolerance : 0.0);
+  for (const BoundaryPoint& bp : bpts)
+    if (bp.a >= 0 && bp.b >= 0) {
+      B.uv[static_cast<size_t>(bp.b)] = A.uv[static_cast<size_t>(bp.a)];
+      B.s[static_cast<size_t>(bp.b)] = A.s[static_cast<size_t>(bp.a)];
+      B.t[static_cast<size_t>(bp.b)] = A.t[static_cast<size_t>(bp.a)];
+    }
+  {
+    double prev = -1.0;
+    int prev_side = -1;
+    for (int v : map.b.boundary) {
+      const int sd = B.side[static_cast<size_t>(v)];
+      if (sd == prev_side && !(B.s[static_cast<size_t>(v)] > prev)) fail(B.name + ": border vertices collapse on side " + std::to_string(sd));
+      prev = B.s[static_cast<size_t>(v)];
+      prev_side = sd;
+    }
+  }
+  check_triangles(A);
+  check_triangles(B);
   std::vector<Loc> loc_b_of_a(static_cast<size_t>(A.n_vertices)), loc_a_of_b(static_cast<size_t>(B.n_vertices));
   std::vector<double> lam_b_of_a(static_cast<size_t>(A.n_vertices), 0.0), lam_a_of_b(static_cast<size_t>(B.n_vertices), 0.0);
   std::vector<int> from_b_of_a(static_cast<size_t>(A.n_vertices), -1), from_a_of_b(static_cast<size_t>(B.n_vertices), -1);
@@ -978,5 +1055,7 @@ PlanarOverlay overlay_patch(const PatchMap& map) {
   }
   return out;
 }
+
+}  // namespace
 
 }  // namespace polymorph

@@ -45,6 +45,16 @@ struct PlanarOverlayStats {
   int overlapping_pieces = 0;  ///< edge pieces lying on an A edge and a B edge at once
   int cells = 0;               ///< convex cells (A triangle x B triangle intersections)
   long walk_steps = 0;         ///< faces and vertices visited by all walks
+  int snap_bits = 0;           ///< grid used for interior points (0: none)
+};
+
+struct OverlayOptions {
+  /// Interior points are rounded to multiples of 2^-snap_bits (0: not at all) before the exact
+  /// overlay. Configurations that are degenerate up to the mapping's round-off (symmetric
+  /// meshes: an edge through a vertex, two edges along one line) then become exactly
+  /// degenerate and are merged by the explicit cases instead of producing cells far below
+  /// double resolution. When rounding would invert a triangle, a finer grid is used.
+  int snap_bits = 32;
 };
 
 /// The merged triangulation of one polygon.
@@ -65,8 +75,9 @@ Vec2 side_point(const PatchMap& map, int side, double t);
 ///      their boundary loops on the polygon sides (as produced by map_patch).
 /// \throw Error kOverlayFailed naming the patch, mesh and element when an input is not such a
 ///        triangulation (inverted triangle, a boundary vertex off its side, an interior edge
-///        along a side, a point outside the polygon).
-PlanarOverlay overlay_patch(const PatchMap& map);
+///        along a side, a point outside the polygon). Interior points are snapped first
+///        (OverlayOptions::snap_bits); vertex records and triangles use the snapped positions.
+PlanarOverlay overlay_patch(const PatchMap& map, const OverlayOptions& opt = {});
 
 /// Builds the one closed MergedMesh from the planar overlays of the patches of `d`, joining
 /// them along the chains: boundary vertices are shared by their (A vertex, B vertex) identity.
@@ -87,7 +98,7 @@ class MergedMeshBuilder {
 };
 
 /// overlay_patch for every map, then MergedMeshBuilder in patch order.
-MergedMesh merge_patches(const Decomposition& d, const std::vector<PatchMap>& maps);
+MergedMesh merge_patches(const Decomposition& d, const std::vector<PatchMap>& maps, const OverlayOptions& opt = {});
 
 /// The invariants of a merged mesh (tests check them on every pair; the CLI reports them).
 struct MergedInvariants {

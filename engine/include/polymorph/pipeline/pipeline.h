@@ -10,6 +10,8 @@
 
 #include "polymorph/decompose/decomposition.h"
 #include "polymorph/overlay/merged_mesh.h"
+#include "polymorph/overlay/overlay.h"
+#include "polymorph/param/map_patches.h"
 #include "polymorph/param/patch_map.h"
 
 namespace polymorph::pipeline {
@@ -24,5 +26,46 @@ struct RunOptions {
   PatchDoneFn on_patch_done;
   const std::atomic<bool>* cancel = nullptr;  ///< checked between stages and patches: kCanceled
 };
+
+/// What the morph computes besides the feature net (whose options travel in the FeatureSpec).
+struct PipelineOptions {
+  MappingOptions mapping;  ///< patch mapping method and its parameters
+  OverlayOptions overlay;  ///< input snapping of the overlay
+  int threads = 2;         ///< worker threads for the per-patch stages (1: run inline)
+  bool check = true;       ///< check the merged-mesh invariants (check_merged) and report them
+};
+
+/// Everything a run produced.
+struct MorphResult {
+  Decomposition decomposition;  ///< refined meshes, routed net, patches
+  std::vector<PatchMap> maps;   ///< one per patch
+  MergedMesh merged;
+  MergedInvariants invariants;  ///< filled when PipelineOptions::check
+  /// {"patches", "merged": {"vertices", "faces", "crossings", "flips_2d"}, "size_ratio",
+  ///  "flips", "area_error_a", "area_error_b", "area_distortion", "angle_distortion",
+  ///  "mapping", "inputs": {...}, "invariants": {...}, "per_patch": [...],
+  ///  "timings_ms": {"decompose", "map", "overlay", "check", "total"}}
+  nlohmann::json stats;
+};
+
+/// Mapping, overlay and checks on an existing decomposition (the stages after decompose).
+/// Patches are mapped and overlaid on `threads` workers; progress, on_patch_done (in patch
+/// order, with the merged mesh so far) and cancellation run on the calling thread.
+/// 	hrow Error from the stages (kMappingFailed, kOverlayFailed naming the patch), kCanceled.
+MorphResult run_decomposed(Decomposition d, const PipelineOptions& options = {}, const RunOptions& run = {});
+
+}  // namespace polymorph::pipeline
+
+namespace polymorph {
+struct FeatureSpec;
+}
+
+namespace polymorph::pipeline {
+
+/// The whole morph: decompose(a, b, spec) -> map -> overlay -> check, with stats.
+/// 	hrow Error for invalid input (features, non-homeomorphic meshes, patches that are not
+///        disks) and from the later stages; kCanceled.
+MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec,
+                const PipelineOptions& options = {}, const RunOptions& run = {});
 
 }  // namespace polymorph::pipeline

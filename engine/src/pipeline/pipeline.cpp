@@ -1,0 +1,217 @@
+// The stages after the decomposition: mapping and overlay per patch (on worker threads),
+// joining, invariant checks and the stats JSON.
+
+#include "polymorph/pipeline/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+namespace polymorph::pipeline {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+void check_cancel(const RunOptions& run) {
+  if (run.cancel && run.cancel->load()) throw Error(ErrorCode::kCanceled, "the run was canceled");
+}
+
+// Runs job(i) for i in [0, n) on up to `threads` workers and done(i) on the calling thread in
+// index order as results become ready. The first exception (from a job or from done) stops
+// the run and is rethrown after the workers have finished.
+template <class Job, class Done>
+void ordered_parallel(int n, int threads, const RunOptions& run, Job job, Done done) {
+  if (threads <= 1 || n <= 1) {
+    for (int i = 0; i < n; ++i) {
+      check_cancel(run);
+      job(i);
+      done(i);
+    }
+    return;
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<char> ready(static_cast<size_t>(n), 0);
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
+  std::atomic<int> next{0};
+  std::atomic<bool> stop{false};
+  auto worker = [&] {
+    for (;;) {
+      if (stop.load()) return;
+      const int i = next.fetch_add(1);
+      if (i >= n) return;
+      try {
+        check_cancel(run);
+        job(i);
+      } catch (...) {
+        errors[static_cast<size_t>(i)] = std::current_exception();
+      }
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        ready[static_cast<size_t>(i)] = 1;
+      }
+      cv.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  const int n_threads = std::min(threads, n);
+  pool.reserve(static_cast<size_t>(n_threads));
+  for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
+  std::exception_ptr first;
+  for (int i = 0; i < n && !first; ++i) {
+    {
+      std::unique_lock<std::mutex> lock(mu);
+      cv.wait(lock, [&] { return ready[static_cast<size_t>(i)] != 0; });
+    }
+    if (errors[static_cast<size_t>(i)]) {
+      first = errors[static_cast<size_t>(i)];
+      break;
+    }
+    try {
+      check_cancel(run);
+      done(i);
+    } catch (...) {
+      first = std::current_exception();
+    }
+  }
+  stop.store(true);
+  for (auto& th : pool) th.join();
+  if (first) std::rethrow_exception(first);
+}
+
+void progress(const RunOptions& run, const std::string& stage, double fraction) {
+  if (run.on_progress) run.on_progress(stage, fraction);
+}
+
+nlohmann::json invariants_json(const MergedInvariants& inv) {
+  return {{"ok", inv.ok()},
+          {"problem", inv.problem},
+          {"manifold", inv.manifold},
+          {"closed", inv.closed},
+          {"components", inv.components},
+          {"genus", inv.genus},
+          {"expected_genus", inv.expected_genus},
+          {"area_a", inv.area_a},
+          {"area_b", inv.area_b},
+          {"area_error_a", inv.area_error_a},
+          {"area_error_b", inv.area_error_b},
+          {"missing_vertices_a", inv.missing_vertices_a},
+          {"missing_vertices_b", inv.missing_vertices_b},
+          {"flips_2d", inv.flips_2d},
+          {"size_ratio", inv.size_ratio}};
+}
+
+}  // namespace
+
+MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, const RunOptions& run) {
+  MorphResult res;
+  const auto t_start = Clock::now();
+  nlohmann::json timings = nlohmann::json::object();
+  check_cancel(run);
+
+  // Mapping.
+  auto t0 = Clock::now();
+  progress(run, "map", 0.0);
+  const MappingPlan plan = prepare_for_mapping(d);
+  const int n = static_cast<int>(d.patches.size());
+  std::vector<PatchMap> maps(static_cast<size_t>(n));
+  ordered_parallel(
+      n, options.threads, run, [&](int p) { maps[static_cast<size_t>(p)] = map_patch(d, plan, p, options.mapping); },
+      [&](int p) { progress(run, "map", static_cast<double>(p + 1) / n); });
+  timings["map"] = ms_since(t0);
+  check_cancel(run);
+
+  // Overlay, joined in patch order.
+  t0 = Clock::now();
+  progress(run, "overlay", 0.0);
+  std::vector<PlanarOverlay> overlays(static_cast<size_t>(n));
+  MergedMeshBuilder builder(d);
+  ordered_parallel(
+      n, options.threads, run,
+      [&](int p) { overlays[static_cast<size_t>(p)] = overlay_patch(maps[static_cast<size_t>(p)], options.overlay); },
+      [&](int p) {
+        builder.add(maps[static_cast<size_t>(p)], overlays[static_cast<size_t>(p)]);
+        if (run.on_patch_done) run.on_patch_done(p, builder.mesh());
+        progress(run, "overlay", static_cast<double>(p + 1) / n);
+      });
+  res.merged = builder.take();
+  timings["overlay"] = ms_since(t0);
+  check_cancel(run);
+
+  // Invariants.
+  if (options.check) {
+    t0 = Clock::now();
+    progress(run, "check", 0.0);
+    res.invariants = check_merged(d, res.merged);
+    timings["check"] = ms_since(t0);
+    progress(run, "check", 1.0);
+  }
+
+  // Stats.
+  nlohmann::json& st = res.stats;
+  int flips = 0;
+  long crossings = 0;
+  double ad_sum = 0, ang_sum = 0, weight = 0;
+  nlohmann::json per_patch = nlohmann::json::array();
+  std::vector<size_t> merged_faces(static_cast<size_t>(n), 0);
+  for (int p : res.merged.face_patch)
+    if (p >= 0 && p < n) ++merged_faces[static_cast<size_t>(p)];
+  for (int p = 0; p < n; ++p) {
+    const PatchMap& m = maps[static_cast<size_t>(p)];
+    const PlanarOverlay& ov = overlays[static_cast<size_t>(p)];
+    flips += m.stats_a.flips + m.stats_b.flips;
+    crossings += ov.stats.crossings;
+    const double wa = static_cast<double>(m.a.triangles.size()), wb = static_cast<double>(m.b.triangles.size());
+    ad_sum += m.stats_a.area_distortion * wa + m.stats_b.area_distortion * wb;
+    ang_sum += m.stats_a.angle_distortion * wa + m.stats_b.angle_distortion * wb;
+    weight += wa + wb;
+    per_patch.push_back({{"patch", p},
+                         {"sides", m.corners.size()},
+                         {"faces_a", m.a.triangles.size()},
+                         {"faces_b", m.b.triangles.size()},
+                         {"merged_faces", merged_faces[static_cast<size_t>(p)]},
+                         {"crossings", ov.stats.crossings},
+                         {"flips_a", m.stats_a.flips},
+                         {"flips_b", m.stats_b.flips},
+                         {"area_distortion_a", m.stats_a.area_distortion},
+                         {"area_distortion_b", m.stats_b.area_distortion},
+                         {"angle_distortion_a", m.stats_a.angle_distortion},
+                         {"angle_distortion_b", m.stats_b.angle_distortion}});
+  }
+  st["patches"] = n;
+  st["mapping"] = std::string(mapping_method_name(options.mapping.method));
+  int finest_snap = 64;
+  for (const PlanarOverlay& ov : overlays) finest_snap = std::min(finest_snap, ov.stats.snap_bits == 0 ? 0 : ov.stats.snap_bits);
+  st["overlay_snap_bits"] = n > 0 ? finest_snap : options.overlay.snap_bits;
+  st["merged"] = {{"vertices", res.merged.n_vertices()},
+                  {"faces", res.merged.n_faces()},
+                  {"crossings", crossings}};
+  st["refined"] = {{"a", {{"vertices", d.mesh_a.n_vertices()}, {"faces", d.mesh_a.n_faces()}}},
+                   {"b", {{"vertices", d.mesh_b.n_vertices()}, {"faces", d.mesh_b.n_faces()}}}};
+  const double input_faces = static_cast<double>(d.mesh_a.n_faces() + d.mesh_b.n_faces());
+  st["size_ratio"] = input_faces > 0 ? static_cast<double>(res.merged.n_faces()) / input_faces : 0.0;
+  st["flips"] = flips;
+  st["area_distortion"] = weight > 0 ? ad_sum / weight : 0.0;
+  st["angle_distortion"] = weight > 0 ? ang_sum / weight : 0.0;
+  if (options.check) {
+    st["area_error_a"] = res.invariants.area_error_a;
+    st["area_error_b"] = res.invariants.area_error_b;
+    st["merged"]["flips_2d"] = res.invariants.flips_2d;
+    st["invariants"] = invariants_json(res.invariants);
+  }
+  st["per_patch"] = std::move(per_patch);
+  timings["total"] = ms_since(t_start);
+  st["timings_ms"] = std::move(timings);
+  res.decomposition = std::move(d);
+  res.maps = std::move(maps);
+  return res;
+}
+
+}  // namespace polymorph::pipeline
