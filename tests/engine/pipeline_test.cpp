@@ -6,11 +6,14 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
+#include <sys/wait.h>
 #include <cmath>
 #include <map>
 #include <set>
 
 #include "fixtures.h"
+#include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
 #include "polymorph/overlay/predicates.h"
 #include "polymorph/pipeline/pipeline.h"
@@ -305,4 +308,103 @@ TEST(Pipeline, CancelStopsTheRun) {
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kCanceled);
   }
+}
+
+namespace {
+
+// Octahedral net on real meshes: features at the extreme vertices along +-x, +-y, +-z of the
+// bounding box (as 3D points), chains along the 12 octahedron edges.
+FeatureSpec octahedral_spec(const SurfaceMesh& a, const SurfaceMesh& b) {
+  auto extremes = [](const SurfaceMesh& m) {
+    Vec3 lo = m.positions()[0], hi = lo;
+    for (const Vec3& p : m.positions()) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    const Vec3 c = 0.5 * (lo + hi);
+    std::vector<Vec3> out;
+    for (int k = 0; k < 3; ++k)
+      for (double s : {1.0, -1.0}) {
+        Vec3 best = m.positions()[0];
+        for (const Vec3& p : m.positions())
+          if (s * (p[k] - c[k]) > s * (best[k] - c[k])) best = p;
+        out.push_back(best);
+      }
+    return out;
+  };
+  const auto ea = extremes(a), eb = extremes(b);
+  nlohmann::json j;
+  for (size_t i = 0; i < 6; ++i)
+    j["features"].push_back({{"a", {ea[i].x(), ea[i].y(), ea[i].z()}}, {"b", {eb[i].x(), eb[i].y(), eb[i].z()}}});
+  j["chains"] = nlohmann::json::parse("[[0,2],[0,3],[0,4],[0,5],[1,2],[1,3],[1,4],[1,5],[2,4],[2,5],[3,4],[3,5]]");
+  return parse_features(j);
+}
+
+SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
+
+}  // namespace
+
+TEST(Pipeline, RealPairsSpotBlub) {
+  for (const auto& [fa, fb] : std::vector<std::pair<std::string, std::string>>{
+           {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
+           {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"}}) {
+    SCOPED_TRACE(fa + " <-> " + fb);
+    const SurfaceMesh a = load(fa), b = load(fb);
+    const auto r = pipeline::run(a, b, octahedral_spec(a, b));
+    expect_invariants(r);
+    EXPECT_EQ(r.stats["patches"].get<int>(), 8);
+    EXPECT_GT(r.stats["merged"]["crossings"].get<int>(), 0);
+    EXPECT_GT(r.stats["size_ratio"].get<double>(), 1.0);
+    for (const char* key : {"decompose", "map", "overlay", "check", "total"}) EXPECT_TRUE(r.stats["timings_ms"].contains(key)) << key;
+  }
+}
+
+TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {
+  const SurfaceMesh a = load("genus0/small/spot_dec300.obj");
+  const auto r = pipeline::run(a, a, octahedral_spec(a, a));
+  expect_invariants(r);
+  EXPECT_EQ(r.stats["merged"]["crossings"].get<int>(), 0);
+  EXPECT_EQ(r.merged.n_faces(), r.decomposition.mesh_a.n_faces());
+  EXPECT_EQ(r.merged.n_vertices(), r.decomposition.mesh_a.n_vertices());
+  for (size_t v = 0; v < r.merged.n_vertices(); ++v) EXPECT_EQ(r.merged.vertex_a[v], r.merged.vertex_b[v]);
+}
+
+TEST(Pipeline, RealPairEveryPositiveMapping) {
+  const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
+  for (MappingMethod m : {MappingMethod::kMeanValue, MappingMethod::kUniform}) {
+    SCOPED_TRACE(std::string(mapping_method_name(m)));
+    pipeline::PipelineOptions opt;
+    opt.mapping.method = m;
+    expect_invariants(pipeline::run(a, b, octahedral_spec(a, b), opt));
+  }
+}
+
+TEST(Pipeline, CliMorphWritesGlbAndStatsAndRejectsBadInput) {
+  const std::string dir = ::testing::TempDir();
+  const std::string fa = shared_data("genus0/small/spot_dec300.obj"), fb = shared_data("genus0/small/blub_dec300.obj");
+  const std::string features = dir + "/morph_features.json", out = dir + "/morph_out.glb", stats = dir + "/morph_stats.json";
+  {
+    const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
+    io::write_file(features, to_json(octahedral_spec(a, b)).dump());
+  }
+  const std::string cli = POLYMORPH_CLI;
+  const std::string cmd = cli + " morph " + fa + " " + fb + " --features " + features + " -o " + out + " --stats " + stats +
+                          " --mapping mean_value --quiet > " + dir + "/morph_stdout.json";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto st = nlohmann::json::parse(io::read_file(stats));
+  for (const char* key : {"patches", "merged", "size_ratio", "flips", "area_error_a", "area_error_b", "area_distortion", "timings_ms"})
+    EXPECT_TRUE(st.contains(key)) << key;
+  EXPECT_EQ(st["mapping"], "mean_value");
+  EXPECT_TRUE(st["invariants"]["ok"].get<bool>());
+  EXPECT_EQ(nlohmann::json::parse(io::read_file(dir + "/morph_stdout.json")), st);
+  const std::string glb = io::read_file(out);
+  ASSERT_GT(glb.size(), 12u);
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  // Invalid input exits 2.
+  auto exit_code = [](const std::string& c) {
+    const int s = std::system((c + " > /dev/null 2>&1").c_str());
+    return WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  };
+  EXPECT_EQ(exit_code(cli + " morph " + fa + " " + fb + " --features " + features + " -o " + out + " --mapping nope"), 2);
+  EXPECT_EQ(exit_code(cli + " morph " + fa + " /nonexistent.obj --features " + features + " -o " + out), 2);
+  EXPECT_EQ(exit_code(cli + " morph " + fa + " " + fb + " -o " + out), 2);
+  io::write_file(dir + "/bad_features.json", "{\"features\": [{\"a\": 0}]}");
+  EXPECT_EQ(exit_code(cli + " morph " + fa + " " + fb + " --features " + dir + "/bad_features.json -o " + out), 2);
 }

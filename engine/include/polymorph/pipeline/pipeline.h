@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polymorph/decompose/decomposition.h"
+#include "polymorph/features/feature_spec.h"
 #include "polymorph/overlay/merged_mesh.h"
 #include "polymorph/overlay/overlay.h"
 #include "polymorph/param/map_patches.h"
@@ -55,10 +56,6 @@ struct MorphResult {
 MorphResult run_decomposed(Decomposition d, const PipelineOptions& options = {}, const RunOptions& run = {});
 
 }  // namespace polymorph::pipeline
-
-namespace polymorph {
-struct FeatureSpec;
-}
 
 namespace polymorph::pipeline {
 

@@ -1,0 +1,32 @@
+// The whole morph from two meshes and a feature spec.
+
+#include <chrono>
+
+#include "polymorph/decompose/decompose.h"
+#include "polymorph/pipeline/pipeline.h"
+
+namespace polymorph::pipeline {
+
+MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const PipelineOptions& options,
+                const RunOptions& run) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  if (run.cancel && run.cancel->load()) throw Error(ErrorCode::kCanceled, "the run was canceled");
+  if (run.on_progress) run.on_progress("decompose", 0.0);
+  NetOptions net = spec.options;
+  if (run.cancel) net.cancel = run.cancel;
+  Decomposition d = decompose(a, b, spec, net);
+  const double decompose_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  if (run.on_progress) run.on_progress("decompose", 1.0);
+  MorphResult res = run_decomposed(std::move(d), options, run);
+  res.stats["timings_ms"]["decompose"] = decompose_ms;
+  res.stats["timings_ms"]["total"] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  res.stats["inputs"] = {{"a", {{"vertices", a.n_vertices()}, {"faces", a.n_faces()}}},
+                         {"b", {{"vertices", b.n_vertices()}, {"faces", b.n_faces()}}},
+                         {"features", spec.features.size()},
+                         {"chains", res.decomposition.chains.size()}};
+  if (!res.decomposition.warnings.empty()) res.stats["warnings"] = res.decomposition.warnings;
+  return res;
+}
+
+}  // namespace polymorph::pipeline
