@@ -228,7 +228,7 @@ double polygon_area(const PatchMap& map) {
 }
 
 // Every property of a correct overlay that can be checked without trusting the overlay.
-void check_overlay(const PatchMap& map, const PlanarOverlay& ov) {
+void check_overlay(const PatchMap& map, const PlanarOverlay& ov, bool check_orientation = true) {
   const Brute br = brute_force(map);
   EXPECT_EQ(ov.stats.crossings, br.crossings);
   int a_on_b = 0, b_on_a = 0, border_a_on_b = 0, border_b_on_a = 0;
@@ -273,7 +273,9 @@ void check_overlay(const PatchMap& map, const PlanarOverlay& ov) {
       used[static_cast<size_t>(t[static_cast<size_t>(k)])] = 1;
     }
   }
-  EXPECT_EQ(bad, 0) << "inverted or zero-area overlay triangles";
+  if (check_orientation) {
+    EXPECT_EQ(bad, 0) << "inverted or zero-area overlay triangles";
+  }
   EXPECT_NEAR(area, polygon_area(map), 1e-12 * polygon_area(map));
   size_t undirected = 0, border = 0;
   for (const auto& [e, n] : directed) {
@@ -547,4 +549,44 @@ TEST(Overlay, RejectsBrokenInput) {
   PatchMap wrong_order = map;
   std::swap(wrong_order.a.boundary[1], wrong_order.a.boundary[2]);
   EXPECT_THROW(overlay_patch(wrong_order, kExact), Error);
+}
+
+TEST(Overlay, NearDegenerateSliversAndAlmostCollinearEdges) {
+  // B's interior points sit within 1e-13 of A's edges (either side, or exactly on them), and
+  // B repeats A's interior points moved by one ulp: slivers far below the mapping's accuracy.
+  for (unsigned seed = 0; seed < 12; ++seed) {
+    std::mt19937 rng(seed + 77);
+    PatchMap map = polygon_map(4 + static_cast<int>(seed % 3));
+    const int n = static_cast<int>(map.corners.size());
+    const auto xa = random_sides(n, rng, 3, nullptr);
+    map.a = random_side(map, xa, rng, 20, random_inside(map, rng));
+    Builder b(map, random_sides(n, rng, 3, &xa));
+    b.fan(random_inside(map, rng));
+    std::uniform_real_distribution<double> u(0.1, 0.9);
+    const auto edges = interior_edges(map.a);
+    for (size_t k = 0; k < edges.size(); k += 2) {
+      const Vec2& p = map.a.uv[static_cast<size_t>(edges[k][0])];
+      const Vec2& q = map.a.uv[static_cast<size_t>(edges[k][1])];
+      const Vec2 d = q - p;
+      const Vec2 nrm = Vec2(-d.y(), d.x()).normalized();
+      const double off = (k % 3 == 0) ? 0.0 : ((k % 3 == 1) ? 1e-13 : -1e-13);
+      b.insert(p + u(rng) * d + off * nrm);
+    }
+    for (size_t v = 0; v < map.a.uv.size(); v += 3)
+      if (std::find(map.a.boundary.begin(), map.a.boundary.end(), static_cast<int>(v)) == map.a.boundary.end())
+        b.insert(Vec2(std::nextafter(map.a.uv[v].x(), 2.0), map.a.uv[v].y()));
+    map.b = b.done();
+    SCOPED_TRACE("seed=" + std::to_string(seed));
+    // Unsnapped: the combinatorics are exact (brute-force counts), but cells one ulp wide
+    // collapse when their constructed crossings are rounded, so 2D orientation is not checked.
+    const PlanarOverlay exact = overlay_patch(map, kExact);
+    check_overlay(map, exact, false);
+    // The default (snapped) overlay merges the slivers and stays valid.
+    const PlanarOverlay snapped = overlay_patch(map);
+    EXPECT_LE(snapped.vertices.size(), exact.vertices.size());
+    for (const auto& t : snapped.triangles)
+      EXPECT_GT(orient2d(snapped.vertices[static_cast<size_t>(t[0])].uv, snapped.vertices[static_cast<size_t>(t[1])].uv,
+                         snapped.vertices[static_cast<size_t>(t[2])].uv),
+                0);
+  }
 }

@@ -965,10 +965,12 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
     const auto& EA = A.ev[static_cast<size_t>(ea)];
     const auto& EB = B.ev[static_cast<size_t>(eb)];
     const Vec2 &a0 = A.p(EA[0]), &a1 = A.p(EA[1]), &b0 = B.p(EB[0]), &b1 = B.p(EB[1]);
+    // The point from A's parameter, then its projection on B's edge: for nearly parallel
+    // edges the position along them is ill-conditioned, but the two stay within round-off of
+    // one point.
     const double d0 = orient2d_value(b0, b1, a0), d1 = orient2d_value(b0, b1, a1);
-    const double e0 = orient2d_value(a0, a1, b0), e1 = orient2d_value(a0, a1, b1);
     const double sa = std::clamp(d0 / (d0 - d1), 0.0, 1.0);
-    const double sb = std::clamp(e0 / (e0 - e1), 0.0, 1.0);
+    const double sb = project_param(b0, b1, Vec2(a0 + sa * (a1 - a0)));
     pv.origin = MergedOrigin::kEdgeCrossing;
     pv.a_edge = ea;
     pv.b_edge = eb;
