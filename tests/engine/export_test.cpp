@@ -11,6 +11,7 @@
 #include "morph_fixture.h"
 #include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
+#include "polymorph/io/load.h"
 #include "polymorph/morph/trajectory.h"
 
 namespace polymorph {
@@ -255,6 +256,41 @@ TEST(ExportDraco, RejectsBadInput) {
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kParseError);
   }
+}
+
+}  // namespace
+}  // namespace polymorph
+
+namespace polymorph {
+namespace {
+
+// The paper's first example end to end through the CLI: 10 patches, a valid .glb whose first
+// frame is the igloo and last frame the house, a filmstrip PNG.
+TEST(ExampleIglooHouse, GeneratesAndMorphs) {
+  const auto dir = std::filesystem::temp_directory_path() / ("polymorph_igloo_" + std::to_string(::getpid()));
+  int st = 0;
+  const std::string out = test::run_capture(std::string(POLYMORPH_CLI) + " example igloo-house '" + dir.string() + "' 2>&1", &st);
+  ASSERT_EQ(st, 0) << out;
+  const auto summary = nlohmann::json::parse(out);
+  EXPECT_EQ(summary["patches"], 10);
+  EXPECT_EQ(summary["features"], 7);
+  const auto igloo = io::load_mesh_file((dir / "igloo.obj").string());
+  const auto house = io::load_mesh_file((dir / "house.obj").string());
+  const std::string glb = io::read_file((dir / "igloo_house.glb").string());
+  const auto report = test::validate_gltf(glb, "igloo_house");
+  EXPECT_EQ(report["errors"], 0) << report.dump(1);
+  const Glb g = Glb::parse(glb);
+  const auto& prim = g.doc["meshes"][0]["primitives"][0];
+  const auto idx = g.indices(prim["indices"].get<int>());
+  std::vector<std::array<int, 3>> faces;
+  for (size_t i = 0; i < idx.size(); i += 3)
+    faces.push_back({static_cast<int>(idx[i]), static_cast<int>(idx[i + 1]), static_cast<int>(idx[i + 2])});
+  const size_t samples = g.floats(g.doc["animations"][0]["samplers"][0]["input"].get<int>()).size();
+  EXPECT_LT(test::rel_diff(test::area_at(played(g, 0, 0), faces), igloo.mesh.surface_area()), 1e-5);
+  EXPECT_LT(test::rel_diff(test::area_at(played(g, 0, samples - 1), faces), house.mesh.surface_area()), 1e-5);
+  const std::string png = io::read_file((dir / "filmstrip.png").string());
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
