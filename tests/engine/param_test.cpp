@@ -8,6 +8,10 @@
 #include <set>
 
 #include "fixtures.h"
+#include "net_cases.h"
+#include "polymorph/decompose/decompose.h"
+#include "polymorph/features/feature_spec.h"
+#include "polymorph/io/load.h"
 #include "polymorph/param/map_patches.h"
 
 using namespace polymorph;
@@ -314,6 +318,22 @@ double summed_distortion(const std::vector<PatchMap>& maps) {
   return s;
 }
 
+SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
+
+/// The real pairs of the feature-net issue, decomposed by their octahedral nets.
+const std::vector<std::pair<std::string, std::string>> kRealPairs = {
+    {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
+    {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"},
+    {"genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/small/sphere.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/medium/bunny.obj", "genus0/medium/penguin.obj"},
+};
+
+Decomposition real_decomposition(const std::pair<std::string, std::string>& pair) {
+  const SurfaceMesh a = load(pair.first), b = load(pair.second);
+  return decompose(a, b, parse_features(octahedral_net(a, b)));
+}
+
 const MappingMethod kPositive[] = {MappingMethod::kUniform, MappingMethod::kMeanValue, MappingMethod::kArea};
 
 }  // namespace
@@ -568,4 +588,63 @@ TEST(Mapping, NestedSliversNeverReturnAnInvertedMap) {
   EXPECT_GT(fallbacks, 0);  // the fallback path is exercised by these inputs
   RecordProperty("mean_value_failures", failures);
   RecordProperty("area_fallbacks", fallbacks);
+}
+
+TEST(Mapping, RealPairsEveryPositiveMethodAndAreaBeatsMeanValue) {
+  double sum_area = 0, sum_mv = 0;
+  for (const auto& pair : kRealPairs) {
+    SCOPED_TRACE(pair.first + " <-> " + pair.second);
+    const Decomposition base = real_decomposition(pair);
+    ASSERT_EQ(base.patches.size(), 8u);
+    for (MappingMethod method : kPositive) {
+      SCOPED_TRACE(std::string(mapping_method_name(method)));
+      Decomposition d = base;
+      const auto maps = map_patches(d, {.method = method});
+      check_all(d, maps);
+      EXPECT_EQ(mapping_stats_json(maps, method)["flips"], 0);
+      if (method == MappingMethod::kArea) sum_area += summed_distortion(maps);
+      if (method == MappingMethod::kMeanValue) sum_mv += summed_distortion(maps);
+    }
+  }
+  RecordProperty("area_distortion_area", std::to_string(sum_area));
+  RecordProperty("area_distortion_mean_value", std::to_string(sum_mv));
+  EXPECT_LT(sum_area, sum_mv);
+}
+
+TEST(Mapping, RealPairHarmonicIsValidOrRefused) {
+  // Cotangent weights turn negative on real meshes; whatever happens, no inverted map.
+  for (const auto& pair : kRealPairs) {
+    Decomposition d = real_decomposition(pair);
+    try {
+      check_all(d, map_patches(d, {.method = MappingMethod::kHarmonic}));
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kMappingFailed);
+      EXPECT_NE(std::string(e.what()).find("harmonic"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Mapping, RealSelfPairGivesIdenticalMaps) {
+  const SurfaceMesh a = load("genus0/small/spot_dec600.obj");
+  Decomposition d = decompose(a, a, parse_features(octahedral_net(a, a)));
+  const auto maps = map_patches(d);
+  check_all(d, maps);
+  for (const auto& pm : maps) {
+    EXPECT_EQ(pm.a.vertices, pm.b.vertices);
+    EXPECT_EQ(pm.a.uv, pm.b.uv);
+  }
+}
+
+TEST(Mapping, DenseNetsOnBlobs) {
+  // Many small patches (some with few interior vertices) on two different star-shaped blobs.
+  const SurfaceMesh a = mesh_of(blob_data(12, 3)), b = mesh_of(blob_data(9, 8));
+  for (int count : {12, 30}) {
+    const Decomposition base = decompose(a, b, parse_features(dense_net(a, b, count)));
+    ASSERT_GT(base.patches.size(), 8u);
+    for (MappingMethod method : kPositive) {
+      SCOPED_TRACE(std::to_string(count) + " features, " + std::string(mapping_method_name(method)));
+      Decomposition d = base;
+      check_all(d, map_patches(d, {.method = method}));
+    }
+  }
 }
