@@ -454,3 +454,41 @@ TEST(Attributes, SameTextureAndNoSeamsKeepOneVertexPerMergedVertex) {
 
 }  // namespace
 }  // namespace polymorph
+
+#include "polymorph/morph/self_intersection.h"
+
+namespace polymorph {
+namespace {
+
+TEST(SelfIntersection, CleanSphereAndAFoldThatCrosses) {
+  const auto s = test::sphere_morph(3);
+  const auto& m = s.merged;
+  EXPECT_EQ(morph::find_self_intersections(m.pos_a, m.faces).pairs, 0u);
+  EXPECT_EQ(morph::find_self_intersections(m.pos_b, m.faces).pairs, 0u);
+  // Push the +x cap through the -x side: the surface must cross itself.
+  std::vector<Vec3> folded = m.pos_a;
+  for (auto& p : folded)
+    if (p.x() > 0.5) p.x() -= 2.2;
+  const auto r = morph::find_self_intersections(folded, m.faces);
+  EXPECT_GT(r.pairs, 0u);
+  ASSERT_FALSE(r.examples.empty());
+  // The reported point lies on both triangles' planes.
+  const auto& [f, g] = r.examples[0];
+  for (int face : {f, g}) {
+    const auto& t = m.faces[static_cast<size_t>(face)];
+    const Vec3 n = (folded[static_cast<size_t>(t[1])] - folded[static_cast<size_t>(t[0])])
+                       .cross(folded[static_cast<size_t>(t[2])] - folded[static_cast<size_t>(t[0])])
+                       .normalized();
+    EXPECT_NEAR(n.dot(r.points[0] - folded[static_cast<size_t>(t[0])]), 0.0, 1e-9);
+  }
+  // Over a straight morph of the clean sphere: no crossing at any sample.
+  const auto tr = morph::straight_trajectories(m);
+  const auto all = morph::check_self_intersections(tr, m.faces, 5);
+  ASSERT_EQ(all.size(), 5u);
+  for (const auto& x : all) EXPECT_EQ(x.pairs, 0u) << "time " << x.time;
+  EXPECT_EQ(morph::self_intersections_json(all).size(), 5u);
+  expect_code(ErrorCode::kInvalidArgument, [&] { morph::check_self_intersections(tr, m.faces, 1); });
+}
+
+}  // namespace
+}  // namespace polymorph
