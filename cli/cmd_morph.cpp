@@ -3,13 +3,20 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "command.h"
+#include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
+#include "polymorph/morph/attributes.h"
+#include "polymorph/morph/self_intersection.h"
+#include "polymorph/morph/trajectory.h"
 #include "polymorph/pipeline/pipeline.h"
 
 namespace polymorph::cli {
@@ -41,8 +48,21 @@ FeatureSpec load_features(const std::string& path) {
   return parse_features(j);
 }
 
+// A positive integer flag value in [lo, hi].
+int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
+  const std::string t = args.get(flag);
+  char* end = nullptr;
+  const long n = std::strtol(t.c_str(), &end, 10);
+  if (end == t.c_str() || *end != '\0' || n < lo || n > hi)
+    throw UsageError{flag + " expects " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + t + "'"};
+  return static_cast<int>(n);
+}
+
 int run_morph(const std::vector<std::string>& argv) {
-  Args args(argv, {"--features", "-o", "--out", "--stats", "--mapping", "--routing", "--threads"}, {"--quiet"});
+  Args args(argv,
+            {"--features", "-o", "--out", "--stats", "--mapping", "--routing", "--threads", "--frames", "--frames-dir",
+             "--frames-format", "--keyframes", "--draco", "--check-self-intersections"},
+            {"--quiet"});
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
   if (!args.has("--features")) throw UsageError{"--features F.json is required"};
   const std::string out = args.has("-o") ? args.get("-o") : args.get("--out");
@@ -58,6 +78,18 @@ int run_morph(const std::vector<std::string>& argv) {
     opt.threads = static_cast<int>(n);
   }
   FeatureSpec spec = load_features(args.get("--features"));
+  // Trajectories, easing and falloff from the same file (morph/trajectory.h); checked before the
+  // long stages so a bad entry fails fast.
+  const nlohmann::json feature_doc = nlohmann::json::parse(io::read_file(args.get("--features")));
+  const morph::TrajectorySettings traj_settings =
+      morph::parse_trajectory_settings(feature_doc, static_cast<int>(spec.features.size()));
+  const morph::WeightOptions weight_opt = morph::parse_weight_options(feature_doc);
+  const int frames = args.has("--frames") ? int_flag(args, "--frames", 2, 100000) : 0;
+  if (frames && !args.has("--frames-dir")) throw UsageError{"--frames N needs --frames-dir DIR"};
+  const std::string frames_format = args.get("--frames-format", "glb");
+  if (frames_format != "glb" && frames_format != "obj") throw UsageError{"--frames-format expects glb or obj"};
+  const int keyframes = args.has("--keyframes") ? int_flag(args, "--keyframes", 2, 1000) : 0;
+  const int si_samples = args.has("--check-self-intersections") ? int_flag(args, "--check-self-intersections", 2, 10000) : 0;
   if (args.has("--routing")) {
     const std::string r = args.get("--routing");
     if (r == "consistent") spec.options.routing = Routing::kConsistent;
@@ -87,13 +119,69 @@ int run_morph(const std::vector<std::string>& argv) {
     throw Error(ErrorCode::kInternal, "the merged mesh breaks an invariant: " + res.invariants.problem);
   }
 
+  using ms = std::chrono::duration<double, std::milli>;
+  auto tt = std::chrono::steady_clock::now();
+  const morph::TrajectoryWeights weights = morph::compute_trajectory_weights(res.merged, weight_opt);
+  res.stats["timings_ms"]["trajectory_weights"] = ms(std::chrono::steady_clock::now() - tt).count();
+  tt = std::chrono::steady_clock::now();
+  const morph::Trajectories traj = morph::compute_trajectories(res.merged, weights, traj_settings);
+  res.stats["timings_ms"]["trajectories"] = ms(std::chrono::steady_clock::now() - tt).count();
+  res.stats["trajectories"] = {{"entries", traj_settings.features.size()},
+                               {"easing", traj.easing.to_string()},
+                               {"uniform_timing", traj.uniform_timing()}};
+  // Carried normals/colors/UVs when an input has per-corner attributes (else computed normals).
+  const SurfaceMesh& ma = res.decomposition.mesh_a;
+  const SurfaceMesh& mb = res.decomposition.mesh_b;
+  std::optional<morph::MorphAttributes> attrs;
+  if (ma.has_corner_normals() || mb.has_corner_normals() || ma.has_corner_uvs() || mb.has_corner_uvs() ||
+      ma.has_corner_colors() || mb.has_corner_colors()) {
+    tt = std::chrono::steady_clock::now();
+    attrs = morph::carry_attributes(res.merged, ma, mb);
+    res.stats["timings_ms"]["attributes"] = ms(std::chrono::steady_clock::now() - tt).count();
+  }
+  if (si_samples) {
+    tt = std::chrono::steady_clock::now();
+    const auto si = morph::check_self_intersections(traj, res.merged.faces, si_samples);
+    res.stats["self_intersections"] = morph::self_intersections_json(si);
+    res.stats["timings_ms"]["self_intersections"] = ms(std::chrono::steady_clock::now() - tt).count();
+  }
+
   const auto t0 = std::chrono::steady_clock::now();
   if (!quiet) std::cerr << "polymorph morph: export 0%\n";
   exporter::MorphGlbOptions glb;
-  const std::string bytes = exporter::write_morph_glb(res.merged, glb);
+  glb.keyframes = keyframes;
+  glb.attributes = attrs ? &*attrs : nullptr;
+  exporter::MorphGlbInfo glb_info;
+  const std::string bytes = exporter::write_morph_glb(res.merged, traj, glb, &glb_info);
   io::write_file(out, bytes);
-  res.stats["timings_ms"]["export"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  res.stats["output"] = {{"glb", out}, {"bytes", bytes.size()}};
+  res.stats["output"] = {{"glb", out}, {"bytes", bytes.size()}, {"mode", glb_info.bezier ? "bezier" : "keyshapes"},
+                         {"targets", glb_info.targets}, {"vertices", glb_info.vertices}};
+  if (args.has("--draco")) {
+    const auto patches = exporter::encode_draco_patches(res.merged, traj, {}, glb.attributes);
+    size_t raw = 0, packed = 0;
+    for (const auto& p : patches) {
+      raw += p.raw_bytes;
+      packed += p.bytes.size();
+    }
+    const std::string frames_bytes = exporter::stream_frames(patches);
+    io::write_file(args.get("--draco"), frames_bytes);
+    res.stats["output"]["draco"] = {{"path", args.get("--draco")}, {"bytes", frames_bytes.size()}, {"payload_bytes", packed},
+                                    {"raw_float32_bytes", raw}, {"ratio", raw ? static_cast<double>(packed) / static_cast<double>(raw) : 0.0},
+                                    {"patches", patches.size()}};
+  }
+  if (frames) {
+    const std::filesystem::path dir = args.get("--frames-dir");
+    std::filesystem::create_directories(dir);
+    for (int i = 0; i < frames; ++i) {
+      const auto pos = traj.positions(static_cast<double>(i) / (frames - 1));
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%04d.%s", i, frames_format.c_str());
+      io::write_file((dir / name).string(), frames_format == "obj" ? exporter::write_obj(pos, res.merged.faces)
+                                                                   : exporter::write_static_glb(pos, res.merged.faces, name));
+    }
+    res.stats["output"]["frames"] = {{"dir", dir.string()}, {"count", frames}, {"format", frames_format}};
+  }
+  res.stats["timings_ms"]["export"] = ms(std::chrono::steady_clock::now() - t0).count();
   if (!quiet) std::cerr << "polymorph morph: export 100%\n";
   const std::string text = res.stats.dump(2);
   if (args.has("--stats")) io::write_file(args.get("--stats"), text + "\n");
@@ -107,7 +195,9 @@ POLYMORPH_REGISTER_COMMAND(
     morph, "morph", "morph A into B: merged mesh as glTF with a morph target, stats JSON",
     "usage: polymorph morph A B --features F.json -o OUT.glb [--stats STATS.json]\n"
     "                      [--mapping area|mean_value|uniform|harmonic] [--routing consistent|sequential]\n"
-    "                      [--threads N] [--quiet]\n\n"
+    "                      [--threads N] [--quiet] [--keyframes K] [--draco OUT.drc]\n"
+    "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
+    "                      [--check-self-intersections K]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
     "polygon (--mapping, default area), overlays the two triangulations exactly and joins the\n"
     "patches into one merged mesh holding the connectivity of both. Writes OUT.glb (positions\n"
@@ -115,6 +205,12 @@ POLYMORPH_REGISTER_COMMAND(
     "--stats): patches, merged.vertices, merged.faces, size_ratio, flips, area_error_a,\n"
     "area_error_b, area_distortion, timings_ms per stage, invariants, per_patch.\n"
     "Progress goes to stderr (--quiet silences it). --threads sets the per-patch workers (2).\n"
+    "Trajectories: the feature file's \"trajectories\" ([{feature, tangent_a, tangent_b, start, end}])\n"
+    "and options.easing / tangent_blend / falloff give every merged vertex a cubic Bezier; the glTF\n"
+    "plays it with three exact Bezier morph targets, or K key shapes (--keyframes K, default 16 when\n"
+    "timing differs per feature). --draco writes the Draco stream (PMPF frames, one per patch,\n"
+    "proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
+    "reports in the stats whether the surface crosses itself at K sampled times (and where).\n"
     "Exit 2 with a message for invalid input (unreadable mesh, bad feature file, meshes that\n"
     "are not homeomorphic, a net that cannot be routed); exit 1 when an invariant fails.\n",
     run_morph);

@@ -295,3 +295,63 @@ TEST(ExampleIglooHouse, GeneratesAndMorphs) {
 
 }  // namespace
 }  // namespace polymorph
+
+namespace polymorph {
+namespace {
+
+// polymorph morph with the trajectory/output flags on the igloo-house files in examples/.
+TEST(MorphCli, TrajectoryAndOutputFlags) {
+  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
+  const auto dir = std::filesystem::temp_directory_path() / ("polymorph_morphcli_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  int st = 0;
+  const std::string cmd = std::string(POLYMORPH_CLI) + " morph " + ex + "igloo.obj " + ex + "house.obj --features " + ex +
+                          "features.json -o '" + (dir / "m.glb").string() + "' --draco '" + (dir / "m.drc").string() +
+                          "' --frames 3 --frames-dir '" + (dir / "frames").string() +
+                          "' --frames-format obj --keyframes 7 --check-self-intersections 3 --quiet";
+  const std::string out = test::run_capture(cmd, &st);
+  ASSERT_EQ(st, 0) << out;
+  const auto stats = nlohmann::json::parse(out);
+  EXPECT_EQ(stats["output"]["mode"], "keyshapes");
+  EXPECT_EQ(stats["output"]["targets"], 6);
+  EXPECT_EQ(stats["trajectories"]["uniform_timing"], false);
+  ASSERT_EQ(stats["self_intersections"].size(), 3u);
+  EXPECT_EQ(stats["self_intersections"][0]["intersecting_pairs"], 0);  // the igloo itself is clean
+  EXPECT_TRUE(stats["timings_ms"].contains("trajectories"));
+  // The Draco file: PMPF frames whose payloads decode to the merged patches.
+  const std::string drc = io::read_file((dir / "m.drc").string());
+  size_t at = 0, faces = 0, frames = 0;
+  while (at < drc.size()) {
+    ASSERT_EQ(drc.substr(at, 4), "PMPF");
+    std::uint32_t len;
+    std::memcpy(&len, drc.data() + at + 20, 4);
+    const auto d = exporter::decode_draco_patch(std::string_view(drc).substr(at + 24, len));
+    faces += d.faces.size();
+    at += 24 + len;
+    ++frames;
+  }
+  EXPECT_EQ(frames, stats["patches"].get<size_t>());
+  EXPECT_EQ(faces, stats["merged"]["faces"].get<size_t>());
+  // Frames: first is A (the igloo's area), last is B.
+  const auto f0 = io::load_mesh_file((dir / "frames" / "frame_0000.obj").string());
+  const auto f2 = io::load_mesh_file((dir / "frames" / "frame_0002.obj").string());
+  EXPECT_LT(test::rel_diff(f0.mesh.surface_area(), io::load_mesh_file(ex + "igloo.obj").mesh.surface_area()), 1e-6);
+  EXPECT_LT(test::rel_diff(f2.mesh.surface_area(), io::load_mesh_file(ex + "house.obj").mesh.surface_area()), 1e-6);
+  // Bad trajectory entries are input errors (exit 2).
+  const auto bad = dir / "bad.json";
+  auto fj = nlohmann::json::parse(io::read_file(ex + "features.json"));
+  fj["trajectories"][0]["start"] = 0.9;
+  fj["trajectories"][0]["end"] = 0.1;
+  {
+    std::ofstream f(bad);
+    f << fj.dump();
+  }
+  test::run_capture(std::string(POLYMORPH_CLI) + " morph " + ex + "igloo.obj " + ex + "house.obj --features '" + bad.string() +
+                        "' -o '" + (dir / "x.glb").string() + "' --quiet 2>&1",
+                    &st);
+  EXPECT_EQ(st, 2);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace polymorph
