@@ -31,6 +31,12 @@ std::string_view error_code_name(ErrorCode code) {
     case ErrorCode::kOverlayFailed: return "overlay_failed";
     case ErrorCode::kInvalidTrajectory: return "invalid_trajectory";
     case ErrorCode::kExportFailed: return "export_failed";
+    case ErrorCode::kNotFound: return "not_found";
+    case ErrorCode::kConflict: return "conflict";
+    case ErrorCode::kUnauthorized: return "unauthorized";
+    case ErrorCode::kMethodNotAllowed: return "method_not_allowed";
+    case ErrorCode::kOverloaded: return "overloaded";
+    case ErrorCode::kTimeout: return "timeout";
   }
   return "unknown";
 }
@@ -41,6 +47,8 @@ bool is_input_error(ErrorCode code) {
     case ErrorCode::kIoError:
     case ErrorCode::kExportFailed:
     case ErrorCode::kCanceled:
+    case ErrorCode::kOverloaded:
+    case ErrorCode::kTimeout:
       return false;
     default:
       return true;
@@ -58,6 +66,12 @@ int http_status_for(ErrorCode code) {
     case ErrorCode::kInvalidTrajectory:
       return 400;
     case ErrorCode::kCanceled: return 409;
+    case ErrorCode::kNotFound: return 404;
+    case ErrorCode::kConflict: return 409;
+    case ErrorCode::kUnauthorized: return 401;
+    case ErrorCode::kMethodNotAllowed: return 405;
+    case ErrorCode::kOverloaded: return 503;
+    case ErrorCode::kTimeout: return 408;
     case ErrorCode::kInternal:
     case ErrorCode::kIoError:
     case ErrorCode::kExportFailed:

@@ -45,6 +45,13 @@ enum class ErrorCode {
   // trajectories / export
   kInvalidTrajectory,
   kExportFailed,
+  // service (polymorphd)
+  kNotFound,         ///< unknown id or path (404)
+  kConflict,         ///< the resource is not in a state that allows this (409)
+  kUnauthorized,     ///< missing or wrong bearer token (401)
+  kMethodNotAllowed, ///< route exists, method does not (405)
+  kOverloaded,       ///< worker queue full, retry later (503)
+  kTimeout,          ///< request or work took longer than allowed (408)
 };
 
 /// snake_case name of a code, e.g. "open_boundary".

@@ -1,0 +1,74 @@
+#include "config.h"
+
+#include <cstdlib>
+#include <functional>
+#include <map>
+
+namespace polymorph::server {
+
+std::string usage_text() {
+  return R"(polymorphd: REST + WebSocket morphing service
+
+usage: polymorphd [options]
+  --bind ADDR              listen address (default 127.0.0.1)
+  --port N                 TCP port, 0 = any free port (default 8080)
+  --data-dir DIR           store folder: SQLite database + blobs (default ./polymorph-data)
+  --static-dir DIR         web client files served at / (default web_client/dist of the source tree)
+  --token T                require "Authorization: Bearer T" on every /api route
+  --io-threads N           I/O threads (default 2)
+  --workers N              geometry worker threads for requests (default 2)
+  --job-workers N          morph jobs running at once (default 1)
+  --queue N                waiting request tasks before 503 (default 32)
+  --max-queued-jobs N      waiting jobs before 503 (default 64)
+  --body-limit BYTES       request body limit, 413 above (default 67108864)
+  --max-faces N            faces per uploaded mesh, 413 above (default 2000000)
+  --max-jobs-per-client N  queued + running jobs per client address, 429 above (default 4)
+  --request-timeout S      seconds to read a request or write a response (default 30)
+  --work-timeout S         seconds a request may wait for and run its geometry work (default 120)
+  --ws-idle-timeout S      seconds a WebSocket may stay silent (default 60)
+  --quiet                  no request log
+)";
+}
+
+ServerConfig parse_config(const std::vector<std::string>& args) {
+  ServerConfig c;
+  auto to_long = [](const std::string& flag, const std::string& v, long lo, long hi) {
+    char* end = nullptr;
+    long x = std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || x < lo || x > hi)
+      throw UsageError{"option " + flag + " needs an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'"};
+    return x;
+  };
+  std::map<std::string, std::function<void(const std::string&, const std::string&)>> flags = {
+      {"--bind", [&](auto&, auto& v) { c.bind = v; }},
+      {"--port", [&](auto& f, auto& v) { c.port = static_cast<int>(to_long(f, v, 0, 65535)); }},
+      {"--data-dir", [&](auto&, auto& v) { c.data_dir = v; }},
+      {"--static-dir", [&](auto&, auto& v) { c.static_dir = v; }},
+      {"--token", [&](auto&, auto& v) { c.token = v; }},
+      {"--io-threads", [&](auto& f, auto& v) { c.io_threads = static_cast<int>(to_long(f, v, 1, 64)); }},
+      {"--workers", [&](auto& f, auto& v) { c.workers = static_cast<int>(to_long(f, v, 1, 256)); }},
+      {"--job-workers", [&](auto& f, auto& v) { c.job_workers = static_cast<int>(to_long(f, v, 1, 64)); }},
+      {"--queue", [&](auto& f, auto& v) { c.queue_capacity = static_cast<size_t>(to_long(f, v, 1, 100000)); }},
+      {"--max-queued-jobs", [&](auto& f, auto& v) { c.max_queued_jobs = static_cast<size_t>(to_long(f, v, 1, 100000)); }},
+      {"--body-limit", [&](auto& f, auto& v) { c.body_limit = static_cast<size_t>(to_long(f, v, 1024, 1L << 34)); }},
+      {"--max-faces", [&](auto& f, auto& v) { c.max_faces = static_cast<size_t>(to_long(f, v, 1, 1L << 31)); }},
+      {"--max-jobs-per-client", [&](auto& f, auto& v) { c.max_jobs_per_client = static_cast<int>(to_long(f, v, 1, 100000)); }},
+      {"--request-timeout", [&](auto& f, auto& v) { c.request_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
+      {"--work-timeout", [&](auto& f, auto& v) { c.work_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
+      {"--ws-idle-timeout", [&](auto& f, auto& v) { c.ws_idle_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
+  };
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--quiet") {
+      c.log = false;
+      continue;
+    }
+    auto it = flags.find(a);
+    if (it == flags.end()) throw UsageError{"unknown option " + a};
+    if (i + 1 >= args.size()) throw UsageError{"option " + a + " needs a value"};
+    it->second(a, args[++i]);
+  }
+  return c;
+}
+
+}  // namespace polymorph::server

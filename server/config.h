@@ -1,0 +1,38 @@
+#pragma once
+// Command-line settings of polymorphd, with their defaults.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace polymorph::server {
+
+struct ServerConfig {
+  std::string bind = "127.0.0.1";
+  int port = 8080;                       ///< 0: any free port (printed at start)
+  std::string data_dir = "polymorph-data";
+  std::string static_dir;                ///< web client files; empty: <exe>/../../web_client/dist if present
+  std::string token;                     ///< bearer token for /api; empty: no auth
+  int io_threads = 2;
+  int workers = 2;                       ///< request geometry pool (uploads, paths, decompose, trajectories)
+  int job_workers = 1;                   ///< morph jobs running at once
+  size_t queue_capacity = 32;            ///< waiting request tasks before 503
+  size_t max_queued_jobs = 64;           ///< waiting jobs before 503
+  size_t body_limit = 64u << 20;         ///< request body bytes (413 above)
+  size_t max_faces = 2'000'000;          ///< faces per uploaded mesh (413 above)
+  int max_jobs_per_client = 4;           ///< queued + running jobs per remote address (429 above)
+  int request_timeout_s = 30;            ///< reading a request / writing a response
+  int work_timeout_s = 120;              ///< a request's geometry work (408 when it waits/takes longer)
+  int ws_idle_timeout_s = 60;            ///< WebSocket without traffic from the client
+  bool log = true;                       ///< one line per request on stderr
+};
+
+struct UsageError {
+  std::string message;
+};
+
+/// Parses polymorphd's arguments. \throw UsageError for unknown flags or bad values.
+ServerConfig parse_config(const std::vector<std::string>& args);
+std::string usage_text();
+
+}  // namespace polymorph::server

@@ -1,0 +1,72 @@
+#pragma once
+// The only place polymorphd calls the morphing engine (features, decompose, pipeline, export).
+// Everything here runs on worker threads and throws polymorph::Error.
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "polymorph/mesh/surface_mesh.h"
+
+namespace polymorph::server {
+
+/// Which engine parts this build has (reported by /healthz).
+struct EngineCaps {
+  bool path = false;       ///< shortest-path chain preview
+  bool decompose = false;  ///< feature file parsing + routing + patches
+  bool morph = false;      ///< the whole pipeline with glb and Draco output
+  bool trajectories = false;  ///< trajectory-only recompute
+};
+EngineCaps engine_caps();
+nlohmann::json engine_caps_json();
+
+/// Per-mesh engine state that is worth keeping between requests (the path finder's setup).
+struct MeshEngineState;
+std::shared_ptr<MeshEngineState> make_mesh_engine_state(const SurfaceMesh& mesh);
+
+struct PathAnswer {
+  std::vector<int> vertices;
+  double length = 0.0;
+};
+/// Shortest edge path between two vertex ids. \throw Error kIndexOutOfRange, kRoutingFailed.
+PathAnswer shortest_path(MeshEngineState& state, const SurfaceMesh& mesh, int from, int to);
+
+/// Parses and checks a feature file against both meshes (ids in range, points snap).
+/// \throw Error kInvalidFeatures naming the field path.
+void check_features(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features);
+
+/// Routes the net and cuts the patches; the answer has decomposition.schema.json's shape
+/// (without `ms`).
+nlohmann::json decompose(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features,
+                         const std::atomic<bool>* cancel = nullptr);
+
+struct MorphCallbacks {
+  std::function<void(const std::string& stage, double fraction)> on_progress;
+  /// A patch is finished: its Draco patch payload (proto/stream-frames.md) and the total count.
+  std::function<void(int patch, int total, std::string payload)> on_patch;
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Engine state kept after a run so trajectories can be recomputed without the overlay.
+struct MorphState;
+
+struct MorphOutput {
+  std::string glb;                        ///< result.glb
+  std::vector<std::string> patch_payloads;  ///< final Draco payload per patch
+  nlohmann::json stats;                   ///< the engine's stats JSON
+  std::shared_ptr<MorphState> state;      ///< for retrajectory (may be null)
+};
+
+/// Runs the whole pipeline. \throw Error (kCanceled when `cancel` was set).
+MorphOutput morph(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features,
+                  const MorphCallbacks& cb);
+
+/// New tangents/timing on a finished morph; never recomputes the overlay.
+/// `features` is the job's feature file with the new `trajectories` and merged `options`.
+MorphOutput retrajectory(MorphState& state, const nlohmann::json& features);
+
+}  // namespace polymorph::server

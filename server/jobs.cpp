@@ -1,0 +1,486 @@
+#include "jobs.h"
+
+#include <algorithm>
+
+#include "polymorph/core/error.h"
+#include "util.h"
+
+namespace polymorph::server {
+
+namespace {
+
+void put_u16(std::string& s, size_t at, uint16_t v) {
+  s[at] = static_cast<char>(v & 0xff);
+  s[at + 1] = static_cast<char>(v >> 8);
+}
+void put_u32(std::string& s, size_t at, uint32_t v) {
+  for (int i = 0; i < 4; ++i) s[at + static_cast<size_t>(i)] = static_cast<char>((v >> (8 * i)) & 0xff);
+}
+
+nlohmann::json error_body(const Error& e) {
+  return {{"code", std::string(error_code_name(e.code()))},
+          {"message", std::string(e.what())},
+          {"details", e.details().is_object() ? e.details() : nlohmann::json::object()}};
+}
+
+/// Share of the whole job per engine stage, in pipeline order.
+const std::vector<std::pair<std::string, double>>& stage_weights() {
+  static const std::vector<std::pair<std::string, double>> w = {
+      {"load", 0.02}, {"decompose", 0.18}, {"map", 0.25}, {"overlay", 0.35}, {"trajectories", 0.1}, {"export", 0.1}};
+  return w;
+}
+
+double job_fraction(const std::string& stage, double f) {
+  double before = 0;
+  for (const auto& [name, w] : stage_weights()) {
+    if (name == stage) return std::clamp(before + w * std::clamp(f, 0.0, 1.0), 0.0, 1.0);
+    before += w;
+  }
+  return -1;  // unknown stage: keep the previous overall value
+}
+
+}  // namespace
+
+nlohmann::json job_json(const JobRecord& j) {
+  const std::string self = "/api/v1/jobs/" + j.id;
+  nlohmann::json patches = {{"total", j.patches_total >= 0 ? nlohmann::json(j.patches_total) : nlohmann::json(nullptr)},
+                            {"done", j.patches_done}};
+  return {{"id", j.id},
+          {"state", std::string(job_state_name(j.state))},
+          {"stage", j.stage.empty() ? nlohmann::json(nullptr) : nlohmann::json(j.stage)},
+          {"progress", std::clamp(j.progress, 0.0, 1.0)},
+          {"mesh_a", j.mesh_a},
+          {"mesh_b", j.mesh_b},
+          {"created_at", j.created_at},
+          {"updated_at", j.updated_at},
+          {"attempts", j.attempts},
+          {"revision", j.revision},
+          {"patches", patches},
+          {"stats", j.stats.is_object() ? j.stats : nlohmann::json(nullptr)},
+          {"error", j.error.is_object() ? j.error : nlohmann::json(nullptr)},
+          {"links",
+           {{"self", self}, {"stream", self + "/stream"}, {"result_glb", self + "/result.glb"}, {"result_drc", self + "/result.drc"}}}};
+}
+
+std::string encode_frame(int patch, int patches_total, int revision, const std::string& payload) {
+  std::string f(24, '\0');
+  f[0] = 'P';
+  f[1] = 'M';
+  f[2] = 'P';
+  f[3] = 'F';
+  put_u16(f, 4, 1);
+  put_u16(f, 6, 1);
+  put_u32(f, 8, static_cast<uint32_t>(patch));
+  put_u32(f, 12, static_cast<uint32_t>(patches_total));
+  put_u32(f, 16, static_cast<uint32_t>(revision));
+  put_u32(f, 20, static_cast<uint32_t>(payload.size()));
+  f += payload;
+  return f;
+}
+
+JobManager::JobManager(Store& store, MeshCache& meshes, Metrics& metrics, const ServerConfig& cfg)
+    : store_(store), meshes_(meshes), metrics_(metrics), cfg_(cfg) {}
+
+JobManager::~JobManager() { stop(); }
+
+void JobManager::start() {
+  // A job left running was interrupted (crash, kill -9): it runs again from the start.
+  for (JobRecord j : store_.jobs_in_state(JobState::kRunning)) {
+    j.state = JobState::kQueued;
+    j.stage.clear();
+    j.progress = 0;
+    j.patches_done = 0;
+    j.updated_at = now_rfc3339();
+    store_.put_job(j);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (JobRecord& j : store_.jobs_in_state(JobState::kQueued)) {
+      auto live = std::make_shared<Live>();
+      live->rec = std::move(j);
+      live_[live->rec.id] = live;
+      queue_.push_back(live);
+    }
+    stopping_ = false;
+    shutdown_ = false;
+  }
+  for (int i = 0; i < cfg_.job_workers; ++i) threads_.emplace_back([this] { worker_loop(); });
+  cv_.notify_all();
+}
+
+void JobManager::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+    shutdown_ = true;
+    for (auto& [id, live] : live_) live->cancel = true;
+  }
+  cv_.notify_all();
+  for (auto& t : threads_)
+    if (t.joinable()) t.join();
+  threads_.clear();
+}
+
+JobRecord JobManager::submit(JobRecord rec) {
+  auto live = std::make_shared<Live>();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (queue_.size() >= cfg_.max_queued_jobs)
+      throw Error(ErrorCode::kOverloaded, "the job queue is full (" + std::to_string(queue_.size()) + " jobs waiting)",
+                  {{"retry_after_s", 10}});
+    long mine = 0;
+    for (auto& [id, l] : live_)
+      if (l->rec.client == rec.client) ++mine;  // client never changes after creation
+    if (mine >= cfg_.max_jobs_per_client)
+      throw Error(ErrorCode::kLimitExceeded,
+                  "client " + rec.client + " already has " + std::to_string(mine) + " jobs queued or running (limit " +
+                      std::to_string(cfg_.max_jobs_per_client) + ")",
+                  {{"limit", "jobs_per_client"}, {"max", cfg_.max_jobs_per_client}});
+    rec.state = JobState::kQueued;
+    rec.created_at = rec.updated_at = now_rfc3339();
+    store_.put_job(rec);
+    live->rec = rec;
+    live_[rec.id] = live;
+    queue_.push_back(live);
+  }
+  cv_.notify_one();
+  return rec;
+}
+
+std::optional<JobRecord> JobManager::get(const std::string& id) {
+  std::shared_ptr<Live> live;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = live_.find(id);
+    if (it != live_.end()) live = it->second;
+  }
+  if (live) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    return live->rec;
+  }
+  return store_.get_job(id);
+}
+
+JobRecord JobManager::cancel(const std::string& id) {
+  std::unique_lock<std::mutex> lock(mu_);
+  auto it = live_.find(id);
+  if (it == live_.end()) {
+    lock.unlock();
+    auto rec = store_.get_job(id);
+    if (!rec) throw Error(ErrorCode::kNotFound, "job " + id + " not found", {{"job", id}});
+    throw Error(ErrorCode::kConflict, "job " + id + " has already ended (" + std::string(job_state_name(rec->state)) + ")",
+                {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
+  }
+  auto live = it->second;
+  std::lock_guard<std::mutex> l2(live->mu);
+  if (live->rec.state == JobState::kQueued) {
+    queue_.erase(std::remove(queue_.begin(), queue_.end(), live), queue_.end());
+    live_.erase(it);
+    live->rec.state = JobState::kCanceled;
+    live->rec.error = {{"code", "canceled"}, {"message", "job " + id + " was canceled before it started"}, {"details", nlohmann::json::object()}};
+    persist(*live);
+    finish_sinks(*live, {{"type", "canceled"}, {"job", job_json(live->rec)}});
+  } else {
+    live->cancel = true;
+  }
+  return live->rec;
+}
+
+bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink) {
+  std::shared_ptr<Live> live;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = live_.find(id);
+    if (it != live_.end()) live = it->second;
+  }
+  auto send_replay = [&](const JobRecord& rec, const std::vector<std::shared_ptr<const std::string>>& frames, int revision) {
+    long n = std::count_if(frames.begin(), frames.end(), [](const auto& f) { return f != nullptr; });
+    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", n}}.dump());
+    int total = static_cast<int>(frames.size());
+    for (int p = 0; p < total; ++p) {
+      const auto& f = frames[static_cast<size_t>(p)];
+      if (!f) continue;
+      sink->send_text(nlohmann::json{{"type", "patch"}, {"patch", p}, {"patches_total", total}, {"revision", revision},
+                                     {"bytes", f->size()}, {"replay", true}}
+                          .dump());
+      sink->send_binary(f);
+    }
+  };
+  auto final_event = [](const JobRecord& rec) -> nlohmann::json {
+    if (rec.state == JobState::kDone) return {{"type", "done"}, {"job", job_json(rec)}};
+    if (rec.state == JobState::kCanceled) return {{"type", "canceled"}, {"job", job_json(rec)}};
+    nlohmann::json err = rec.error.is_object() ? rec.error
+                                               : nlohmann::json{{"code", "internal"}, {"message", "job failed"}, {"details", nlohmann::json::object()}};
+    return {{"type", "failed"}, {"job", job_json(rec)}, {"error", err}};
+  };
+  if (live) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    send_replay(live->rec, live->frames, live->frames_revision);
+    if (is_terminal(live->rec.state)) {
+      sink->send_text(final_event(live->rec).dump());
+      sink->finish();
+    } else {
+      live->sinks.push_back(sink);
+    }
+    return true;
+  }
+  auto rec = store_.get_job(id);
+  if (!rec) return false;
+  int revision = rec->revision;
+  std::vector<std::shared_ptr<const std::string>> frames;
+  for (const PatchFrameRecord& p : store_.patch_frames(id, revision)) {
+    auto bytes = store_.get_blob(p.sha256);
+    if (!bytes || p.patch < 0) continue;
+    if (frames.size() <= static_cast<size_t>(p.patch)) frames.resize(static_cast<size_t>(p.patch) + 1);
+    frames[static_cast<size_t>(p.patch)] = std::make_shared<const std::string>(std::move(*bytes));
+  }
+  if (rec->patches_total > 0 && frames.size() < static_cast<size_t>(rec->patches_total))
+    frames.resize(static_cast<size_t>(rec->patches_total));
+  send_replay(*rec, frames, revision);
+  sink->send_text(final_event(*rec).dump());
+  sink->finish();
+  return true;
+}
+
+void JobManager::worker_loop() {
+  for (;;) {
+    std::shared_ptr<Live> live;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      live = queue_.front();
+      queue_.pop_front();
+    }
+    run_job(live);
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = live_.find(live->rec.id);
+    if (it != live_.end() && it->second == live && live->rec.state != JobState::kQueued) live_.erase(it);
+  }
+}
+
+void JobManager::persist(Live& live) {
+  live.rec.updated_at = now_rfc3339();
+  store_.put_job(live.rec);
+}
+
+void JobManager::publish_text(Live& live, const nlohmann::json& event) {
+  std::string text = event.dump();
+  live.sinks.erase(std::remove_if(live.sinks.begin(), live.sinks.end(),
+                                  [&](const std::weak_ptr<StreamSink>& w) {
+                                    auto s = w.lock();
+                                    if (!s) return true;
+                                    s->send_text(text);
+                                    return false;
+                                  }),
+                   live.sinks.end());
+}
+
+void JobManager::publish_frame(Live& live, int patch, const std::shared_ptr<const std::string>& frame, bool replay) {
+  publish_text(live, {{"type", "patch"}, {"patch", patch}, {"patches_total", static_cast<int>(live.frames.size())},
+                      {"revision", live.frames_revision}, {"bytes", frame->size()}, {"replay", replay}});
+  for (auto& w : live.sinks)
+    if (auto s = w.lock()) s->send_binary(frame);
+}
+
+void JobManager::finish_sinks(Live& live, const nlohmann::json& final_event) {
+  publish_text(live, final_event);
+  for (auto& w : live.sinks)
+    if (auto s = w.lock()) s->finish();
+  live.sinks.clear();
+}
+
+void JobManager::run_job(const std::shared_ptr<Live>& live) {
+  const std::string id = live->rec.id;
+  double stage_started = steady_ms();
+  {
+    std::lock_guard<std::mutex> lock(live->mu);
+    live->rec.state = JobState::kRunning;
+    live->rec.attempts += 1;
+    live->rec.stage = "load";
+    live->rec.progress = 0;
+    live->rec.patches_done = 0;
+    live->rec.patches_total = -1;
+    live->rec.error = nullptr;
+    live->frames.clear();
+    live->frames_revision = 0;
+    persist(*live);
+    publish_text(*live, {{"type", "progress"}, {"stage", "load"}, {"progress", 0.0}, {"job_progress", 0.0}});
+  }
+  try {
+    store_.delete_patch_frames(id, 0);
+    auto a = meshes_.get(live->rec.mesh_a);
+    auto b = meshes_.get(live->rec.mesh_b);
+    MorphCallbacks cb;
+    cb.cancel = &live->cancel;
+    cb.on_progress = [&](const std::string& stage, double f) {
+      std::lock_guard<std::mutex> lock(live->mu);
+      const double now = steady_ms();
+      const bool new_stage = stage != live->rec.stage;
+      if (new_stage) {
+        metrics_.observe_stage(live->rec.stage, now - stage_started);
+        stage_started = now;
+        live->rec.stage = stage;
+      }
+      double jf = job_fraction(stage, f);
+      if (jf >= 0) live->rec.progress = std::max(live->rec.progress, jf);
+      if (new_stage) persist(*live);
+      if (new_stage || f >= 1.0 || now - live->last_event_ms >= 50) {
+        live->last_event_ms = now;
+        publish_text(*live, {{"type", "progress"}, {"stage", stage}, {"progress", std::clamp(f, 0.0, 1.0)},
+                             {"job_progress", live->rec.progress}});
+      }
+    };
+    cb.on_patch = [&](int patch, int total, std::string payload) {
+      if (patch < 0 || total <= 0 || patch >= total)
+        throw Error(ErrorCode::kInternal, "engine reported patch " + std::to_string(patch) + " of " + std::to_string(total));
+      auto frame = std::make_shared<const std::string>(encode_frame(patch, total, 0, payload));
+      std::string sha = store_.put_blob(*frame);
+      store_.put_patch_frame(id, 0, {patch, sha});
+      std::lock_guard<std::mutex> lock(live->mu);
+      if (live->frames.size() != static_cast<size_t>(total)) live->frames.resize(static_cast<size_t>(total));
+      live->frames[static_cast<size_t>(patch)] = frame;
+      live->rec.patches_total = total;
+      live->rec.patches_done =
+          static_cast<int>(std::count_if(live->frames.begin(), live->frames.end(), [](const auto& f) { return f != nullptr; }));
+      persist(*live);
+      publish_frame(*live, patch, frame, false);
+    };
+
+    MorphOutput out = morph(a->loaded.mesh, b->loaded.mesh, live->rec.features, cb);
+
+    // The first result is revision 1: frames, result.drc, result.glb.
+    const int rev = 1;
+    const int total = static_cast<int>(out.patch_payloads.size());
+    std::vector<std::shared_ptr<const std::string>> frames;
+    std::string drc;
+    for (int p = 0; p < total; ++p) {
+      auto f = std::make_shared<const std::string>(encode_frame(p, total, rev, out.patch_payloads[static_cast<size_t>(p)]));
+      store_.put_patch_frame(id, rev, {p, store_.put_blob(*f)});
+      drc += *f;
+      frames.push_back(std::move(f));
+    }
+    RevisionRecord r{id, rev, store_.put_blob(out.glb), store_.put_blob(drc), nullptr, now_rfc3339()};
+    store_.put_revision(r);
+    remember_state(id, out.state);
+
+    std::lock_guard<std::mutex> lock(live->mu);
+    metrics_.observe_stage(live->rec.stage, steady_ms() - stage_started);
+    // Clients get the final frames when they differ from the ones streamed during the run.
+    bool same = live->frames.size() == frames.size();
+    for (size_t p = 0; same && p < frames.size(); ++p) {
+      const auto& old = live->frames[p];
+      same = old && old->size() == frames[p]->size() && old->compare(24, std::string::npos, *frames[p], 24, std::string::npos) == 0;
+    }
+    live->frames = frames;
+    live->frames_revision = rev;
+    if (!same)
+      for (int p = 0; p < total; ++p) publish_frame(*live, p, frames[static_cast<size_t>(p)], false);
+    live->rec.state = JobState::kDone;
+    live->rec.revision = rev;
+    live->rec.progress = 1.0;
+    live->rec.patches_total = total;
+    live->rec.patches_done = total;
+    live->rec.stats = out.stats.is_object() ? out.stats : nlohmann::json::object();
+    persist(*live);
+    finish_sinks(*live, {{"type", "done"}, {"job", job_json(live->rec)}});
+  } catch (const Error& e) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    const bool shutting_down = e.code() == ErrorCode::kCanceled && shutdown_.load();
+    if (shutting_down) {
+      // Interrupted by the server stopping: the job runs again on the next start.
+      live->rec.state = JobState::kQueued;
+      live->rec.stage.clear();
+      live->rec.progress = 0;
+      live->rec.patches_done = 0;
+      persist(*live);
+      for (auto& w : live->sinks)
+        if (auto s = w.lock()) s->finish();
+      live->sinks.clear();
+    } else if (e.code() == ErrorCode::kCanceled) {
+      live->rec.state = JobState::kCanceled;
+      live->rec.error = error_body(e);
+      persist(*live);
+      finish_sinks(*live, {{"type", "canceled"}, {"job", job_json(live->rec)}});
+    } else {
+      live->rec.state = JobState::kFailed;
+      live->rec.error = error_body(e);
+      persist(*live);
+      finish_sinks(*live, {{"type", "failed"}, {"job", job_json(live->rec)}, {"error", live->rec.error}});
+    }
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(live->mu);
+    live->rec.state = JobState::kFailed;
+    live->rec.error = {{"code", "internal"}, {"message", std::string("internal error: ") + e.what()}, {"details", nlohmann::json::object()}};
+    persist(*live);
+    finish_sinks(*live, {{"type", "failed"}, {"job", job_json(live->rec)}, {"error", live->rec.error}});
+  }
+}
+
+void JobManager::remember_state(const std::string& id, std::shared_ptr<MorphState> st) {
+  if (!st) return;
+  std::lock_guard<std::mutex> lock(states_mu_);
+  states_.erase(std::remove_if(states_.begin(), states_.end(), [&](const auto& p) { return p.first == id; }), states_.end());
+  states_.emplace_back(id, std::move(st));
+  while (states_.size() > 4) states_.pop_front();
+}
+
+std::shared_ptr<MorphState> JobManager::recall_state(const std::string& id) {
+  std::lock_guard<std::mutex> lock(states_mu_);
+  for (auto& p : states_)
+    if (p.first == id) return p.second;
+  return nullptr;
+}
+
+JobRecord JobManager::update_trajectories(const std::string& id, const nlohmann::json& body) {
+  std::lock_guard<std::mutex> tl(traj_mu_);
+  auto rec = get(id);
+  if (!rec) throw Error(ErrorCode::kNotFound, "job " + id + " not found", {{"job", id}});
+  if (rec->state != JobState::kDone)
+    throw Error(ErrorCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
+                {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
+  nlohmann::json features = rec->features;
+  features["trajectories"] = body.at("trajectories");
+  if (body.contains("options")) {
+    if (!features.contains("options") || !features["options"].is_object()) features["options"] = nlohmann::json::object();
+    features["options"].merge_patch(body["options"]);
+  }
+  auto state = recall_state(id);
+  if (!state) {
+    // Not in memory (restart, evicted): recompute the morph once to get the engine state back.
+    auto a = meshes_.get(rec->mesh_a);
+    auto b = meshes_.get(rec->mesh_b);
+    state = morph(a->loaded.mesh, b->loaded.mesh, rec->features, MorphCallbacks{}).state;
+    if (!state) throw Error(ErrorCode::kInternal, "the engine kept no state for trajectory updates");
+    remember_state(id, state);
+  }
+  MorphOutput out = retrajectory(*state, features);
+  const int rev = rec->revision + 1;
+  const int total = static_cast<int>(out.patch_payloads.size());
+  std::string drc;
+  for (int p = 0; p < total; ++p) {
+    std::string f = encode_frame(p, total, rev, out.patch_payloads[static_cast<size_t>(p)]);
+    store_.put_patch_frame(id, rev, {p, store_.put_blob(f)});
+    drc += f;
+  }
+  store_.put_revision({id, rev, store_.put_blob(out.glb), store_.put_blob(drc), body, now_rfc3339()});
+  rec->features = features;
+  rec->revision = rev;
+  if (out.stats.is_object()) rec->stats = out.stats;
+  rec->updated_at = now_rfc3339();
+  store_.put_job(*rec);
+  return *rec;
+}
+
+size_t JobManager::waiting() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return queue_.size();
+}
+
+std::map<std::string, long> JobManager::counts_by_state() {
+  std::map<std::string, long> out = {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"canceled", 0}};
+  for (const JobRecord& j : store_.list_jobs()) ++out[std::string(job_state_name(j.state))];
+  return out;
+}
+
+}  // namespace polymorph::server

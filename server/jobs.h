@@ -1,0 +1,106 @@
+#pragma once
+// Morph jobs: a bounded queue, job worker threads, live progress, WebSocket subscribers,
+// cancellation into the engine, persistence and recovery after a restart.
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "config.h"
+#include "engine_bridge.h"
+#include "mesh_cache.h"
+#include "metrics.h"
+#include "store.h"
+
+namespace polymorph::server {
+
+/// Where stream messages go (a WebSocket session). Calls come from any thread, in order;
+/// implementations queue them and must not block.
+class StreamSink {
+ public:
+  virtual ~StreamSink() = default;
+  virtual void send_text(std::string json) = 0;
+  virtual void send_binary(std::shared_ptr<const std::string> bytes) = 0;
+  /// No more messages: close the stream after the queued ones are written.
+  virtual void finish() = 0;
+};
+
+/// Job as JSON (job.schema.json).
+nlohmann::json job_json(const JobRecord& j);
+
+/// A binary stream frame: the envelope of proto/stream-frames.md around one Draco payload.
+std::string encode_frame(int patch, int patches_total, int revision, const std::string& payload);
+
+class JobManager {
+ public:
+  JobManager(Store& store, MeshCache& meshes, Metrics& metrics, const ServerConfig& cfg);
+  ~JobManager();
+
+  /// Re-queues jobs left running by a previous process, queues waiting ones, starts workers.
+  void start();
+  /// Cancels running jobs (they go back to queued in the store) and joins the workers.
+  void stop();
+
+  /// Queues a new job (record filled by the caller: id, meshes, features, client).
+  /// \throw Error kOverloaded (queue full), kLimitExceeded (per-client limit; details.limit).
+  JobRecord submit(JobRecord rec);
+  std::optional<JobRecord> get(const std::string& id);
+  /// Cancels a queued job at once, flags a running one. \throw kNotFound, kConflict.
+  JobRecord cancel(const std::string& id);
+  /// Sends hello + finished patches, then live events. false when the job does not exist.
+  bool subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink);
+  /// New trajectories for a done job: a new revision. Runs on the calling thread.
+  /// \throw kNotFound, kConflict (not done), engine errors.
+  JobRecord update_trajectories(const std::string& id, const nlohmann::json& body);
+
+  size_t waiting() const;
+  std::map<std::string, long> counts_by_state();
+
+ private:
+  struct Live {
+    std::mutex mu;
+    std::atomic<bool> cancel{false};
+    JobRecord rec;
+    int frames_revision = 0;
+    std::vector<std::shared_ptr<const std::string>> frames;  ///< by patch; null = not yet
+    std::vector<std::weak_ptr<StreamSink>> sinks;
+    double last_event_ms = 0;
+  };
+
+  void worker_loop();
+  void run_job(const std::shared_ptr<Live>& live);
+  /// Sends to every sink (live->mu held); drops dead ones.
+  void publish_text(Live& live, const nlohmann::json& event);
+  void publish_frame(Live& live, int patch, const std::shared_ptr<const std::string>& frame, bool replay);
+  void finish_sinks(Live& live, const nlohmann::json& final_event);
+  void persist(Live& live);  ///< live->mu held
+  void remember_state(const std::string& id, std::shared_ptr<MorphState> st);
+  std::shared_ptr<MorphState> recall_state(const std::string& id);
+
+  Store& store_;
+  MeshCache& meshes_;
+  Metrics& metrics_;
+  ServerConfig cfg_;
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::shared_ptr<Live>> queue_;
+  std::map<std::string, std::shared_ptr<Live>> live_;  ///< queued and running jobs
+  bool stopping_ = false;
+  std::atomic<bool> shutdown_{false};  ///< stop() was called (read under live->mu)
+  std::vector<std::thread> threads_;
+
+  std::mutex states_mu_;
+  std::deque<std::pair<std::string, std::shared_ptr<MorphState>>> states_;  ///< newest last
+  std::mutex traj_mu_;  ///< one trajectory update at a time per server (revisions stay ordered)
+};
+
+}  // namespace polymorph::server

@@ -1,0 +1,48 @@
+#include "metrics.h"
+
+#include <sstream>
+
+namespace polymorph::server {
+
+void Metrics::observe_request(const std::string& method, unsigned status, double ms) {
+  std::lock_guard<std::mutex> lock(mu_);
+  ++requests_[{method, status}];
+  request_ms_sum_ += ms;
+  ++request_count_;
+}
+
+void Metrics::observe_stage(const std::string& stage, double ms) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto& s = stages_[stage];
+  s.first += ms;
+  ++s.second;
+}
+
+std::string Metrics::render(const std::map<std::string, long>& jobs_by_state, size_t queue_depth,
+                            size_t queue_capacity, size_t jobs_waiting) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::ostringstream o;
+  o << "# HELP polymorphd_requests_total HTTP requests answered.\n# TYPE polymorphd_requests_total counter\n";
+  for (const auto& [k, n] : requests_)
+    o << "polymorphd_requests_total{method=\"" << k.first << "\",status=\"" << k.second << "\"} " << n << '\n';
+  o << "# HELP polymorphd_request_duration_ms Time to answer a request.\n# TYPE polymorphd_request_duration_ms summary\n";
+  o << "polymorphd_request_duration_ms_sum " << request_ms_sum_ << "\npolymorphd_request_duration_ms_count " << request_count_ << '\n';
+  o << "# HELP polymorphd_jobs Jobs by state.\n# TYPE polymorphd_jobs gauge\n";
+  for (const auto& [state, n] : jobs_by_state) o << "polymorphd_jobs{state=\"" << state << "\"} " << n << '\n';
+  o << "# HELP polymorphd_queue_depth Request tasks waiting for a worker.\n# TYPE polymorphd_queue_depth gauge\n";
+  o << "polymorphd_queue_depth " << queue_depth << '\n';
+  o << "# HELP polymorphd_queue_capacity Request tasks that may wait before 503.\n# TYPE polymorphd_queue_capacity gauge\n";
+  o << "polymorphd_queue_capacity " << queue_capacity << '\n';
+  o << "# HELP polymorphd_jobs_waiting Jobs queued for a job worker.\n# TYPE polymorphd_jobs_waiting gauge\n";
+  o << "polymorphd_jobs_waiting " << jobs_waiting << '\n';
+  o << "# HELP polymorphd_stage_duration_ms Time spent per pipeline stage.\n# TYPE polymorphd_stage_duration_ms summary\n";
+  for (const auto& [stage, s] : stages_) {
+    o << "polymorphd_stage_duration_ms_sum{stage=\"" << stage << "\"} " << s.first << '\n';
+    o << "polymorphd_stage_duration_ms_count{stage=\"" << stage << "\"} " << s.second << '\n';
+  }
+  o << "# HELP polymorphd_ws_connections Open WebSocket streams.\n# TYPE polymorphd_ws_connections gauge\n";
+  o << "polymorphd_ws_connections " << ws_connections_.load() << '\n';
+  return o.str();
+}
+
+}  // namespace polymorph::server

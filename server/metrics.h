@@ -1,0 +1,32 @@
+#pragma once
+// Counters behind GET /metrics (Prometheus text exposition format 0.0.4).
+
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <string>
+#include <utility>
+
+namespace polymorph::server {
+
+class Metrics {
+ public:
+  void observe_request(const std::string& method, unsigned status, double ms);
+  void observe_stage(const std::string& stage, double ms);
+  void ws_opened() { ++ws_connections_; }
+  void ws_closed() { --ws_connections_; }
+
+  /// Renders every metric; the caller adds the gauges it owns (jobs by state, queue depth).
+  std::string render(const std::map<std::string, long>& jobs_by_state, size_t queue_depth,
+                     size_t queue_capacity, size_t jobs_waiting) const;
+
+ private:
+  mutable std::mutex mu_;
+  std::map<std::pair<std::string, unsigned>, unsigned long> requests_;
+  double request_ms_sum_ = 0;
+  unsigned long request_count_ = 0;
+  std::map<std::string, std::pair<double, unsigned long>> stages_;
+  std::atomic<long> ws_connections_{0};
+};
+
+}  // namespace polymorph::server
