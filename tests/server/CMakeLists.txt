@@ -1,0 +1,13 @@
+# polymorphd tests: the handler without sockets (server_unit_test) and the daemon over real
+# sockets on 127.0.0.1 (server_e2e_test).
+foreach(name server_unit_test server_e2e_test)
+  add_executable(${name} ${name}.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+  target_link_libraries(${name} PRIVATE polymorph_server draco::draco GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    POLYMORPH_SHARED_DATA="${POLYMORPH_SHARED_DATA}"
+    POLYMORPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    POLYMORPHD="$<TARGET_FILE:polymorphd>")
+  add_dependencies(${name} polymorphd)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)
+endforeach()

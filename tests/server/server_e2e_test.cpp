@@ -1,0 +1,425 @@
+// polymorphd over real sockets: the daemon is started on a free port of 127.0.0.1 with a temp
+// data dir, and a Beast HTTP/WebSocket client drives it.
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <set>
+#include <thread>
+
+#include "glb_check.h"
+#include "harness.h"
+#include "polymorph/io/load.h"
+#include "schema_validator.h"
+
+namespace pt = polymorph::test;
+using nlohmann::json;
+namespace http = boost::beast::http;
+
+namespace {
+
+const std::string kData = POLYMORPH_SHARED_DATA;
+const std::string kSpot = kData + "/genus0/small/spot_dec300.obj";
+const std::string kBlub = kData + "/genus0/small/blub_dec300.obj";
+
+struct IgnoreSigpipe {
+  IgnoreSigpipe() { std::signal(SIGPIPE, SIG_IGN); }
+} ignore_sigpipe;
+
+pt::SchemaSet& schemas() {
+  static pt::SchemaSet s(std::string(POLYMORPH_SOURCE_DIR) + "/proto/schemas");
+  return s;
+}
+
+::testing::AssertionResult valid(const json& v, const std::string& schema) {
+  auto errors = schemas().validate(v, schema);
+  if (errors.empty()) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << schema << ": " << errors.front() << "\n" << v.dump().substr(0, 600);
+}
+
+void expect_error(const pt::HttpAnswer& a, unsigned status, const std::string& code) {
+  EXPECT_EQ(a.status, status) << a.body;
+  EXPECT_EQ(a.header("content-type"), "application/json");
+  json j = a.json();
+  EXPECT_TRUE(valid(j, "error.schema.json"));
+  if (j.is_object() && j.contains("error")) {
+    EXPECT_EQ(j["error"]["code"], code) << a.body;
+  }
+}
+
+json upload(int port, const std::string& path, const std::string& name, const pt::Headers& h = {}) {
+  auto a = pt::http_call(port, http::verb::post, "/api/v1/meshes?name=" + name, pt::read_bytes(path), "model/obj", h);
+  EXPECT_EQ(a.status, 201u) << a.body;
+  json j = a.json();
+  EXPECT_TRUE(valid(j, "mesh.schema.json"));
+  return j;
+}
+
+json engine_caps(int port) {
+  auto h = pt::get(port, "/healthz");
+  EXPECT_EQ(h.status, 200u);
+  EXPECT_TRUE(valid(h.json(), "health.schema.json"));
+  return h.json()["engine"];
+}
+
+/// The octahedral net of DESIGN/issue 3: per mesh the vertex farthest along +-x, +-y, +-z from
+/// the bounding-box centre (as 3D points, snapped by the engine), the 12 octahedron edges as chains.
+json octahedral_features(const std::string& path_a, const std::string& path_b) {
+  auto extremes = [](const std::string& path) {
+    auto m = polymorph::io::load_mesh_file(path).mesh;
+    polymorph::Vec3 lo = m.positions()[0], hi = lo;
+    for (const auto& p : m.positions()) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    polymorph::Vec3 c = (lo + hi) / 2;
+    std::vector<polymorph::Vec3> out;
+    for (int axis = 0; axis < 3; ++axis)
+      for (double sign : {1.0, -1.0}) {
+        polymorph::Vec3 best = m.positions()[0];
+        for (const auto& p : m.positions())
+          if (sign * (p - c)[axis] > sign * (best - c)[axis]) best = p;
+        out.push_back(best);
+      }
+    return out;  // +x -x +y -y +z -z
+  };
+  auto a = extremes(path_a), b = extremes(path_b);
+  json f = {{"features", json::array()}, {"chains", json::array()}};
+  for (size_t i = 0; i < 6; ++i)
+    f["features"].push_back({{"a", {a[i].x(), a[i].y(), a[i].z()}}, {"b", {b[i].x(), b[i].y(), b[i].z()}}});
+  for (int i = 0; i < 6; ++i)
+    for (int j = i + 1; j < 6; ++j)
+      if (i / 2 != j / 2) f["chains"].push_back({i, j});  // every pair except opposite ends of one axis
+  return f;
+}
+
+/// Follows a job's stream to its end; checks every text message against the schema and the
+/// binary frames against their announcing patch events.
+struct StreamResult {
+  std::vector<json> events;
+  std::map<int, pt::Frame> final_frames;  ///< newest frame per patch
+  std::string last_type;
+};
+
+StreamResult follow(int port, const std::string& job_id) {
+  pt::WsClient ws(port, "/api/v1/jobs/" + job_id + "/stream");
+  StreamResult r;
+  json pending;  // the patch event waiting for its binary frame
+  pt::WsMessage m;
+  while (ws.read(m)) {
+    if (m.text) {
+      EXPECT_TRUE(pending.is_null()) << "a patch event was not followed by its frame";
+      json e = json::parse(m.data);
+      EXPECT_TRUE(valid(e, "stream-event.schema.json"));
+      if (r.events.empty()) {
+    EXPECT_EQ(e["type"], "hello");
+  }
+      r.events.push_back(e);
+      r.last_type = e["type"];
+      if (e["type"] == "patch") pending = e;
+    } else {
+      EXPECT_FALSE(pending.is_null()) << "binary frame without a patch event";
+      if (pending.is_null()) continue;
+      auto frames = pt::parse_frames(m.data);
+      EXPECT_EQ(frames.size(), 1u);
+      EXPECT_EQ(m.data.size(), pending["bytes"].get<size_t>());
+      EXPECT_EQ(frames[0].patch, pending["patch"].get<int>());
+      EXPECT_EQ(frames[0].revision, pending["revision"].get<int>());
+      EXPECT_EQ(frames[0].patches_total, pending["patches_total"].get<int>());
+      auto& slot = r.final_frames[frames[0].patch];
+      if (frames[0].revision >= slot.revision) slot = frames[0];
+      pending = nullptr;
+    }
+  }
+  EXPECT_EQ(ws.close_reason(), 1000);
+  return r;
+}
+
+json wait_job(int port, const std::string& id, int seconds = 300) {
+  json j;
+  for (int i = 0; i < seconds * 10; ++i) {
+    auto a = pt::get(port, "/api/v1/jobs/" + id);
+    EXPECT_EQ(a.status, 200u);
+    j = a.json();
+    EXPECT_TRUE(valid(j, "job.schema.json"));
+    if (j["state"] != "queued" && j["state"] != "running") return j;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return j;
+}
+
+/// Merged-mesh invariants on result.glb: the base mesh (positions on A) is one closed manifold
+/// surface of genus 0 whose area equals A's, and A + the last morph target (P3 - P0) gives B's
+/// surface with B's area.
+void check_result_glb(const std::string& glb, const std::string& path_a, const std::string& path_b) {
+  pt::Glb g = pt::parse_glb(glb);
+  const auto& prim = g.json.at("meshes").at(0).at("primitives").at(0);
+  auto accessor_floats = [&](int index) {
+    const auto& acc = g.json["accessors"][static_cast<size_t>(index)];
+    const auto& view = g.json["bufferViews"][acc["bufferView"].get<size_t>()];
+    size_t off = view.value("byteOffset", size_t(0)) + acc.value("byteOffset", size_t(0));
+    size_t n = acc["count"].get<size_t>() * 3;
+    std::vector<float> out(n);
+    std::memcpy(out.data(), g.bin.data() + off, n * sizeof(float));
+    return out;
+  };
+  std::vector<float> pos = accessor_floats(prim["attributes"]["POSITION"].get<int>());
+  const auto& idx_acc = g.json["accessors"][prim["indices"].get<size_t>()];
+  const auto& idx_view = g.json["bufferViews"][idx_acc["bufferView"].get<size_t>()];
+  size_t ioff = idx_view.value("byteOffset", size_t(0)) + idx_acc.value("byteOffset", size_t(0));
+  size_t ni = idx_acc["count"].get<size_t>();
+  std::vector<uint32_t> idx(ni);
+  for (size_t i = 0; i < ni; ++i) {
+    if (idx_acc["componentType"] == 5125) std::memcpy(&idx[i], g.bin.data() + ioff + 4 * i, 4);
+    else {
+      uint16_t s;
+      std::memcpy(&s, g.bin.data() + ioff + 2 * i, 2);
+      idx[i] = s;
+    }
+  }
+  auto surface = [&](const std::vector<float>& p) {
+    polymorph::io::MeshData d;
+    for (size_t i = 0; i + 2 < p.size(); i += 3) d.positions.emplace_back(p[i], p[i + 1], p[i + 2]);
+    for (size_t i = 0; i + 2 < idx.size(); i += 3)
+      d.triangles.push_back({static_cast<int>(idx[i]), static_cast<int>(idx[i + 1]), static_cast<int>(idx[i + 2])});
+    return d;
+  };
+  // Welding by position joins seam copies; the surface must then be closed and of genus 0.
+  polymorph::io::MeshData da = surface(pos);
+  auto welded = polymorph::io::to_surface_mesh(polymorph::io::weld(da).data);
+  size_t boundary = 0;
+  for (size_t h = 0; h < welded.n_halfedges(); ++h) boundary += welded.is_boundary(polymorph::Halfedge(static_cast<int>(h)));
+  EXPECT_EQ(boundary, 0u);
+  long chi = long(welded.n_vertices()) - long(welded.n_edges()) + long(welded.n_faces());
+  EXPECT_EQ(chi, 2);
+  auto A = polymorph::io::load_mesh_file(path_a).mesh;
+  auto B = polymorph::io::load_mesh_file(path_b).mesh;
+  EXPECT_NEAR(welded.surface_area(), A.surface_area(), 1e-4 * A.surface_area());
+  ASSERT_TRUE(prim.contains("targets"));
+  ASSERT_GE(prim["targets"].size(), 1u);
+  std::vector<float> d3 = accessor_floats(prim["targets"].back()["POSITION"].get<int>());
+  ASSERT_EQ(d3.size(), pos.size());
+  std::vector<float> pb(pos.size());
+  for (size_t i = 0; i < pos.size(); ++i) pb[i] = pos[i] + d3[i];
+  polymorph::io::MeshData db = surface(pb);
+  double area_b = 0;
+  for (const auto& t : db.triangles)
+    area_b += 0.5 * (db.positions[static_cast<size_t>(t[1])] - db.positions[static_cast<size_t>(t[0])])
+                        .cross(db.positions[static_cast<size_t>(t[2])] - db.positions[static_cast<size_t>(t[0])])
+                        .norm();
+  EXPECT_NEAR(area_b, B.surface_area(), 1e-4 * B.surface_area());
+}
+
+}  // namespace
+
+TEST(Daemon, HealthMetricsAndStaticFiles) {
+  pt::TempDir dir;
+  std::filesystem::create_directories(dir.path() + "/www/assets");
+  std::ofstream(dir.path() + "/www/index.html") << "<!doctype html><title>polymorph</title>";
+  std::ofstream(dir.path() + "/www/assets/app.js") << "console.log(1)";
+  pt::Daemon d(dir.path() + "/data", {"--static-dir", dir.path() + "/www"});
+  engine_caps(d.port());
+  auto idx = pt::get(d.port(), "/");
+  EXPECT_EQ(idx.status, 200u);
+  EXPECT_EQ(idx.header("content-type"), "text/html; charset=utf-8");
+  EXPECT_NE(idx.body.find("polymorph"), std::string::npos);
+  auto js = pt::get(d.port(), "/assets/app.js");
+  EXPECT_EQ(js.status, 200u);
+  EXPECT_EQ(js.header("content-type"), "text/javascript");
+  EXPECT_EQ(pt::get(d.port(), "/picking").status, 200u);  // client-side route -> index.html
+  expect_error(pt::get(d.port(), "/assets/missing.js"), 404, "not_found");
+  auto m = pt::get(d.port(), "/metrics");
+  EXPECT_EQ(m.status, 200u);
+  EXPECT_NE(m.body.find("polymorphd_requests_total{method=\"GET\",status=\"200\"}"), std::string::npos) << m.body;
+  EXPECT_NE(m.body.find("polymorphd_queue_depth 0"), std::string::npos);
+  // one log line per request: method, path, status, ms
+  EXPECT_NE(d.log_text().find("GET /assets/app.js 200 "), std::string::npos) << d.log_text();
+}
+
+TEST(Daemon, UploadSpotAndBlubAndSurviveRestart) {
+  pt::TempDir dir;
+  const std::string data = dir.path() + "/data";
+  json spot, blub;
+  std::string geometry;
+  {
+    pt::Daemon d(data);
+    spot = upload(d.port(), kSpot, "spot");
+    blub = upload(d.port(), kBlub, "blub");
+    EXPECT_EQ(spot["vertices"], 152);
+    EXPECT_EQ(blub["faces"], 300);
+    EXPECT_NE(spot["id"], blub["id"]);
+    auto list = pt::get(d.port(), "/api/v1/meshes");
+    EXPECT_EQ(list.status, 200u);
+    EXPECT_TRUE(valid(list.json(), "mesh-list.schema.json"));
+    ASSERT_EQ(list.json()["meshes"].size(), 2u);
+    EXPECT_EQ(list.json()["meshes"][0]["id"], blub["id"]);  // newest first
+    auto g = pt::get(d.port(), "/api/v1/meshes/" + spot["id"].get<std::string>() + "/geometry");
+    ASSERT_EQ(g.status, 200u);
+    EXPECT_EQ(g.header("content-type"), "model/gltf-binary");
+    EXPECT_EQ(pt::decode_display_glb(g.body).positions.size(), 152u);
+    geometry = g.body;
+    EXPECT_EQ(d.stop(), 0);  // SIGTERM: clean exit
+  }
+  pt::Daemon d(data);
+  auto again = pt::get(d.port(), "/api/v1/meshes/" + spot["id"].get<std::string>());
+  EXPECT_EQ(again.status, 200u);
+  EXPECT_EQ(again.json(), spot);
+  EXPECT_EQ(pt::get(d.port(), "/api/v1/meshes/" + spot["id"].get<std::string>() + "/geometry").body, geometry);
+  EXPECT_EQ(pt::get(d.port(), "/api/v1/meshes").json()["meshes"].size(), 2u);
+}
+
+TEST(Daemon, ErrorPathsGiveTheDocumentedStatusAndBody) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data", {"--body-limit", "20000", "--max-faces", "100000"});
+  const int port = d.port();
+  const std::string unknown = "0123456789abcdef0123456789abcdef";
+  json spot = upload(port, kSpot, "spot");
+  const std::string sid = spot["id"];
+
+  // bad glTF: a truncated GLB, and a glTF whose buffer points outside the upload
+  std::string glb = pt::read_bytes(kData + "/gltf/converted/spot.glb");
+  auto real_glb = pt::http_call(port, http::verb::post, "/api/v1/meshes", glb.substr(0, 0) + glb, "model/gltf-binary");
+  (void)real_glb;  // larger than the body limit here; only the error bodies below matter
+  auto trunc = pt::http_call(port, http::verb::post, "/api/v1/meshes", glb.substr(0, 200), "model/gltf-binary");
+  EXPECT_GE(trunc.status, 400u);
+  EXPECT_LT(trunc.status, 500u);
+  EXPECT_TRUE(valid(trunc.json(), "error.schema.json"));
+  const std::string code = trunc.json()["error"]["code"];
+  EXPECT_TRUE(code == "parse_error" || code == "unsupported_format") << trunc.body;
+  std::string ext_gltf = R"({"asset":{"version":"2.0"},"buffers":[{"uri":"file:///etc/passwd","byteLength":36}],)"
+                         R"("bufferViews":[{"buffer":0,"byteLength":36}],)"
+                         R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],)"
+                         R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]})";
+  auto ext = pt::http_call(port, http::verb::post, "/api/v1/meshes", ext_gltf, "model/gltf+json");
+  EXPECT_TRUE(valid(ext.json(), "error.schema.json"));
+  EXPECT_TRUE(ext.status == 400u || ext.status == 415u) << ext.body;
+  if (ext.status == 400u) {
+    EXPECT_EQ(ext.json()["error"]["code"], "external_uri");
+  }
+
+  // unknown ids, routes, methods
+  expect_error(pt::get(port, "/api/v1/meshes/" + unknown), 404, "not_found");
+  expect_error(pt::get(port, "/api/v1/jobs/" + unknown), 404, "not_found");
+  expect_error(pt::get(port, "/api/v1/jobs/" + unknown + "/result.drc"), 404, "not_found");
+  expect_error(pt::http_call(port, http::verb::delete_, "/api/v1/jobs/" + unknown), 404, "not_found");
+  auto wrong = pt::http_call(port, http::verb::patch, "/api/v1/meshes/" + sid);
+  expect_error(wrong, 405, "method_not_allowed");
+  EXPECT_EQ(wrong.header("allow"), "GET");
+  expect_error(pt::http_call(port, http::verb::get, "/api/v1/jobs/decompose"), 405, "method_not_allowed");
+
+  // oversize body
+  std::string big(50000, '#');
+  expect_error(pt::http_call(port, http::verb::post, "/api/v1/meshes", big, "model/obj"), 413, "limit_exceeded");
+  EXPECT_EQ(engine_caps(port).is_object(), true);  // still up
+
+  // bad features and job bodies
+  expect_error(pt::http_call(port, http::verb::post, "/api/v1/jobs", "{\"mesh_a\":", "application/json"), 400, "parse_error");
+  expect_error(pt::post_json(port, "/api/v1/jobs", {{"mesh_a", sid}, {"mesh_b", sid}}), 400, "invalid_features");
+  expect_error(pt::post_json(port, "/api/v1/jobs", {{"mesh_a", sid}, {"mesh_b", sid}, {"features", "x"}}), 400, "invalid_features");
+  expect_error(pt::post_json(port, "/api/v1/jobs", {{"mesh_a", sid}, {"mesh_b", unknown}, {"features", json::object()}}), 404,
+               "not_found");
+  if (engine_caps(port)["decompose"].get<bool>()) {
+    json bad = {{"features", {{{"a", 0}, {"b", 0}}, {{"a", 1}, {"b", 100000}}}}, {"chains", {{0, 1}}}};
+    expect_error(pt::post_json(port, "/api/v1/jobs", {{"mesh_a", sid}, {"mesh_b", sid}, {"features", bad}}), 400,
+                 "invalid_features");
+  }
+  // paths
+  expect_error(pt::post_json(port, "/api/v1/meshes/" + sid + "/path", {{"from", 0}}), 400, "invalid_argument");
+  expect_error(pt::post_json(port, "/api/v1/meshes/" + sid + "/path", {{"from", 0}, {"to", 152}}), 422, "index_out_of_range");
+  if (engine_caps(port)["path"].get<bool>()) {
+    auto p = pt::post_json(port, "/api/v1/meshes/" + sid + "/path", {{"from", 0}, {"to", 100}});
+    EXPECT_EQ(p.status, 200u) << p.body;
+    EXPECT_TRUE(valid(p.json(), "path.schema.json"));
+    EXPECT_EQ(p.json()["vertices"].front(), 0);
+    EXPECT_EQ(p.json()["vertices"].back(), 100);
+  }
+  // streams
+  expect_error(pt::get(port, "/api/v1/jobs/" + unknown + "/stream"), 404, "not_found");
+  EXPECT_THROW(pt::WsClient(port, "/api/v1/jobs/" + unknown + "/stream"), std::exception);
+  EXPECT_THROW(pt::WsClient(port, "/api/v1/meshes"), std::exception);
+  // the server is still up after all of it
+  EXPECT_EQ(pt::get(port, "/healthz").status, 200u);
+}
+
+TEST(Daemon, BearerTokenOnEveryApiRoute) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data", {"--token", "tok-123"});
+  const int port = d.port();
+  expect_error(pt::get(port, "/api/v1/meshes"), 401, "unauthorized");
+  expect_error(pt::get(port, "/api/v1/meshes", {{"Authorization", "Bearer nope"}}), 401, "unauthorized");
+  expect_error(pt::http_call(port, http::verb::post, "/api/v1/meshes", pt::read_bytes(kSpot), "model/obj"), 401, "unauthorized");
+  expect_error(pt::get(port, "/api/v1/jobs/0123456789abcdef0123456789abcdef/stream"), 401, "unauthorized");
+  EXPECT_THROW(pt::WsClient(port, "/api/v1/jobs/0123456789abcdef0123456789abcdef/stream"), std::exception);
+  EXPECT_EQ(pt::get(port, "/healthz").status, 200u);
+  json spot = upload(port, kSpot, "spot", {{"Authorization", "Bearer tok-123"}});
+  auto ok = pt::get(port, "/api/v1/meshes/" + spot["id"].get<std::string>(), {{"Authorization", "Bearer tok-123"}});
+  EXPECT_EQ(ok.status, 200u);
+}
+
+TEST(Daemon, MorphSpotBlubStreamedRestartedAndKilled) {
+  pt::TempDir dir;
+  const std::string data = dir.path() + "/data";
+  auto d = std::make_unique<pt::Daemon>(data);
+  if (!engine_caps(d->port())["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
+  int port = d->port();
+  json spot = upload(port, kSpot, "spot"), blub = upload(port, kBlub, "blub");
+  json body = {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", octahedral_features(kSpot, kBlub)}};
+
+  // dry run: patches only
+  auto dec = pt::post_json(port, "/api/v1/jobs/decompose", body);
+  ASSERT_EQ(dec.status, 200u) << dec.body;
+  EXPECT_TRUE(valid(dec.json(), "decomposition.schema.json"));
+  EXPECT_EQ(dec.json()["patches"].size(), 8u);
+
+  auto sub = pt::post_json(port, "/api/v1/jobs", body);
+  ASSERT_EQ(sub.status, 202u) << sub.body;
+  EXPECT_TRUE(valid(sub.json(), "job.schema.json"));
+  const std::string id = sub.json()["id"];
+  StreamResult s = follow(port, id);
+  ASSERT_EQ(s.last_type, "done") << s.events.back().dump();
+  json job = wait_job(port, id);
+  ASSERT_EQ(job["state"], "done");
+  const int total = job["patches"]["total"];
+  EXPECT_EQ(total, 8);
+  ASSERT_EQ(static_cast<int>(s.final_frames.size()), total);  // every patch delivered
+  auto glb = pt::get(port, "/api/v1/jobs/" + id + "/result.glb");
+  ASSERT_EQ(glb.status, 200u);
+  check_result_glb(glb.body, kSpot, kBlub);
+  auto drc = pt::get(port, "/api/v1/jobs/" + id + "/result.drc");
+  ASSERT_EQ(drc.status, 200u);
+  auto frames = pt::parse_frames(drc.body);
+  ASSERT_EQ(static_cast<int>(frames.size()), total);
+  for (const auto& f : frames) EXPECT_EQ(f.payload, s.final_frames[f.patch].payload) << "patch " << f.patch;
+
+  // a late joiner gets every finished patch, then done
+  StreamResult late = follow(port, id);
+  EXPECT_EQ(late.last_type, "done");
+  EXPECT_EQ(static_cast<int>(late.final_frames.size()), total);
+  EXPECT_EQ(late.events[0]["replay"], total);
+  expect_error(pt::http_call(port, http::verb::delete_, "/api/v1/jobs/" + id), 409, "conflict");
+
+  // restart on the same data dir: the same result is served
+  d.reset();
+  d = std::make_unique<pt::Daemon>(data);
+  port = d->port();
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.glb").body, glb.body);
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id).json()["state"], "done");
+
+  // kill -9 while a job runs; after a restart it runs again and finishes
+  auto sub2 = pt::post_json(port, "/api/v1/jobs", body);
+  ASSERT_EQ(sub2.status, 202u) << sub2.body;
+  const std::string id2 = sub2.json()["id"];
+  for (int i = 0; i < 3000; ++i) {
+    if (pt::get(port, "/api/v1/jobs/" + id2).json()["state"] != "queued") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  d->kill9();
+  d = std::make_unique<pt::Daemon>(data);
+  port = d->port();
+  json j2 = wait_job(port, id2);
+  EXPECT_EQ(j2["state"], "done") << j2.dump();
+  EXPECT_GE(j2["attempts"].get<int>(), 1);
+  auto glb2 = pt::get(port, "/api/v1/jobs/" + id2 + "/result.glb");
+  ASSERT_EQ(glb2.status, 200u);
+  check_result_glb(glb2.body, kSpot, kBlub);
+}
