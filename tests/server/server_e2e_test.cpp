@@ -423,3 +423,79 @@ TEST(Daemon, MorphSpotBlubStreamedRestartedAndKilled) {
   ASSERT_EQ(glb2.status, 200u);
   check_result_glb(glb2.body, kSpot, kBlub);
 }
+
+TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data");
+  const int port = d.port();
+  json caps = engine_caps(port);
+  if (!caps["decompose"].get<bool>() || !caps["path"].get<bool>()) GTEST_SKIP() << "this build has no decomposition yet";
+  json spot = upload(port, kSpot, "spot"), blub = upload(port, kBlub, "blub");
+  json body = {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", octahedral_features(kSpot, kBlub)}};
+  EXPECT_TRUE(valid(body, "job-request.schema.json"));
+  json dry = body;
+  dry["dry_run"] = true;
+  for (const auto& [target, req] : {std::pair<std::string, json>{"/api/v1/jobs/decompose", body},
+                                    std::pair<std::string, json>{"/api/v1/jobs", dry}}) {
+    auto a = pt::post_json(port, target, req);
+    ASSERT_EQ(a.status, 200u) << target << ": " << a.body;
+    json dec = a.json();
+    EXPECT_TRUE(valid(dec, "decomposition.schema.json"));
+    ASSERT_EQ(dec["patches"].size(), 8u);  // octahedral net: 8 triangular patches
+    EXPECT_EQ(dec["chains"].size(), 12u);
+    EXPECT_EQ(dec["features"].size(), 6u);
+    EXPECT_EQ(dec["genus"], 0);
+    // every face of the (refined) meshes in exactly one patch; per patch the face counts add up
+    std::vector<long> count_a(8, 0), count_b(8, 0);
+    for (int p : dec["face_patch_a"]) {
+      ASSERT_GE(p, 0);
+      ASSERT_LT(p, 8);
+      ++count_a[static_cast<size_t>(p)];
+    }
+    for (int p : dec["face_patch_b"]) {
+      ASSERT_GE(p, 0);
+      ASSERT_LT(p, 8);
+      ++count_b[static_cast<size_t>(p)];
+    }
+    for (size_t p = 0; p < 8; ++p) {
+      EXPECT_EQ(dec["patches"][p]["chains"].size(), 3u);
+      EXPECT_EQ(dec["patches"][p]["faces_a"].get<long>(), count_a[p]);
+      EXPECT_EQ(dec["patches"][p]["faces_b"].get<long>(), count_b[p]);
+    }
+    // chains run between their features
+    for (const auto& c : dec["chains"]) {
+      EXPECT_EQ(c["path_a"].front(), dec["features"][c["from"].get<size_t>()]["a"]);
+      EXPECT_EQ(c["path_a"].back(), dec["features"][c["to"].get<size_t>()]["a"]);
+      EXPECT_EQ(c["path_b"].front(), dec["features"][c["from"].get<size_t>()]["b"]);
+      EXPECT_EQ(c["points_a"].size(), c["path_a"].size());
+    }
+  }
+  // no job was created by the dry runs
+  EXPECT_TRUE(pt::get(port, "/api/v1/jobs").json()["jobs"].empty());
+
+  // chain preview: a path of edges from one vertex to another
+  auto mesh = polymorph::io::load_mesh_file(kSpot).mesh;
+  auto p = pt::post_json(port, "/api/v1/meshes/" + spot["id"].get<std::string>() + "/path", {{"from", 3}, {"to", 120}});
+  ASSERT_EQ(p.status, 200u) << p.body;
+  json path = p.json();
+  EXPECT_TRUE(valid(path, "path.schema.json"));
+  ASSERT_GE(path["vertices"].size(), 2u);
+  EXPECT_EQ(path["vertices"].front(), 3);
+  EXPECT_EQ(path["vertices"].back(), 120);
+  double length = 0;
+  for (size_t i = 0; i + 1 < path["vertices"].size(); ++i) {
+    polymorph::Vertex u(path["vertices"][i].get<int>()), v(path["vertices"][i + 1].get<int>());
+    ASSERT_TRUE(mesh.find_halfedge(u, v).is_valid()) << "not an edge: " << u.idx() << "-" << v.idx();
+    length += (mesh.position(u) - mesh.position(v)).norm();
+  }
+  EXPECT_NEAR(path["length"].get<double>(), length, 1e-9 * length);
+  // a bad feature file is refused with the field path
+  json bad = body;
+  bad["features"]["chains"].push_back({0, 0});
+  expect_error(pt::post_json(port, "/api/v1/jobs/decompose", bad), 400, "invalid_features");
+  json nogenus = body;
+  nogenus["mesh_b"] = upload(port, kData + "/genus1/small/torus_16x8.obj", "torus")["id"];
+  auto ng = pt::post_json(port, "/api/v1/jobs/decompose", nogenus);
+  EXPECT_EQ(ng.status, 422u) << ng.body;
+  EXPECT_TRUE(valid(ng.json(), "error.schema.json"));
+}
