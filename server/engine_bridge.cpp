@@ -1,5 +1,5 @@
-// Calls into the engine. Parts of the engine that are not in this build answer with an
-// internal error that says what is missing (and /healthz reports them as false).
+// Calls into the engine: path finder, feature files, decomposition, pipeline, trajectories and
+// the glb / Draco exporters.
 
 #include "engine_bridge.h"
 
@@ -7,6 +7,12 @@
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/features/feature_spec.h"
 #include "polymorph/features/path_finder.h"
+#include "polymorph/export/draco.h"
+#include "polymorph/export/gltf.h"
+#include "polymorph/morph/attributes.h"
+#include "polymorph/morph/trajectory.h"
+#include "polymorph/pipeline/pipeline.h"
+#include "util.h"
 
 namespace polymorph::server {
 
@@ -14,13 +20,15 @@ struct MeshEngineState {
   explicit MeshEngineState(const SurfaceMesh& mesh) : finder(mesh) {}
   PathFinder finder;
 };
-struct MorphState {};
+struct MorphState {
+  pipeline::MorphResult result;  ///< decomposition, maps, merged mesh, stats
+  morph::WeightOptions weight_options;
+  morph::TrajectoryWeights weights;
+  morph::MorphAttributes attributes;
+  int n_features = 0;
+};
 
 namespace {
-[[noreturn]] void missing(const std::string& what, const std::string& module) {
-  throw Error(ErrorCode::kInternal, "this polymorphd build has no " + what + " (engine module '" + module + "' is missing)",
-              {{"missing", module}});
-}
 
 nlohmann::json points_json(const SurfaceMesh& m, const std::vector<Vertex>& path) {
   nlohmann::json pts = nlohmann::json::array();
@@ -38,7 +46,7 @@ nlohmann::json ids_json(const std::vector<Vertex>& path) {
 }
 }  // namespace
 
-EngineCaps engine_caps() { return EngineCaps{true, true, false, false}; }
+EngineCaps engine_caps() { return EngineCaps{true, true, true, true}; }
 
 nlohmann::json engine_caps_json() {
   EngineCaps c = engine_caps();
@@ -101,10 +109,96 @@ nlohmann::json decompose(const SurfaceMesh& a, const SurfaceMesh& b, const nlohm
           {"warnings", d.warnings}};
 }
 
-MorphOutput morph(const SurfaceMesh&, const SurfaceMesh&, const nlohmann::json&, const MorphCallbacks&) {
-  missing("morph pipeline", "pipeline");
+namespace {
+
+/// Trajectories, glb and Draco patches of a finished merge (the stages after the overlay).
+MorphOutput finish_morph(MorphState& st, const nlohmann::json& features, const MorphCallbacks* cb) {
+  auto progress = [&](const std::string& stage, double f) {
+    if (cb && cb->on_progress) cb->on_progress(stage, f);
+    if (cb && cb->cancel && cb->cancel->load()) throw Error(ErrorCode::kCanceled, "canceled during " + stage);
+  };
+  const MergedMesh& merged = st.result.merged;
+  double t0 = steady_ms();
+  progress("trajectories", 0.0);
+  morph::TrajectorySettings settings = morph::parse_trajectory_settings(features, st.n_features);
+  morph::WeightOptions wo = morph::parse_weight_options(features);
+  if (st.weights.n_vertices() != merged.n_vertices() || wo.a != st.weight_options.a || wo.b != st.weight_options.b) {
+    st.weights = morph::compute_trajectory_weights(merged, wo);
+    st.weight_options = wo;
+  }
+  morph::Trajectories traj = morph::compute_trajectories(merged, st.weights, settings);
+  progress("trajectories", 1.0);
+  const double traj_ms = steady_ms() - t0;
+  t0 = steady_ms();
+  progress("export", 0.0);
+  exporter::MorphGlbOptions glb_opt;
+  glb_opt.attributes = st.attributes.size() ? &st.attributes : nullptr;
+  MorphOutput out;
+  out.glb = exporter::write_morph_glb(merged, traj, glb_opt);
+  const int total = static_cast<int>(st.result.decomposition.patches.size());
+  for (int p = 0; p < total; ++p) {
+    out.patch_payloads.push_back(exporter::encode_draco_patch(merged, traj, p, {}, glb_opt.attributes).bytes);
+    progress("export", double(p + 1) / total);
+  }
+  out.stats = st.result.stats;
+  out.stats["timings_ms"]["trajectories"] = traj_ms;
+  out.stats["timings_ms"]["export"] = steady_ms() - t0;
+  size_t drc = 0;
+  for (const auto& b : out.patch_payloads) drc += b.size();
+  out.stats["output"] = {{"glb_bytes", out.glb.size()}, {"draco_bytes", drc}};
+  return out;
 }
 
-MorphOutput retrajectory(MorphState&, const nlohmann::json&) { missing("trajectory recompute", "morph"); }
+}  // namespace
+
+MorphOutput morph(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features, const MorphCallbacks& cb) {
+  FeatureSpec spec = parse_features(features);
+  spec.options.cancel = cb.cancel;
+  // Bad trajectory entries fail before the expensive stages.
+  morph::parse_trajectory_settings(features, static_cast<int>(spec.features.size()));
+  morph::parse_weight_options(features);
+
+  const double t0 = steady_ms();
+  if (cb.on_progress) cb.on_progress("decompose", 0.0);
+  Decomposition d = polymorph::decompose(a, b, spec);
+  const double decompose_ms = steady_ms() - t0;
+  if (cb.on_progress) cb.on_progress("decompose", 1.0);
+  const int total = static_cast<int>(d.patches.size());
+
+  pipeline::RunOptions run;
+  run.cancel = cb.cancel;
+  run.on_progress = [&](const std::string& stage, double f) {
+    if (stage != "decompose" && cb.on_progress) cb.on_progress(stage, f);
+  };
+  // While the overlay runs, each finished patch streams with straight-line trajectories; the
+  // final frames (real trajectories, attributes) follow when everything is done.
+  run.on_patch_done = [&](int patch, const MergedMesh& so_far) {
+    if (!cb.on_patch) return;
+    morph::Trajectories straight = morph::straight_trajectories(so_far);
+    cb.on_patch(patch, total, exporter::encode_draco_patch(so_far, straight, patch).bytes);
+  };
+  auto st = std::make_shared<MorphState>();
+  st->n_features = static_cast<int>(spec.features.size());
+  st->result = pipeline::run_decomposed(std::move(d), pipeline::PipelineOptions{}, run);
+  nlohmann::json& stats = st->result.stats;
+  stats["timings_ms"]["decompose"] = decompose_ms;
+  stats["timings_ms"]["total"] = steady_ms() - t0;
+  stats["inputs"] = {{"a", {{"vertices", a.n_vertices()}, {"faces", a.n_faces()}}},
+                     {"b", {{"vertices", b.n_vertices()}, {"faces", b.n_faces()}}},
+                     {"features", spec.features.size()},
+                     {"chains", st->result.decomposition.chains.size()}};
+  if (!st->result.decomposition.warnings.empty()) stats["warnings"] = st->result.decomposition.warnings;
+  if (!st->result.invariants.ok())
+    throw Error(ErrorCode::kOverlayFailed, "the merged mesh breaks an invariant: " + st->result.invariants.problem);
+  st->attributes = morph::carry_attributes(st->result.merged, st->result.decomposition.mesh_a, st->result.decomposition.mesh_b);
+  MorphOutput out = finish_morph(*st, features, &cb);
+  out.state = st;
+  return out;
+}
+
+MorphOutput retrajectory(MorphState& state, const nlohmann::json& features) {
+  MorphOutput out = finish_morph(state, features, nullptr);
+  return out;
+}
 
 }  // namespace polymorph::server
