@@ -36,6 +36,13 @@ const jobTimeout = 1000 * Number( process.env.POLYMORPH_E2E_TIMEOUT || 300 );
 
 const results = [];
 let failures = 0;
+const skipped = [];
+function skip( name, why ) {
+
+	skipped.push( name );
+	console.log( 'skip ' + name + ' — ' + why );
+
+}
 function check( name, ok, detail = '' ) {
 
 	results.push( { name, ok, detail } );
@@ -121,6 +128,9 @@ async function main() {
 
 		const health = await waitForHealth( base, server );
 		console.log( 'e2e: polymorphd up on ' + base + ' ' + JSON.stringify( health ) );
+		// Parts of the engine a polymorphd build lacks are reported by /healthz; their stages are
+		// skipped (and said so) rather than failed, so the page is tested as far as the server goes.
+		const caps = { path: true, decompose: true, morph: true, trajectories: true, ...( health.engine || {} ) };
 		browser = await chromium.launch( {
 			executablePath: chromiumPath,
 			args: [ '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic', '--use-angle=swiftshader', '--enable-unsafe-swiftshader' ],
@@ -231,7 +241,7 @@ async function main() {
 		check( 'clicks snapped to the intended vertices', JSON.stringify( featureIds ) === JSON.stringify( expected ), JSON.stringify( featureIds ) );
 		const edgeCount = ( net.chains || [] ).length + ( net.multichains || [] ).reduce( ( s, m ) => s + m.length - 1, 0 ) + ( net.loops || [] ).reduce( ( s, l ) => s + l.length, 0 );
 		check( 'octahedral net: 6 features, 12 chains (loop + multi-chain + chains)', net.features.length === 6 && edgeCount === 12 && ( net.loops || [] ).length === 1 && ( net.multichains || [] ).length === 1, JSON.stringify( { chains: net.chains, multichains: net.multichains, loops: net.loops } ) );
-		await page.evaluate( () => window.polymorph.previewsSettled() );
+		if ( caps.path ) await page.evaluate( () => window.polymorph.previewsSettled() );
 		await page.check( '#link-cameras' );
 		await page.evaluate( () => {
 
@@ -240,9 +250,10 @@ async function main() {
 		} );
 		await page.waitForTimeout( 300 );
 		const previewLines = await page.evaluate( () => [ window.polymorph.viewA.overlay.children.filter( ( o ) => o.isLine2 ).length, window.polymorph.viewB.overlay.children.filter( ( o ) => o.isLine2 ).length ] );
-		check( 'chain previews drawn on both meshes', previewLines[ 0 ] === 12 && previewLines[ 1 ] === 12, previewLines.join( ', ' ) );
+		if ( caps.path ) check( 'chain previews drawn on both meshes', previewLines[ 0 ] === 12 && previewLines[ 1 ] === 12, previewLines.join( ', ' ) );
+		else skip( 'chain previews', 'polymorphd has no path finder' );
 		await page.screenshot( { path: join( out, 'picking.png' ) } );
-		if ( process.env.POLYMORPH_E2E_STOP_AFTER === 'picking' ) return;
+		if ( process.env.POLYMORPH_E2E_STOP_AFTER === 'picking' ) return finish();
 
 		// Save the feature file through the page.
 		const [ saved ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#save-features' ) ] );
@@ -250,6 +261,13 @@ async function main() {
 		await saved.saveAs( savedPath );
 		const savedJson = JSON.parse( readFileSync( savedPath, 'utf8' ) );
 		check( 'saved feature file equals the net', JSON.stringify( savedJson ) === JSON.stringify( net ) );
+
+		if ( ! caps.decompose ) {
+
+			skip( 'decomposition, run, playback, tangents, download', 'polymorphd has no decomposition' );
+			return finish();
+
+		}
 
 		// Decompose: patches in matching colours.
 		await page.click( '#decompose' );
@@ -286,24 +304,32 @@ async function main() {
 		} );
 		check( 'a bad feature file gets a 4xx with a message naming the field', badMessage && badMessage.status >= 400 && badMessage.status < 500 && /feature|999999/.test( badMessage.message ), JSON.stringify( badMessage ) );
 
+		if ( ! caps.morph ) {
+
+			skip( 'run, playback, tangents, download', 'polymorphd has no morph pipeline' );
+			return finish();
+
+		}
+
 		// Run: progress, streamed patches, done.
 		const t0 = Date.now();
 		await page.click( '#run-job' );
 		await page.waitForFunction( () => {
 
 			const j = window.polymorph.job;
-			return j && [ 'done', 'failed', 'canceled' ].includes( j.state ) && ( j.state !== 'done' || ! document.getElementById( 'play' ).disabled );
+			if ( ! j ) return !! document.querySelector( '#messages .msg.error' ); // refused at submit
+			return [ 'done', 'failed', 'canceled' ].includes( j.state ) && ( j.state !== 'done' || ! document.getElementById( 'play' ).disabled );
 
 		}, null, { timeout: jobTimeout, polling: 250 } );
 		const job = await page.evaluate( () => ( {
-			state: window.polymorph.job.state,
-			error: window.polymorph.job.error,
+			state: window.polymorph.job ? window.polymorph.job.state : 'not submitted',
+			error: window.polymorph.job ? window.polymorph.job.error : document.querySelector( '#messages .msg.error' ).textContent,
 			patches: window.polymorph.morph.patches.size,
 			faces: window.polymorph.morph.faceCount,
 			events: window.polymorph.events.map( ( e ) => e.type ),
 			label: document.getElementById( 'progress-label' ).textContent,
 		} ) );
-		check( 'job done', job.state === 'done', JSON.stringify( { state: job.state, error: job.error, ms: Date.now() - t0 } ) );
+		if ( ! check( 'job done', job.state === 'done', JSON.stringify( { state: job.state, error: job.error, ms: Date.now() - t0 } ) ) ) return finish();
 		check( 'every patch streamed and shown', job.patches === 8 && job.events.filter( ( e ) => e === 'patch' ).length >= 8, job.patches + ' patches, ' + job.faces + ' triangles' );
 		check( 'progress events with stage names', job.events.includes( 'progress' ) && job.events.includes( 'hello' ), job.events.filter( ( e ) => e !== 'patch' ).slice( 0, 8 ).join( ',' ) + ' … ' + job.label );
 
@@ -367,6 +393,13 @@ async function main() {
 		await scrub( 0.5 );
 
 		// Drag a green tangent handle: PUT trajectories, a new revision streams in.
+		if ( ! caps.trajectories ) skip( 'tangent drag', 'polymorphd has no trajectory recompute' );
+		else await dragTangent();
+		await downloadAndValidate();
+		return finish();
+
+		async function dragTangent() {
+
 		const before = await page.evaluate( () => window.polymorph.job.revision );
 		const handle = await page.evaluate( () => window.polymorph.handles.handleScreenPosition( 4, 'a' ) );
 		const framesBefore = await pixels();
@@ -382,6 +415,10 @@ async function main() {
 		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
 		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
 
+		}
+
+		async function downloadAndValidate() {
+
 		// Download the .glb and validate it.
 		const [ download ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#download-glb' ) ] );
 		const glbPath = join( out, 'morph.glb' );
@@ -391,12 +428,18 @@ async function main() {
 		writeFileSync( join( out, 'morph.glb.validation.json' ), JSON.stringify( report, null, 2 ) );
 		check( 'downloaded glb is valid glTF (Khronos validator: 0 errors)', glb.subarray( 0, 4 ).toString() === 'glTF' && report.issues.numErrors === 0, glb.length + ' bytes, ' + report.issues.numErrors + ' errors, ' + report.issues.numWarnings + ' warnings' );
 
-		check( 'no console errors', consoleErrors.length === 0, consoleErrors.slice( 0, 5 ).join( ' | ' ) );
-		if ( process.env.POLYMORPH_E2E_DOCS === '1' ) {
+		}
 
-			const docs = join( repo, 'docs/images' );
-			mkdirSync( docs, { recursive: true } );
-			for ( const f of [ 'picking.png', 'patches.png', 'morph.png' ] ) copyFileSync( join( out, f ), join( docs, 'client-' + f ) );
+		function finish() {
+
+			check( 'no console errors', consoleErrors.length === 0, consoleErrors.slice( 0, 5 ).join( ' | ' ) );
+			if ( process.env.POLYMORPH_E2E_DOCS === '1' ) {
+
+				const docs = join( repo, 'docs/images' );
+				mkdirSync( docs, { recursive: true } );
+				for ( const f of [ 'picking.png', 'patches.png', 'morph.png' ] ) if ( existsSync( join( out, f ) ) ) copyFileSync( join( out, f ), join( docs, 'client-' + f ) );
+
+			}
 
 		}
 
@@ -421,7 +464,7 @@ async function main() {
 main().then( () => {
 
 	const passed = results.filter( ( r ) => r.ok ).length;
-	console.log( `e2e: ${ passed } passed, ${ failures } failed` );
+	console.log( `e2e: ${ passed } passed, ${ failures } failed` + ( skipped.length ? `, ${ skipped.length } skipped` : '' ) );
 	process.exit( failures ? 1 : 0 );
 
 } ).catch( ( e ) => {
