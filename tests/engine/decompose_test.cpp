@@ -4,6 +4,7 @@
 
 #include <cstdlib>
 #include <map>
+#include <set>
 
 #include "fixtures.h"
 #include "net_cases.h"
@@ -274,4 +275,127 @@ TEST(Decompose, TorusNetThatDoesNotCutTheHandle) {
   std::string msg;
   EXPECT_EQ(code_of([&] { decompose(a, a, parse_features(j)); }, &msg), ErrorCode::kPatchNotDisk);
   EXPECT_NE(msg.find("a handle the net does not cut"), std::string::npos) << msg;
+}
+
+namespace {
+
+/// Patch cycles as sequences of feature ids (each rotated to start at its smallest feature).
+std::set<std::vector<int>> feature_cycles(const Decomposition& d) {
+  std::set<std::vector<int>> out;
+  for (const Patch& p : d.patches) {
+    std::vector<int> cyc;
+    for (const PatchSide& s : p.sides) {
+      const Chain& c = d.chains[static_cast<size_t>(s.chain)];
+      cyc.push_back(s.reversed ? c.to : c.from);
+    }
+    std::rotate(cyc.begin(), std::min_element(cyc.begin(), cyc.end()), cyc.end());
+    out.insert(cyc);
+  }
+  return out;
+}
+
+/// Patches (by feature cycle) -> their faces on A and B.
+std::map<std::vector<int>, std::pair<std::vector<Face>, std::vector<Face>>> patch_faces(const Decomposition& d) {
+  std::map<std::vector<int>, std::pair<std::vector<Face>, std::vector<Face>>> out;
+  const auto cycles = feature_cycles(d);
+  for (const Patch& p : d.patches) {
+    std::vector<int> cyc;
+    for (const PatchSide& s : p.sides) {
+      const Chain& c = d.chains[static_cast<size_t>(s.chain)];
+      cyc.push_back(s.reversed ? c.to : c.from);
+    }
+    std::rotate(cyc.begin(), std::min_element(cyc.begin(), cyc.end()), cyc.end());
+    out[cyc] = {p.faces_a, p.faces_b};
+  }
+  return out;
+}
+
+/// After an edit: valid, the same patch structure as a decomposition from scratch of the edited
+/// net, and every patch that existed before with the same features kept exactly its faces.
+void expect_edit_consistent(NetSession& s, const Decomposition& before, size_t n_patches, size_t untouched) {
+  const Decomposition after = s.decomposition();
+  expect_valid(after, n_patches);
+  EXPECT_EQ(s.reused_patches(), untouched);
+  const Decomposition scratch = decompose(after.mesh_a, after.mesh_b, s.current_spec());
+  EXPECT_EQ(feature_cycles(after), feature_cycles(scratch));
+  // Feature ids may shift when a feature is deleted: compare by the features' vertices on A and B.
+  auto key = [](const Decomposition& d) {
+    std::map<std::vector<int>, std::pair<std::vector<Face>, std::vector<Face>>> out;
+    for (auto& [cyc, faces] : patch_faces(d)) {
+      std::vector<int> vs;
+      for (int f : cyc) {
+        vs.push_back(d.feature_a[static_cast<size_t>(f)].idx());
+        vs.push_back(d.feature_b[static_cast<size_t>(f)].idx());
+      }
+      out[vs] = faces;
+    }
+    return out;
+  };
+  const auto old_patches = key(before), new_patches = key(after);
+  size_t same = 0;
+  for (const auto& [cyc, faces] : new_patches) {
+    auto it = old_patches.find(cyc);
+    if (it == old_patches.end()) continue;
+    EXPECT_EQ(it->second.first, faces.first) << "untouched patch changed on A";
+    EXPECT_EQ(it->second.second, faces.second) << "untouched patch changed on B";
+    ++same;
+  }
+  EXPECT_EQ(same, untouched);
+}
+
+}  // namespace
+
+TEST(NetEdits, EachEditRecomputesOnlyTouchedPatches) {
+  const SurfaceMesh a = load("genus0/small/spot_dec600.obj"), b = load("genus0/small/blub_dec600.obj");
+  const FeatureSpec spec = parse_features(test::octahedral_net(a, b));
+  NetSession s(a, b, spec, spec.options);
+  s.route_all();
+  Decomposition d = s.decomposition();
+  expect_valid(d, 8);
+
+  // Split chain 0 (+x to +y) at its middle vertex on A: the two patches beside it change.
+  const auto& p0 = s.net_a().path(0);
+  const int f6 = s.split_chain(0, 'a', p0[p0.size() / 2]);
+  EXPECT_EQ(f6, 6);
+  expect_edit_consistent(s, d, 8, 6);
+  d = s.decomposition();
+
+  // Add a chain from the new feature to -z across one of the two patches beside it: splits it.
+  int target = -1;
+  for (const Patch& p : d.patches)
+    for (const PatchSide& side : p.sides)
+      if (d.chains[static_cast<size_t>(side.chain)].from == 6 || d.chains[static_cast<size_t>(side.chain)].to == 6)
+        for (const PatchSide& o : p.sides)
+          for (int f : {d.chains[static_cast<size_t>(o.chain)].from, d.chains[static_cast<size_t>(o.chain)].to})
+            if (f != 6 && f != 0 && f != 2) target = f;
+  ASSERT_GE(target, 0);
+  const int c = s.add_chain(6, target);
+  expect_edit_consistent(s, d, 9, 7);
+  d = s.decomposition();
+
+  // Remove it again: the two halves merge.
+  s.remove_chain(c);
+  expect_edit_consistent(s, d, 8, 7);
+  d = s.decomposition();
+
+  // Move feature 6 on B to a free neighbour: only its two patches change.
+  Vertex free_nb;
+  for (Vertex w : s.net_b().mesh().neighbors(s.net_b().features()[6]))
+    if (s.net_b().vertex_mark(w) == -1) free_nb = w;
+  ASSERT_TRUE(free_nb.is_valid());
+  s.move_feature(6, 'b', free_nb);
+  EXPECT_EQ(s.net_b().features()[6], free_nb);
+  expect_edit_consistent(s, d, 8, 6);
+  d = s.decomposition();
+
+  // Delete feature 6 with its chains would leave 0 and 2 joined only... it has 2 chains (to 0
+  // and 2) and those keep 3 others each: allowed; the two patches beside it merge into one.
+  s.delete_feature(6);
+  expect_edit_consistent(s, d, 7, 6);
+
+  // Bad edits are refused with a message and change nothing.
+  std::string msg;
+  EXPECT_EQ(code_of([&] { s.add_chain(0, 0); }, &msg), ErrorCode::kInvalidFeatures);
+  EXPECT_EQ(code_of([&] { s.move_feature(0, 'a', s.net_a().path(3)[1]); }, &msg), ErrorCode::kInvalidFeatures);
+  EXPECT_NE(msg.find("is on the net (chain 3)"), std::string::npos) << msg;
 }

@@ -484,8 +484,15 @@ Decomposition NetSession::decomposition() {
       }
       faces[s][p] = region;
     }
-    for (size_t f = 0; f < labels[s].size(); ++f)
-      POLYMORPH_CHECK(labels[s][f] >= 0, "face " + std::to_string(f) + " of mesh " + net.name() + " is in no patch");
+    for (size_t f = 0; f < labels[s].size(); ++f) {
+      if (labels[s][f] >= 0) continue;
+      // A reused patch was refined since it was cached (its new faces are unlabeled): redo all.
+      if (reused_ > 0) {
+        cache_.clear();
+        return decomposition();
+      }
+      POLYMORPH_CHECK(false, "face " + std::to_string(f) + " of mesh " + net.name() + " is in no patch");
+    }
     for (size_t p = 0; p < cycles.size(); ++p) {
       const RegionStats st = stats_of(m, faces[s][p]);
       if (st.chi() != 1)

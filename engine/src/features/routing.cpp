@@ -69,6 +69,7 @@ int MeshNet::dart_at(Vertex v, Halfedge h) const {
 std::vector<int> MeshNet::rotation_at(int i) const {
   std::vector<int> out;
   const Vertex v = features_[static_cast<size_t>(i)];
+  if (!v.is_valid()) return out;
   for (Halfedge h : mesh_.outgoing(v)) {
     const int d = dart_at(v, h);
     if (d >= 0) out.push_back(d);
@@ -255,6 +256,12 @@ void MeshNet::move_feature(int i, Vertex v) {
   features_[static_cast<size_t>(i)] = v;
   vmark_[static_cast<size_t>(v.idx())] = kFeature;
   split_chords_along({v});
+}
+
+void MeshNet::remove_feature(int i) {
+  Vertex& v = features_[static_cast<size_t>(i)];
+  if (v.is_valid()) vmark_[static_cast<size_t>(v.idx())] = kFree;
+  v = Vertex();
 }
 
 int MeshNet::add_feature(Vertex v) {

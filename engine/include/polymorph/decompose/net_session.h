@@ -43,6 +43,10 @@ class NetSession {
   /// Deletes feature i and its chains (feature ids of the others stay).
   void delete_feature(int i);
 
+  /// The current net as a feature file over the current (refined) meshes: features by vertex
+  /// id, live chains in id order, deleted features left out.
+  FeatureSpec current_spec() const;
+
   const MeshNet& net_a() const { return *a_; }
   const MeshNet& net_b() const { return *b_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
@@ -72,6 +76,9 @@ class NetSession {
   std::string order_text(const std::vector<int>& darts) const;
   std::vector<Vec3> vertex_normals_near(const SurfaceMesh& m, const std::vector<Vertex>& vs) const;
   void throw_if_canceled() const;
+  std::vector<int> chains_at(int feature) const;  // live chains ending at the feature
+  void check_feature(int i, const char* what) const;
+  void after_edit();
 
   NetOptions options_;
   FeatureSpec spec_;

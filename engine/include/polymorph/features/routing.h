@@ -58,6 +58,8 @@ class MeshNet {
   size_t split_all_chords();
   /// Moves feature i to vertex v (v free, feature i on no routed chain).
   void move_feature(int i, Vertex v);
+  /// Frees the vertex of feature i (its chains must be unrouted); the index stays, invalid.
+  void remove_feature(int i);
   /// Adds a feature at a free vertex; returns its index.
   int add_feature(Vertex v);
   /// Adds a chain (unrouted); returns its index.
