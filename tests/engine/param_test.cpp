@@ -648,3 +648,34 @@ TEST(Mapping, DenseNetsOnBlobs) {
     }
   }
 }
+
+TEST(Mapping, ExtraCornerOnAChainSharedWithATriangularPatch) {
+  // Features +z, -z, +x; chains: the meridians through +y and -y, and +z -> +x -> -z. The
+  // half x < 0 has only 2 chains and gets an extra corner on a meridian that also bounds a
+  // 3-chain patch, for which that corner is an ordinary side vertex.
+  SurfaceMesh a = mesh_of(sphere_data(2));
+  SurfaceMesh b = perturbed_sphere(3, 40, 21, false);
+  auto join = [](const SurfaceMesh& m, int x, int mid, int y) {
+    auto p = arc_path(m, x, mid);
+    auto q = arc_path(m, mid, y);
+    p.insert(p.end(), q.begin() + 1, q.end());
+    return p;
+  };
+  std::vector<ChainInput> chains = {{0, 1, join(a, 4, 2, 5), join(b, 4, 2, 5)},
+                                    {0, 2, arc_path(a, 4, 0), arc_path(b, 4, 0)},
+                                    {2, 1, arc_path(a, 0, 5), arc_path(b, 0, 5)},
+                                    {0, 1, join(a, 4, 3, 5), join(b, 4, 3, 5)}};
+  const std::vector<Vertex> f{Vertex(4), Vertex(5), Vertex(0)};
+  for (MappingMethod method : kPositive) {
+    Decomposition d = make_decomposition(a, b, f, f, chains);
+    ASSERT_EQ(d.patches.size(), 3u);
+    const auto maps = map_patches(d, {.method = method});
+    check_all(d, maps);
+    int deficient = 0;
+    for (size_t p = 0; p < maps.size(); ++p) {
+      EXPECT_EQ(maps[p].corners.size(), 3u);
+      deficient += d.patches[p].sides.size() == 2;
+    }
+    EXPECT_EQ(deficient, 1);
+  }
+}
