@@ -149,3 +149,59 @@ INSTANTIATE_TEST_SUITE_P(
                        ::testing::Values("genus1/small/bob_dec600.obj", "genus1/medium/bob_tri.obj",
                                          "genus1/small/torus_24x12_thin.obj"),
                        ::testing::Values(20, 30, 40)));
+
+#include "polymorph/decompose/decompose.h"
+
+namespace {
+/// Every face in one patch, every patch a disk bordered by chains, same cycles on both meshes.
+void expect_valid_decomposition(const Decomposition& d) {
+  ASSERT_FALSE(d.patches.empty());
+  EXPECT_EQ(d.face_patch_a.size(), d.mesh_a.n_faces());
+  EXPECT_EQ(d.face_patch_b.size(), d.mesh_b.n_faces());
+  size_t fa = 0, fb = 0;
+  for (const Patch& p : d.patches) {
+    EXPECT_GE(p.sides.size(), 3u) << "completed nets are triangulations";
+    EXPECT_FALSE(p.faces_a.empty());
+    EXPECT_FALSE(p.faces_b.empty());
+    fa += p.faces_a.size();
+    fb += p.faces_b.size();
+  }
+  EXPECT_EQ(fa, d.mesh_a.n_faces());
+  EXPECT_EQ(fb, d.mesh_b.n_faces());
+  for (int f : d.face_patch_a) EXPECT_GE(f, 0);
+  for (int f : d.face_patch_b) EXPECT_GE(f, 0);
+}
+}  // namespace
+
+class CompletedDecomposition : public ::testing::TestWithParam<std::tuple<std::string, std::string, int>> {};
+
+TEST_P(CompletedDecomposition, RoutesToDiskPatchesOnBoth) {
+  const auto& [fa, fb, n] = GetParam();
+  auto a = io::load_mesh_file(shared_data(fa)).mesh;
+  auto b = io::load_mesh_file(shared_data(fb)).mesh;
+  Picked p = farthest_points(a, b, n);
+  FeatureSpec spec;
+  for (size_t i = 0; i < p.a.size(); ++i) {
+    FeaturePair fp;
+    fp.a.point = a.position(p.a[i]);
+    fp.b.point = b.position(p.b[i]);
+    spec.features.push_back(fp);
+  }
+  spec.options.complete_net = true;
+  Decomposition d = decompose(a, b, spec);
+  expect_valid_decomposition(d);
+  const int genus = fa.rfind("genus1", 0) == 0 ? 1 : 0;
+  EXPECT_EQ(static_cast<int>(d.patches.size()), genus == 0 ? 2 * n - 4 : 2 * n);
+  for (const Chain& c : d.chains) EXPECT_TRUE(c.added);
+}
+
+INSTANTIATE_TEST_SUITE_P(Genus0, CompletedDecomposition,
+                         ::testing::Combine(::testing::Values("genus0/small/spot_dec300.obj", "genus0/medium/spot_triangulated.obj"),
+                                            ::testing::Values("genus0/small/blub_dec300.obj", "genus0/medium/bunny.obj"),
+                                            ::testing::Values(4, 6, 10, 20)));
+// Genus 1: torus <-> thin torus of another resolution. (torus <-> bob with features mapped by
+// bounding box is not handle-consistent: completion then refuses with a clear error.)
+INSTANTIATE_TEST_SUITE_P(Genus1, CompletedDecomposition,
+                         ::testing::Combine(::testing::Values("genus1/small/torus_16x8.obj"),
+                                            ::testing::Values("genus1/small/torus_24x12_thin.obj"),
+                                            ::testing::Values(20, 30)));

@@ -138,7 +138,7 @@ FeatureSpec parse_features(const nlohmann::json& j) {
   if (j.contains("options")) {
     const auto& o = j["options"];
     if (!o.is_object()) fail("options", "expected an object, got " + type_name(o));
-    only_keys(o, "options", {"routing", "straighten", "easing", "tangent_blend", "falloff"});  // the last three: morph/trajectory.h
+    only_keys(o, "options", {"routing", "straighten", "complete_net", "easing", "tangent_blend", "falloff"});  // the last three: morph/trajectory.h
     if (o.contains("routing")) {
       const auto& r = o["routing"];
       if (!r.is_string()) fail("options.routing", "expected \"consistent\" or \"sequential\", got " + type_name(r));
@@ -150,6 +150,10 @@ FeatureSpec parse_features(const nlohmann::json& j) {
     if (o.contains("straighten")) {
       if (!o["straighten"].is_boolean()) fail("options.straighten", "expected true or false, got " + type_name(o["straighten"]));
       spec.options.straighten = o["straighten"].get<bool>();
+    }
+    if (o.contains("complete_net")) {
+      if (!o["complete_net"].is_boolean()) fail("options.complete_net", "expected true or false, got " + type_name(o["complete_net"]));
+      spec.options.complete_net = o["complete_net"].get<bool>();
     }
   }
   return spec;
@@ -166,7 +170,8 @@ nlohmann::json to_json(const FeatureSpec& spec) {
   j["chains"] = nlohmann::json::array();
   for (const auto& c : spec.chains) j["chains"].push_back({c.from, c.to});
   j["options"] = {{"routing", spec.options.routing == Routing::kConsistent ? "consistent" : "sequential"},
-                  {"straighten", spec.options.straighten}};
+                  {"straighten", spec.options.straighten},
+                  {"complete_net", spec.options.complete_net}};
   return j;
 }
 

@@ -396,10 +396,23 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
     return ang < sliver ? scale * (sliver - ang) / sliver : 0.0;
   };
 
-  std::set<Tri> tb(vb.triangles.begin(), vb.triangles.end());
+  std::set<Pair> forbidden;
+  for (const auto& f : opt.forbidden) forbidden.insert(undirected(f[0], f[1]));
+  auto allowed = [&](const Tri& t) {
+    for (int k = 0; k < 3; ++k)
+      if (forbidden.count(undirected(t[static_cast<size_t>(k)], t[static_cast<size_t>((k + 1) % 3)]))) return false;
+    return true;
+  };
+  std::set<Tri> tb;
+  for (const auto& t : vb.triangles)
+    if (allowed(t)) tb.insert(t);
   std::vector<Tri> common;
+  std::vector<Tri> only_a, only_b(tb.begin(), tb.end());
   for (const auto& t : va.triangles)
-    if (tb.count(t)) common.push_back(t);
+    if (allowed(t)) {
+      only_a.push_back(t);
+      if (tb.count(t)) common.push_back(t);
+    }
 
   auto attempt = [&](std::vector<Tri> tris, std::string* why) -> std::vector<Tri> {
     tris = drop_conflicts(std::move(tris));
@@ -418,7 +431,8 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
     for (const auto& loop : loops) {
       std::vector<Tri> fill;
       auto cost = [&](int i, int j) {
-        return edges.count(undirected(i, j)) ? std::numeric_limits<double>::infinity() : combined(i, j);
+        return edges.count(undirected(i, j)) || forbidden.count(undirected(i, j)) ? std::numeric_limits<double>::infinity()
+                                                                                  : combined(i, j);
       };
       if (!triangulate_hole(loop, cost, tri_cost, &fill)) {
         *why = "a hole of " + std::to_string(loop.size()) + " features cannot be triangulated without repeating a chain";
@@ -435,8 +449,8 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
 
   std::string why_common, why_a, why_b;
   std::vector<Tri> result = attempt(common, &why_common);
-  if (result.empty()) result = attempt(va.triangles, &why_a);
-  if (result.empty()) result = attempt(vb.triangles, &why_b);
+  if (result.empty()) result = attempt(only_a, &why_a);
+  if (result.empty()) result = attempt(only_b, &why_b);
   if (result.empty() && genus == 0) {
     // Fallback: a maximal planar graph grown greedily from the chains that are Voronoi-dual on
     // both meshes, then on one, then any pair, shortest combined length first. On a sphere every
@@ -457,7 +471,7 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
     const size_t target = static_cast<size_t>(3 * n - 6);
     for (const auto& [key, e] : cand) {
       if (edges.size() >= target) break;
-      if (std::find(edges.begin(), edges.end(), e) != edges.end()) continue;
+      if (std::find(edges.begin(), edges.end(), e) != edges.end() || forbidden.count(e)) continue;
       edges.push_back(e);
       if (!planar(n, edges)) edges.pop_back();
     }
@@ -521,6 +535,29 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
     out.length_b += len_b.count(k) ? len_b[k] : euclid(b, fb, e[0], e[1]);
   }
   out.triangles = result;
+  return out;
+}
+
+FeatureSpec complete_feature_spec(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec,
+                                  const std::vector<std::array<int, 2>>& forbidden, CompletedNet* report) {
+  const std::vector<Vertex> fa = resolve_features(spec, a, 'a');
+  const std::vector<Vertex> fb = resolve_features(spec, b, 'b');
+  const long chi_a = static_cast<long>(a.n_vertices()) - static_cast<long>(a.n_edges()) + static_cast<long>(a.n_faces());
+  const long chi_b = static_cast<long>(b.n_vertices()) - static_cast<long>(b.n_edges()) + static_cast<long>(b.n_faces());
+  if (chi_a != chi_b)
+    throw Error(ErrorCode::kNotHomeomorphic,
+                "the meshes have different genus (" + std::to_string((2 - chi_a) / 2) + " and " +
+                    std::to_string((2 - chi_b) / 2) + ")");
+  CompletionOptions opt;
+  for (const auto& c : spec.chains) opt.existing.push_back({c.from, c.to});
+  opt.forbidden = forbidden;
+  CompletedNet net = complete_net(a, fa, b, fb, static_cast<int>((2 - chi_a) / 2), opt);
+  FeatureSpec out = spec;
+  out.options.complete_net = false;
+  int k = 0;
+  for (size_t i = 0; i < net.chains.size(); ++i)
+    if (net.added[i]) out.chains.push_back({net.chains[i][0], net.chains[i][1], "added[" + std::to_string(k++) + "]"});
+  if (report) *report = std::move(net);
   return out;
 }
 

@@ -43,6 +43,9 @@ enum class Routing {
 struct NetOptions {
   Routing routing = Routing::kConsistent;
   bool straighten = true;       ///< re-route every chain as the shortest path in its corridor
+  /// Add the chains the net needs so that every patch is a disk on both meshes
+  /// (features/net_completion.h); chains already given are kept.
+  bool complete_net = false;
   const std::atomic<bool>* cancel = nullptr;  ///< checked between chains: throws kCanceled
 };
 

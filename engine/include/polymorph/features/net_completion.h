@@ -13,6 +13,7 @@
 #include <array>
 #include <vector>
 
+#include "polymorph/features/feature_spec.h"
 #include "polymorph/mesh/surface_mesh.h"
 
 namespace polymorph::features {
@@ -35,6 +36,8 @@ VoronoiDiagram geodesic_voronoi(const SurfaceMesh& mesh, const std::vector<Verte
 struct CompletionOptions {
   /// Chains the person already drew (feature index pairs); they are kept and count as edges.
   std::vector<std::array<int, 2>> existing;
+  /// Feature pairs that must not be joined (chains that failed to route on an earlier try).
+  std::vector<std::array<int, 2>> forbidden;
 };
 
 struct CompletedNet {
@@ -50,5 +53,12 @@ struct CompletedNet {
 ///        that no common triangulation exists (names how many triangles were missing).
 CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, const SurfaceMesh& b,
                           const std::vector<Vertex>& fb, int genus, const CompletionOptions& opt = {});
+
+/// The feature spec with the chains completion adds appended after the given ones (their
+/// `origin` is "added[k]"); options.complete_net is cleared. Features are resolved on both
+/// meshes as for routing. \throw Error as complete_net and resolve_features.
+FeatureSpec complete_feature_spec(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec,
+                                  const std::vector<std::array<int, 2>>& forbidden = {},
+                                  CompletedNet* report = nullptr);
 
 }  // namespace polymorph::features
