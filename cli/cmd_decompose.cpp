@@ -12,7 +12,7 @@ namespace polymorph::cli {
 namespace {
 
 int run_decompose(const std::vector<std::string>& argv) {
-  Args args(argv, {"--features", "--out", "--routing"});
+  Args args(argv, {"--features", "--out", "--routing"}, {"--complete-net"});
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
   if (!args.has("--features")) throw UsageError{"--features F.json is required"};
   nlohmann::json fj;
@@ -29,6 +29,7 @@ int run_decompose(const std::vector<std::string>& argv) {
     else if (r == "sequential") spec.options.routing = Routing::kSequential;
     else throw UsageError{"--routing expects consistent or sequential, got '" + r + "'"};
   }
+  if (args.has("--complete-net")) spec.options.complete_net = true;
   const io::LoadedMesh a = io::load_mesh_file(args.positional()[0]);
   const io::LoadedMesh b = io::load_mesh_file(args.positional()[1]);
   const Decomposition d = decompose(a.mesh, b.mesh, spec);
@@ -48,7 +49,8 @@ int run_decompose(const std::vector<std::string>& argv) {
 }  // namespace
 
 POLYMORPH_REGISTER_COMMAND(decompose, "decompose", "route a feature net and cut both meshes into patches",
-                           "usage: polymorph decompose A B --features F.json [--out patches.json] [--routing consistent|sequential]\n\n"
+                           "usage: polymorph decompose A B --features F.json [--out patches.json] [--routing consistent|sequential]\n"
+                           "                          [--complete-net]\n\n"
                            "Routes the feature net of F.json on meshes A and B and prints (or writes to --out)\n"
                            "{\"patches\": [{\"chains\": [...], \"reversed\": [...], \"faces_a\": n, \"faces_b\": n}, ...],\n"
                            " \"face_patch_a\": [...], \"face_patch_b\": [...], \"warnings\": [...]}.\n"
