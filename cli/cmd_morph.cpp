@@ -62,7 +62,7 @@ int run_morph(const std::vector<std::string>& argv) {
   Args args(argv,
             {"--features", "-o", "--out", "--stats", "--mapping", "--routing", "--threads", "--frames", "--frames-dir",
              "--frames-format", "--keyframes", "--draco", "--check-self-intersections"},
-            {"--quiet"});
+            {"--quiet", "--complete-net"});
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
   if (!args.has("--features")) throw UsageError{"--features F.json is required"};
   const std::string out = args.has("-o") ? args.get("-o") : args.get("--out");
@@ -90,6 +90,7 @@ int run_morph(const std::vector<std::string>& argv) {
   if (frames_format != "glb" && frames_format != "obj") throw UsageError{"--frames-format expects glb or obj"};
   const int keyframes = args.has("--keyframes") ? int_flag(args, "--keyframes", 2, 1000) : 0;
   const int si_samples = args.has("--check-self-intersections") ? int_flag(args, "--check-self-intersections", 2, 10000) : 0;
+  if (args.has("--complete-net")) spec.options.complete_net = true;
   if (args.has("--routing")) {
     const std::string r = args.get("--routing");
     if (r == "consistent") spec.options.routing = Routing::kConsistent;
@@ -154,6 +155,11 @@ int run_morph(const std::vector<std::string>& argv) {
   exporter::MorphGlbInfo glb_info;
   const std::string bytes = exporter::write_morph_glb(res.merged, traj, glb, &glb_info);
   io::write_file(out, bytes);
+  nlohmann::json added = nlohmann::json::array();
+  for (size_t i = 0; i < res.decomposition.chains.size(); ++i)
+    if (res.decomposition.chains[i].added)
+      added.push_back({{"chain", i}, {"from", res.decomposition.chains[i].from}, {"to", res.decomposition.chains[i].to}});
+  res.stats["added_chains"] = added;
   res.stats["output"] = {{"glb", out}, {"bytes", bytes.size()}, {"mode", glb_info.bezier ? "bezier" : "keyshapes"},
                          {"targets", glb_info.targets}, {"vertices", glb_info.vertices}};
   if (args.has("--draco")) {
@@ -197,7 +203,7 @@ POLYMORPH_REGISTER_COMMAND(
     "                      [--mapping area|mean_value|uniform|harmonic] [--routing consistent|sequential]\n"
     "                      [--threads N] [--quiet] [--keyframes K] [--draco OUT.drc]\n"
     "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
-    "                      [--check-self-intersections K]\n\n"
+    "                      [--check-self-intersections K] [--complete-net]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
     "polygon (--mapping, default area), overlays the two triangulations exactly and joins the\n"
     "patches into one merged mesh holding the connectivity of both. Writes OUT.glb (positions\n"
@@ -211,6 +217,8 @@ POLYMORPH_REGISTER_COMMAND(
     "timing differs per feature). --draco writes the Draco stream (PMPF frames, one per patch,\n"
     "proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
     "reports in the stats whether the surface crosses itself at K sampled times (and where).\n"
+    "--complete-net adds the chains the net needs (features alone suffice: at least 3 on genus 0,\n"
+    "about 20 well spread on genus 1); the stats list them under \"added_chains\".\n"
     "Exit 2 with a message for invalid input (unreadable mesh, bad feature file, meshes that\n"
     "are not homeomorphic, a net that cannot be routed); exit 1 when an invariant fails.\n",
     run_morph);
