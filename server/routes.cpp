@@ -269,8 +269,10 @@ struct JobInput {
 JobInput parse_job_input(App& app, const HttpRequest& req) {
   json body = parse_json_body(req);
   for (auto it = body.begin(); it != body.end(); ++it)
-    if (it.key() != "mesh_a" && it.key() != "mesh_b" && it.key() != "features" && it.key() != "dry_run")
-      throw Error(ErrorCode::kInvalidArgument, "unknown field '" + it.key() + "' (expected mesh_a, mesh_b, features, dry_run)",
+    if (it.key() != "mesh_a" && it.key() != "mesh_b" && it.key() != "features" && it.key() != "dry_run" &&
+        it.key() != "complete_net")
+      throw Error(ErrorCode::kInvalidArgument,
+                  "unknown field '" + it.key() + "' (expected mesh_a, mesh_b, features, dry_run, complete_net)",
                   {{"field", it.key()}});
   JobInput in;
   for (const char* k : {"mesh_a", "mesh_b"}) {
@@ -287,6 +289,12 @@ JobInput parse_job_input(App& app, const HttpRequest& req) {
   if (body.contains("dry_run")) {
     if (!body["dry_run"].is_boolean()) throw Error(ErrorCode::kInvalidArgument, "field 'dry_run' must be true or false", {{"field", "dry_run"}});
     in.dry_run = body["dry_run"].get<bool>();
+  }
+  if (body.contains("complete_net")) {
+    // Job-level switch for the feature file's options.complete_net (net completion).
+    if (!body["complete_net"].is_boolean())
+      throw Error(ErrorCode::kInvalidArgument, "field 'complete_net' must be true or false", {{"field", "complete_net"}});
+    if (body["complete_net"].get<bool>()) in.features["options"]["complete_net"] = true;
   }
   return in;
 }
