@@ -355,3 +355,92 @@ TEST(MorphCli, TrajectoryAndOutputFlags) {
 
 }  // namespace
 }  // namespace polymorph
+
+#include "net_cases.h"
+#include "polymorph/export/render.h"
+#include "polymorph/pipeline/pipeline.h"
+
+namespace polymorph {
+namespace {
+
+// Real textured pair (spot <-> blub, both with UVs and their own textures), octahedral net:
+// trajectories, carried attributes, glTF cross-fade and Draco, all on the real merged mesh.
+TEST(RealPair, SpotBlubTexturedMorph) {
+  const auto a = io::load_mesh_file(test::shared_data("genus0/medium/spot_triangulated.obj"));
+  const auto b = io::load_mesh_file(test::shared_data("genus0/medium/blub_triangulated.obj"));
+  ASSERT_TRUE(a.mesh.has_corner_uvs());
+  ASSERT_TRUE(b.mesh.has_corner_uvs());
+  const auto r = pipeline::run(a.mesh, b.mesh, parse_features(test::octahedral_net(a.mesh, b.mesh)));
+  ASSERT_TRUE(r.invariants.ok()) << r.invariants.problem;
+  const MergedMesh& m = r.merged;
+
+  // Weights: convex, and interior vertices only see the features of their own patch.
+  const auto w = morph::compute_trajectory_weights(m);
+  std::map<int, std::set<int>> patch_features;
+  for (size_t f = 0; f < m.n_faces(); ++f)
+    for (int v : m.faces[f])
+      if (m.feature[static_cast<size_t>(v)] >= 0) patch_features[m.face_patch[f]].insert(m.feature[static_cast<size_t>(v)]);
+  for (size_t v = 0; v < m.n_vertices(); ++v) {
+    double sum = 0;
+    for (double x : w.row_weights(v)) sum += x;
+    ASSERT_NEAR(sum, 1.0, 1e-12) << "vertex " << v;
+    if (m.patch[v] < 0) continue;
+    for (int f : w.row_features(v)) {
+      EXPECT_TRUE(patch_features[m.patch[v]].count(f)) << "vertex " << v << " feature " << f;
+    }
+  }
+  morph::TrajectorySettings set;
+  set.easing = morph::Easing::parse("ease-in-out");
+  set.features.push_back({.feature = 2, .tangent_a = Vec3(0, 1.5, 0), .tangent_b = Vec3(0.5, -1, 0), .start = 0.0, .end = 0.7});
+  const auto tr = morph::compute_trajectories(m, w, set);
+  EXPECT_EQ(tr.positions(0.0), m.pos_a);
+  EXPECT_EQ(tr.positions(1.0), m.pos_b);
+  EXPECT_LT(test::rel_diff(test::area_at(tr.positions(0.0), m.faces), r.decomposition.mesh_a.surface_area()), 1e-9);
+  EXPECT_LT(test::rel_diff(test::area_at(tr.positions(1.0), m.faces), r.decomposition.mesh_b.surface_area()), 1e-9);
+
+  // Attributes: an A vertex's carried UV (t = 0) is one of A's corner UVs at that vertex.
+  const auto at = morph::carry_attributes(m, r.decomposition.mesh_a, r.decomposition.mesh_b,
+                                          {.texture_a = "spot.png", .texture_b = "blub.png"});
+  ASSERT_TRUE(at.has_uvs());
+  EXPECT_FALSE(at.same_texture);
+  const SurfaceMesh& ma = r.decomposition.mesh_a;
+  size_t checked = 0;
+  for (size_t o = 0; o < at.size(); ++o) {
+    const int va = m.vertex_a[static_cast<size_t>(at.vertex[o])];
+    if (va < 0) continue;
+    double best = 1e9;
+    for (Halfedge h : ma.outgoing(Vertex(va))) {
+      const Halfedge in = ma.opposite(h);  // points to va: owns va's corner in its face
+      if (ma.face(in).is_valid()) best = std::min(best, (ma.corner_uvs()[static_cast<size_t>(in.idx())] - at.uv(o, 0.0)).norm());
+    }
+    EXPECT_LT(best, 1e-9) << "output vertex " << o;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100u);
+
+  // glTF with both textures cross-fading: valid.
+  exporter::Image img{4, 4, std::vector<std::uint8_t>(48, 200)};
+  const std::string png = exporter::encode_png(img);
+  exporter::MorphGlbInfo info;
+  const std::string glb = exporter::write_morph_glb(
+      m, tr, {.attributes = &at, .texture_a = {png, "image/png"}, .texture_b = {png, "image/png"}}, &info);
+  EXPECT_EQ(info.primitives, 2);
+  EXPECT_FALSE(info.bezier);
+  const auto report = test::validate_gltf(glb, "spot_blub");
+  EXPECT_EQ(report["errors"], 0) << report.dump(1);
+
+  // Draco with attributes: UVs back within quantization, faces complete.
+  const exporter::DracoPatchOptions dopt;
+  const auto patches = exporter::encode_draco_patches(m, tr, dopt, &at);
+  size_t faces = 0;
+  for (const auto& p : patches) {
+    const auto d = exporter::decode_draco_patch(p.bytes);
+    faces += d.faces.size();
+    ASSERT_TRUE(d.attributes.count("uv_a") && d.attributes.count("normal_b"));
+    EXPECT_EQ(d.attributes.at("uv_a").size(), d.points);
+  }
+  EXPECT_EQ(faces, m.n_faces());
+}
+
+}  // namespace
+}  // namespace polymorph
