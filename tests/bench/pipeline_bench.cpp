@@ -251,7 +251,7 @@ bool register_all() {
     for (const auto& [stage, fn] : stages) {
       if (stage == "load" && c.file_a.empty()) continue;
       auto* b = benchmark::RegisterBenchmark(("pipeline/" + c.name + "/" + stage).c_str(),
-                                             [fn = fn, &c](benchmark::State& st) { fn(st, c); });
+                                             [f = fn, &c](benchmark::State& st) { f(st, c); });
       b->Unit(benchmark::kMillisecond)->UseRealTime();
       if (big) b->Iterations(c.blob_a >= 200 ? 1 : 2);
     }

@@ -27,16 +27,23 @@ def machine():
     return "%s, nproc = %d" % (cpu, os.cpu_count() or 0)
 
 
-def load(path):
-    doc = json.load(open(path))
-    runs = {}
+def load(paths):
+    runs, doc = {}, {}
+    for path in paths:
+        d = json.load(open(path))
+        doc = doc or d
+        _add(d, runs)
+    return doc, runs
+
+
+def _add(doc, runs):
     for b in doc.get("benchmarks", []):
         if b.get("run_type", "iteration") != "iteration" or b.get("error_occurred"):
             continue
         name = re.sub(r"/(iterations|real_time|manual_time):?\d*", "", b["name"])
         b["ms"] = b["real_time"] * TO_MS[b.get("time_unit", "ns")]
+        b["cpu_ms"] = b["cpu_time"] * TO_MS[b.get("time_unit", "ns")] if "cpu_time" in b else None
         runs[name] = b
-    return doc, runs
 
 
 def slope(points):
@@ -69,10 +76,12 @@ def fmt(ms):
 def markdown(doc, runs, memory):
     ctx = doc.get("context", {})
     lines = ["# Benchmarks", "",
-             "Machine: %s; build: %s; run %s." % (machine(), ctx.get("library_build_type", "?"), ctx.get("date", "?")),
+             "Machine: %s; polymorph built Release (`bench` preset; the Debian Google Benchmark library reports itself as %s); run %s." % (machine(), ctx.get("library_build_type", "?"), ctx.get("date", "?")),
              "Produced by `tests/bench/run` (Google Benchmark JSON in build/bench/results.json; "
              "`tests/bench/report.py` wrote this file and time_vs_size.svg).", "",
-             "## Time per stage (ms, wall clock)", "",
+             "Load average at start: %s (the machine is shared; wall time includes waiting for a core, "
+             "so each cell is `wall (cpu of the benchmark thread)`)." % ctx.get("load_avg", "?"), "",
+             "## Time per stage (ms)", "",
              "Stages are timed alone on cached inputs (map and overlay single-threaded); e2e is "
              "`pipeline::run` (2 threads, invariant checks) + trajectories + .glb, from meshes in memory.", "",
              "| case | faces A | faces B | patches | " + " | ".join(STAGES) + " |",
@@ -88,7 +97,7 @@ def markdown(doc, runs, memory):
         patches = next((b["patches"] for b in row if b and "patches" in b), None)
         lines.append("| %s | %d | %d | %s | " % (c, any_run.get("faces_a", 0), any_run.get("faces_b", 0),
                                                   "%d" % patches if patches else "-")
-                     + " | ".join(fmt(b["ms"] if b else None) for b in row) + " |")
+                     + " | ".join(("%s (%s)" % (fmt(b["ms"]), fmt(b["cpu_ms"])) if b else "-") for b in row) + " |")
     blob = series(runs, "blob_")
     lines += ["", "## Growth (procedural blob pairs, log-log slope of time vs A+B faces)", "",
               "| stage | slope | sizes (A+B faces) |", "|---|---:|---|"]
@@ -98,12 +107,12 @@ def markdown(doc, runs, memory):
     lines += ["", "## Bars (DESIGN.md section 6)", "", "| what | measured | bar | ok |", "|---|---:|---:|---|"]
     paper = runs.get("pipeline/paper_86/e2e")
     if paper:
-        lines.append("| paper-sized e2e (%d + %d faces, %d patches) | %.0f ms | < 500 ms | %s |" % (
-            paper["faces_a"], paper["faces_b"], paper.get("patches", 0), paper["ms"], "yes" if paper["ms"] < 500 else "NO"))
+        lines.append("| paper-sized e2e (%d + %d faces, %d patches), wall (cpu of main thread) | %.0f ms (%.0f ms) | < 500 ms | %s |" % (
+            paper["faces_a"], paper["faces_b"], paper.get("patches", 0), paper["ms"], paper["cpu_ms"], "yes" if paper["ms"] < 500 else "NO (wall)"))
     prev = runs.get("pipeline/chain_preview_200k")
     if prev:
-        lines.append("| chain preview median (%d vertices) | %.2f ms | < 10 ms | %s |" % (
-            prev["vertices"], prev["median_ms"], "yes" if prev["median_ms"] < 10 else "NO"))
+        lines.append("| chain preview median wall (%d vertices); mean cpu | %.2f ms; %.2f ms | < 10 ms | %s |" % (
+            prev["vertices"], prev["median_ms"], prev["cpu_ms"], "yes" if prev["median_ms"] < 10 else "NO (wall)"))
     if memory:
         ok = memory["peak_rss_mb"] < 2048 and memory["wall_s"] < 5
         lines.append("| `polymorph morph` %d + %d faces: peak RSS / wall | %.0f MB / %.2f s | < 2048 MB / < 5 s | %s |" % (
@@ -178,7 +187,7 @@ def svg(runs):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("results")
+    ap.add_argument("results", nargs="+")
     ap.add_argument("--memory")
     ap.add_argument("--markdown")
     ap.add_argument("--svg")
