@@ -397,6 +397,29 @@ TEST(Daemon, MorphSpotBlubStreamedRestartedAndKilled) {
   EXPECT_EQ(static_cast<int>(late.final_frames.size()), total);
   EXPECT_EQ(late.events[0]["replay"], total);
   expect_error(pt::http_call(port, http::verb::delete_, "/api/v1/jobs/" + id), 409, "conflict");
+  EXPECT_TRUE(job["stats"]["invariants"].is_object()) << job["stats"].dump();
+
+  // new tangents: trajectories only, a new revision; the old one stays served
+  json traj = {{"trajectories", {{{"feature", 4}, {"tangent_a", {0.0, 2.0, 0.0}}, {"tangent_b", {0.0, -2.0, 0.0}}}}},
+               {"options", {{"easing", "smoothstep"}}}};
+  EXPECT_TRUE(valid(traj, "trajectories-request.schema.json"));
+  auto put = pt::http_call(port, http::verb::put, "/api/v1/jobs/" + id + "/trajectories", traj.dump(), "application/json");
+  ASSERT_EQ(put.status, 200u) << put.body;
+  EXPECT_TRUE(valid(put.json(), "job.schema.json"));
+  EXPECT_EQ(put.json()["revision"], 2);
+  auto glb_r2 = pt::get(port, "/api/v1/jobs/" + id + "/result.glb");
+  ASSERT_EQ(glb_r2.status, 200u);
+  EXPECT_NE(glb_r2.body, glb.body);
+  check_result_glb(glb_r2.body, kSpot, kBlub);  // same ends, other paths
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.glb?revision=1").body, glb.body);
+  expect_error(pt::get(port, "/api/v1/jobs/" + id + "/result.glb?revision=9"), 404, "not_found");
+  json bad_traj = {{"trajectories", {{{"feature", 99}}}}};
+  auto bt = pt::http_call(port, http::verb::put, "/api/v1/jobs/" + id + "/trajectories", bad_traj.dump(), "application/json");
+  expect_error(bt, 400, "invalid_trajectory");
+  StreamResult r2 = follow(port, id);  // late joiner of revision 2
+  EXPECT_EQ(r2.last_type, "done");
+  for (const auto& [p, f] : r2.final_frames) EXPECT_EQ(f.revision, 2) << "patch " << p;
+  glb = pt::get(port, "/api/v1/jobs/" + id + "/result.glb");
 
   // restart on the same data dir: the same result is served
   d.reset();
@@ -498,4 +521,50 @@ TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {
   auto ng = pt::post_json(port, "/api/v1/jobs/decompose", nogenus);
   EXPECT_EQ(ng.status, 422u) << ng.body;
   EXPECT_TRUE(valid(ng.json(), "error.schema.json"));
+}
+
+TEST(Daemon, CancelQueueFullAndPerClientLimits) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data", {"--job-workers", "1", "--max-queued-jobs", "2", "--max-jobs-per-client", "3"});
+  const int port = d.port();
+  if (!engine_caps(port)["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
+  json spot = upload(port, kSpot, "spot"), blub = upload(port, kBlub, "blub");
+  json body = {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", octahedral_features(kSpot, kBlub)}};
+  std::vector<std::string> ids;
+  std::vector<unsigned> statuses;
+  for (int i = 0; i < 5; ++i) {
+    auto a = pt::post_json(port, "/api/v1/jobs", body);
+    statuses.push_back(a.status);
+    if (a.status == 202u) {
+      ids.push_back(a.json()["id"]);
+    } else if (a.status == 503u) {
+      expect_error(a, 503, "overloaded");
+      EXPECT_FALSE(a.header("retry-after").empty());
+    } else {
+      expect_error(a, 429, "limit_exceeded");
+    }
+  }
+  // at most 1 running + 2 waiting fit; a client may hold 3: the 4th and 5th are refused
+  EXPECT_EQ(ids.size(), 3u);
+  EXPECT_NE(statuses[3], 202u);
+  EXPECT_NE(statuses[4], 202u);
+  ASSERT_GE(ids.size(), 2u);
+  // cancel the last one (queued, or running by now): it ends canceled, and its stream says so
+  auto del = pt::http_call(port, http::verb::delete_, "/api/v1/jobs/" + ids.back());
+  EXPECT_EQ(del.status, 202u) << del.body;
+  EXPECT_TRUE(valid(del.json(), "job.schema.json"));
+  json j = wait_job(port, ids.back());
+  EXPECT_EQ(j["state"], "canceled") << j.dump();
+  EXPECT_EQ(j["error"]["code"], "canceled");
+  StreamResult s = follow(port, ids.back());
+  EXPECT_EQ(s.last_type, "canceled");
+  expect_error(pt::get(port, "/api/v1/jobs/" + ids.back() + "/result.glb"), 409, "conflict");
+  // the others finish
+  for (size_t i = 0; i + 1 < ids.size(); ++i) EXPECT_EQ(wait_job(port, ids[i])["state"], "done");
+  auto list = pt::get(port, "/api/v1/jobs");
+  EXPECT_TRUE(valid(list.json(), "job-list.schema.json"));
+  EXPECT_EQ(list.json()["jobs"].size(), ids.size());
+  auto m = pt::get(port, "/metrics").body;
+  EXPECT_NE(m.find("polymorphd_jobs{state=\"canceled\"} 1"), std::string::npos) << m;
+  EXPECT_NE(m.find("polymorphd_stage_duration_ms_count{stage=\"overlay\"}"), std::string::npos) << m;
 }
