@@ -537,6 +537,9 @@ TEST(Daemon, CancelQueueFullAndPerClientLimits) {
     statuses.push_back(a.status);
     if (a.status == 202u) {
       ids.push_back(a.json()["id"]);
+      // let the worker take the first job, so the queue holds only the later ones
+      for (int k = 0; i == 0 && k < 2000 && pt::get(port, "/api/v1/jobs/" + ids[0]).json()["state"] == "queued"; ++k)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
     } else if (a.status == 503u) {
       expect_error(a, 503, "overloaded");
       EXPECT_FALSE(a.header("retry-after").empty());
