@@ -287,6 +287,7 @@ async function main() {
 
 		// A bad net shows the server's message: a copy with one chain removed and routing sequential is
 		// still valid, so instead ask the server about a feature on a vertex that does not exist.
+		const errorsBefore = consoleErrors.length;
 		const badMessage = await page.evaluate( async () => {
 
 			const app = window.polymorph;
@@ -302,6 +303,8 @@ async function main() {
 			}
 
 		} );
+		// the browser logs the deliberate 400 as a failed resource load: not a page error
+		consoleErrors.splice( errorsBefore, consoleErrors.length - errorsBefore, ...consoleErrors.slice( errorsBefore ).filter( ( m ) => ! /status of 400/.test( m ) ) );
 		check( 'a bad feature file gets a 4xx with a message naming the field', badMessage && badMessage.status >= 400 && badMessage.status < 500 && /feature|999999/.test( badMessage.message ), JSON.stringify( badMessage ) );
 
 		if ( ! caps.morph ) {
