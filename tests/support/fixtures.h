@@ -2,6 +2,8 @@
 // Small procedural meshes and helpers shared by the tests.
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -70,6 +72,40 @@ inline io::MeshData sphere_data(int levels) {
     d.triangles = std::move(tris);
   }
   return d;
+}
+
+/// One row of ../shared/data/MANIFEST.tsv (counts after welding for glTF; `faces` counts polygons).
+struct ManifestRow {
+  std::string file;  ///< relative to the shared data folder, e.g. "genus0/small/spot_dec300.obj"
+  size_t verts = 0;
+  size_t faces = 0;
+  bool closed = false;
+  size_t components = 0;
+  int genus = 0;
+};
+
+/// Every row of MANIFEST.tsv (the header skipped).
+inline std::vector<ManifestRow> read_manifest() {
+  std::ifstream in(shared_data("MANIFEST.tsv"));
+  std::vector<ManifestRow> rows;
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> col;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, '\t')) col.push_back(c);
+    if (col.size() < 8) continue;
+    ManifestRow r;
+    r.file = col[0];
+    r.verts = std::stoul(col[3]);
+    r.faces = std::stoul(col[4]);
+    r.closed = col[5] == "yes";
+    r.components = std::stoul(col[6]);
+    r.genus = std::stoi(col[7]);
+    rows.push_back(r);
+  }
+  return rows;
 }
 
 inline SurfaceMesh mesh_of(const io::MeshData& d) { return SurfaceMesh::from_triangles(d.positions, d.triangles); }

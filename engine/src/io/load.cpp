@@ -9,6 +9,8 @@
 
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/obj.h"
+#include "polymorph/io/off.h"
+#include "polymorph/io/ply.h"
 
 namespace polymorph::io {
 
@@ -45,7 +47,10 @@ MeshFormat sniff_format(std::string_view bytes) {
   std::string_view s = bytes.substr(i);
   if (!s.empty() && s[0] == '{') return MeshFormat::kGltf;
   if (s.substr(0, 3) == "ply") return MeshFormat::kPly;
-  if (s.substr(0, 3) == "OFF" || s.substr(0, 4) == "NOFF" || s.substr(0, 4) == "COFF") return MeshFormat::kOff;
+  {
+    std::string_view h = s.substr(0, s.find_first_of(" \t\r\n"));
+    if (h.size() >= 3 && h.substr(h.size() - 3) == "OFF" && h.size() <= 7) return MeshFormat::kOff;
+  }
   if (s.substr(0, 2) == "v " || s.substr(0, 1) == "#" || s.substr(0, 2) == "o " || s.substr(0, 2) == "g " ||
       s.substr(0, 6) == "mtllib")
     return MeshFormat::kObj;
@@ -54,11 +59,24 @@ MeshFormat sniff_format(std::string_view bytes) {
 }
 
 std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error(ErrorCode::kIoError, "cannot open '" + path + "'", {{"path", path}});
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const std::streamoff size = in.tellg();
+  std::string out;
+  if (size > 0) {
+    out.resize(static_cast<size_t>(size));
+    in.seekg(0);
+    in.read(out.data(), size);
+    if (in.gcount() != size) throw Error(ErrorCode::kIoError, "reading '" + path + "' failed", {{"path", path}});
+  } else {
+    // Not seekable (a pipe): read in pieces.
+    in.clear();
+    in.seekg(0);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    out = ss.str();
+  }
+  return out;
 }
 
 namespace {
@@ -69,10 +87,11 @@ MeshData read_any(std::string_view bytes, MeshFormat format, const std::string& 
     case MeshFormat::kObj: return read_obj(bytes);
     case MeshFormat::kGlb: return read_gltf(bytes, {.binary = true, .base_dir = base_dir});
     case MeshFormat::kGltf: return read_gltf(bytes, {.binary = false, .base_dir = base_dir});
-    default:
-      throw Error(ErrorCode::kUnsupportedFormat,
-                  "reading " + std::string(format_name(format)) + " is not built in yet");
+    case MeshFormat::kOff: return read_off(bytes);
+    case MeshFormat::kPly: return read_ply(bytes);
+    case MeshFormat::kAuto: break;
   }
+  throw Error(ErrorCode::kUnsupportedFormat, "cannot tell the mesh format");
 }
 }  // namespace
 
@@ -91,19 +110,90 @@ MeshData read_mesh_file(const std::string& path, MeshFormat format) {
 }
 
 namespace {
-LoadedMesh finish(const MeshData& raw, const LoadOptions& opt) {
+
+MeshFormat resolve(std::string_view bytes, MeshFormat f) {
+  return f == MeshFormat::kAuto && !bytes.empty() ? sniff_format(bytes) : f;
+}
+
+LoadedMesh finish(const MeshData& raw, const LoadOptions& opt, bool strict) {
   WeldResult w = weld(raw, opt.weld);
-  LoadedMesh out{to_surface_mesh(w.data), raw.positions.size(), w.merged};
+  MeshReport report = validate(w.data);
+  report.welded_vertices = w.merged;
+  report.unreferenced_vertices = w.unreferenced;
+  if (strict) report.throw_if_unusable();
+  LoadedMesh out;
+  try {
+    out.mesh = to_surface_mesh(w.data);
+  } catch (const Error&) {
+    // The report names the problem better (counts, example element) than the builder.
+    for (const MeshProblem& p : report.problems)
+      if (p.code != ErrorCode::kOpenBoundary && p.code != ErrorCode::kMultipleComponents)
+        throw Error(p.code, p.message, p.details);
+    throw;
+  }
+  out.raw_vertices = raw.positions.size();
+  out.welded_vertices = w.merged;
+  out.report = std::move(report);
   return out;
 }
+
+MeshInspection inspect(const MeshData& raw, MeshFormat format, const LoadOptions& opt) {
+  MeshInspection out;
+  out.format = format;
+  out.raw_vertices = raw.positions.size();
+  out.source_faces = raw.source_faces ? raw.source_faces : raw.triangles.size();
+  WeldResult w = weld(raw, opt.weld);
+  out.report = validate(w.data);
+  out.report.welded_vertices = w.merged;
+  out.report.unreferenced_vertices = w.unreferenced;
+  return out;
+}
+
+std::string with_path(const std::string& path, const Error& e) { return path + ": " + e.what(); }
+
 }  // namespace
 
 LoadedMesh load_mesh(std::string_view bytes, const LoadOptions& opt) {
-  return finish(read_mesh(bytes, opt.format), opt);
+  return finish(read_mesh(bytes, opt.format), opt, false);
 }
 
 LoadedMesh load_mesh_file(const std::string& path, const LoadOptions& opt) {
-  return finish(read_mesh_file(path, opt.format), opt);
+  MeshData raw = read_mesh_file(path, opt.format);
+  try {
+    return finish(raw, opt, false);
+  } catch (const Error& e) {
+    throw Error(e.code(), with_path(path, e), e.details());
+  }
+}
+
+LoadedMesh load_for_morphing(std::string_view bytes, const LoadOptions& opt) {
+  return finish(read_mesh(bytes, opt.format), opt, true);
+}
+
+LoadedMesh load_for_morphing_file(const std::string& path, const LoadOptions& opt) {
+  MeshData raw = read_mesh_file(path, opt.format);
+  try {
+    return finish(raw, opt, true);
+  } catch (const Error& e) {
+    throw Error(e.code(), with_path(path, e), e.details());
+  }
+}
+
+MeshInspection inspect_mesh(std::string_view bytes, const LoadOptions& opt) {
+  return inspect(read_mesh(bytes, opt.format), resolve(bytes, opt.format), opt);
+}
+
+MeshInspection inspect_mesh_file(const std::string& path, const LoadOptions& opt) {
+  const MeshFormat f = opt.format == MeshFormat::kAuto ? format_from_name(path) : opt.format;
+  return inspect(read_mesh_file(path, f), f, opt);
+}
+
+nlohmann::json MeshInspection::to_json() const {
+  nlohmann::json j = report.to_json();
+  j["format"] = std::string(format_name(format));
+  j["raw_vertices"] = raw_vertices;
+  j["source_faces"] = source_faces;
+  return j;
 }
 
 }  // namespace polymorph::io

@@ -66,6 +66,12 @@ WeldResult weld(const MeshData& in, const WeldOptions& opt) {
     for (size_t i = 0; i < n; ++i) {
       if (!used[i]) continue;
       const Vec3& p = in.positions[i];
+      if (!p.allFinite() || (p / cell).cwiseAbs().maxCoeff() > 1e15) {
+        // NaN/Inf (reported by validation) or beyond the grid: a vertex of its own.
+        rep[i] = static_cast<int>(out_pos.size());
+        out_pos.push_back(p);
+        continue;
+      }
       auto c = cell_of(p);
       int found = -1;
       for (long long dx = -1; dx <= 1 && found < 0; ++dx)
@@ -109,6 +115,7 @@ WeldResult weld(const MeshData& in, const WeldOptions& opt) {
   r.data.corner_uvs = in.corner_uvs;
   r.data.corner_colors = in.corner_colors;
   r.data.texture_name = in.texture_name;
+  r.data.source_faces = in.source_faces;
   return r;
 }
 

@@ -110,6 +110,7 @@ MeshData read_obj(std::string_view text) {
         throw Error(ErrorCode::kParseError,
                     "OBJ line " + std::to_string(line_no) + ": face has fewer than 3 corners",
                     {{"line", line_no}});
+      ++out.source_faces;
       for (size_t k = 1; k + 1 < poly.size(); ++k) tri_corners.push_back({poly[0], poly[k], poly[k + 1]});
     }
     // other tags (o, g, s, usemtl, mtllib, l, p) carry nothing we need

@@ -5,6 +5,7 @@
 #include <string_view>
 
 #include "polymorph/io/mesh_data.h"
+#include "polymorph/mesh/validate.h"
 
 namespace polymorph::io {
 
@@ -26,6 +27,7 @@ struct LoadedMesh {
   SurfaceMesh mesh;
   size_t raw_vertices = 0;     ///< vertices in the file
   size_t welded_vertices = 0;  ///< how many were merged by welding
+  MeshReport report;           ///< validate() of the welded data (welded_vertices filled in)
 };
 
 /// Parses bytes into raw triangle data. From memory, every glTF buffer/image URI that is not a
@@ -38,6 +40,24 @@ MeshData read_mesh_file(const std::string& path, MeshFormat format = MeshFormat:
 /// read + weld + to_surface_mesh. \throw Error for unreadable files and non-manifold input.
 LoadedMesh load_mesh(std::string_view bytes, const LoadOptions& opt = {});
 LoadedMesh load_mesh_file(const std::string& path, const LoadOptions& opt = {});
+
+/// read + weld + validate, then throws the first problem that blocks morphing (open boundary,
+/// several components, non-manifold, degenerate faces, NaN, ...) as Error with its code.
+/// What the pipeline and the server use. 	hrow Error
+LoadedMesh load_for_morphing(std::string_view bytes, const LoadOptions& opt = {});
+LoadedMesh load_for_morphing_file(const std::string& path, const LoadOptions& opt = {});
+
+/// What `polymorph info` shows: read + weld + validate, never throwing for topology.
+struct MeshInspection {
+  MeshFormat format = MeshFormat::kAuto;
+  size_t raw_vertices = 0;  ///< vertices in the file (including unreferenced ones)
+  size_t source_faces = 0;  ///< faces in the file (polygons before triangulation)
+  MeshReport report;
+  nlohmann::json to_json() const;  ///< report.to_json() plus format, raw_vertices, source_faces
+};
+/// 	hrow Error when the bytes cannot be read as a mesh at all.
+MeshInspection inspect_mesh(std::string_view bytes, const LoadOptions& opt = {});
+MeshInspection inspect_mesh_file(const std::string& path, const LoadOptions& opt = {});
 
 /// Reads a whole file into a string. \throw Error kIoError naming the path.
 std::string read_file(const std::string& path);

@@ -18,6 +18,7 @@ struct MeshData {
   std::vector<Vec2> corner_uvs;
   std::vector<Vec4> corner_colors;
   std::string texture_name;  ///< base color texture of the first material, when the file names one
+  size_t source_faces = 0;   ///< faces in the file before triangulation (0: same as triangles)
 };
 
 struct WeldOptions {

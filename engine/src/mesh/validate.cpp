@@ -1,0 +1,424 @@
+#include "polymorph/mesh/validate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+
+namespace polymorph {
+
+namespace {
+
+class UnionFind {
+ public:
+  explicit UnionFind(size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0u); }
+  uint32_t find(uint32_t x) {
+    while (parent_[x] != x) {
+      parent_[x] = parent_[parent_[x]];
+      x = parent_[x];
+    }
+    return x;
+  }
+  void unite(uint32_t a, uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
+  }
+
+ private:
+  std::vector<uint32_t> parent_;
+};
+
+std::string edge_name(int a, int b) {
+  std::string s(1, '(');
+  s += std::to_string(a);
+  s += ", ";
+  s += std::to_string(b);
+  s += ')';
+  return s;
+}
+
+std::string plural(size_t n, const char* one, const char* many) {
+  return std::to_string(n) + " " + (n == 1 ? one : many);
+}
+
+// A directed edge use: face f's side from vertex a to vertex b (a, b < 2^31).
+struct EdgeUse {
+  uint64_t key;    // min << 32 | max
+  uint32_t face;
+  uint8_t side;    // k: from corner k to corner k+1
+  bool forward;    // a < b
+};
+
+}  // namespace
+
+bool MeshReport::has(ErrorCode c) const {
+  return std::any_of(problems.begin(), problems.end(), [&](const MeshProblem& p) { return p.code == c; });
+}
+
+nlohmann::json MeshReport::to_json() const {
+  nlohmann::json probs = nlohmann::json::array();
+  for (const auto& p : problems)
+    probs.push_back({{"code", std::string(error_code_name(p.code))}, {"message", p.message}, {"details", p.details}});
+  nlohmann::json j = {
+      {"vertices", vertices},
+      {"faces", faces},
+      {"edges", edges},
+      {"genus", genus >= 0 ? nlohmann::json(genus) : nlohmann::json(nullptr)},
+      {"closed", closed},
+      {"manifold", manifold},
+      {"oriented", oriented},
+      {"components", components},
+      {"euler", euler},
+      {"boundary_edges", boundary_edges},
+      {"boundary_loops", boundary_loops},
+      {"area", area},
+      {"bbox", {{"min", {bbox_min.x(), bbox_min.y(), bbox_min.z()}}, {"max", {bbox_max.x(), bbox_max.y(), bbox_max.z()}}}},
+      {"welded_vertices", welded_vertices},
+      {"unreferenced_vertices", unreferenced_vertices},
+      {"usable", usable()},
+      {"problems", probs},
+  };
+  return j;
+}
+
+void MeshReport::throw_if_unusable() const {
+  if (problems.empty()) return;
+  const MeshProblem& p = problems.front();
+  nlohmann::json details = p.details;
+  if (details.is_object()) details["problems"] = problems.size();
+  throw Error(p.code, p.message, details);
+}
+
+MeshReport validate(const io::MeshData& d) {
+  MeshReport r;
+  const size_t n = d.positions.size();
+  const size_t nf_in = d.triangles.size();
+  if (nf_in == 0) {
+    r.unreferenced_vertices = n;
+    r.problems.push_back({ErrorCode::kEmptyMesh, n == 0 ? "the mesh has no vertices and no faces" : "the mesh has no faces",
+                          {{"vertices", n}}});
+    return r;
+  }
+  if (n >= (size_t{1} << 31) || nf_in >= (size_t{1} << 31) / 3)
+    throw Error(ErrorCode::kLimitExceeded, "mesh too large to validate (" + std::to_string(nf_in) + " faces)");
+
+  // Faces with ids out of range or repeated are reported and left out of the topology.
+  std::vector<char> face_ok(nf_in, 1);
+  size_t bad_index = 0, first_bad_index = 0;
+  size_t repeated = 0, first_repeated = 0;
+  std::vector<char> used(n, 0);
+  for (size_t f = 0; f < nf_in; ++f) {
+    const auto& t = d.triangles[f];
+    bool in_range = true;
+    for (int v : t)
+      if (v < 0 || static_cast<size_t>(v) >= n) in_range = false;
+    if (!in_range) {
+      if (bad_index++ == 0) first_bad_index = f;
+      face_ok[f] = 0;
+      continue;
+    }
+    for (int v : t) used[static_cast<size_t>(v)] = 1;
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+      if (repeated++ == 0) first_repeated = f;
+      face_ok[f] = 0;
+    }
+  }
+  r.faces = nf_in;
+  r.vertices = static_cast<size_t>(std::count(used.begin(), used.end(), 1));
+  r.unreferenced_vertices = n - r.vertices;
+
+  // Coordinates, bounding box, area.
+  size_t non_finite = 0, first_non_finite = 0;
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (size_t v = 0; v < n; ++v) {
+    if (!used[v]) continue;
+    const Vec3& p = d.positions[v];
+    if (!p.allFinite()) {
+      if (non_finite++ == 0) first_non_finite = v;
+      continue;
+    }
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (non_finite < r.vertices) {
+    r.bbox_min = lo;
+    r.bbox_max = hi;
+  }
+  const double diag2 = (r.bbox_max - r.bbox_min).squaredNorm();
+  size_t zero_area = 0, first_zero_area = 0;
+  for (size_t f = 0; f < nf_in; ++f) {
+    if (!face_ok[f]) continue;
+    const auto& t = d.triangles[f];
+    const Vec3& a = d.positions[static_cast<size_t>(t[0])];
+    const Vec3& b = d.positions[static_cast<size_t>(t[1])];
+    const Vec3& c = d.positions[static_cast<size_t>(t[2])];
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    if (!std::isfinite(area)) continue;
+    r.area += area;
+    if (area <= 1e-14 * diag2) {
+      if (zero_area++ == 0) first_zero_area = f;
+    }
+  }
+
+  // Edges: sort the directed uses by undirected key.
+  std::vector<EdgeUse> uses;
+  uses.reserve(nf_in * 3);
+  for (size_t f = 0; f < nf_in; ++f) {
+    if (!face_ok[f]) continue;
+    const auto& t = d.triangles[f];
+    for (uint8_t k = 0; k < 3; ++k) {
+      const uint32_t a = static_cast<uint32_t>(t[k]), b = static_cast<uint32_t>(t[(k + 1) % 3]);
+      const uint64_t key = static_cast<uint64_t>(std::min(a, b)) << 32 | std::max(a, b);
+      uses.push_back({key, static_cast<uint32_t>(f), k, a < b});
+    }
+  }
+  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
+    return x.key != y.key ? x.key < y.key : x.face < y.face;
+  });
+
+  UnionFind corners(nf_in * 3);  // corner 3f+k sits at vertex t[k]
+  UnionFind pieces(n);
+  UnionFind boundary(n);
+  // Orientation constraints between neighbouring faces: same (0) or opposite (1) flip.
+  struct Link { uint32_t f1, f2; uint8_t flip; };
+  std::vector<Link> links;
+  links.reserve(nf_in * 3 / 2);
+  size_t non_manifold_edges = 0, inconsistent = 0;
+  uint64_t first_nm_key = 0, first_inc_key = 0, first_boundary_key = 0;
+  size_t first_nm_count = 0;
+  uint32_t inc_f1 = 0, inc_f2 = 0;
+  std::vector<char> on_boundary(n, 0);
+  auto corner_at = [&](uint32_t f, uint32_t v) {
+    const auto& t = d.triangles[f];
+    uint32_t k = 0;
+    while (k < 2 && static_cast<uint32_t>(t[k]) != v) ++k;
+    return 3 * f + k;
+  };
+  for (size_t i = 0; i < uses.size();) {
+    size_t j = i;
+    while (j < uses.size() && uses[j].key == uses[i].key) ++j;
+    const size_t count = j - i;
+    const uint32_t a = static_cast<uint32_t>(uses[i].key >> 32), b = static_cast<uint32_t>(uses[i].key & 0xFFFFFFFFu);
+    ++r.edges;
+    pieces.unite(a, b);
+    if (count == 1) {
+      if (r.boundary_edges++ == 0) first_boundary_key = uses[i].key;
+      boundary.unite(a, b);
+      on_boundary[a] = on_boundary[b] = 1;
+    } else if (count == 2) {
+      const EdgeUse& u = uses[i];
+      const EdgeUse& w = uses[i + 1];
+      const uint8_t flip = u.forward == w.forward ? 1 : 0;
+      if (flip && inconsistent++ == 0) {
+        first_inc_key = u.key;
+        inc_f1 = u.face;
+        inc_f2 = w.face;
+      }
+      links.push_back({u.face, w.face, flip});
+      corners.unite(corner_at(u.face, a), corner_at(w.face, a));
+      corners.unite(corner_at(u.face, b), corner_at(w.face, b));
+    } else {
+      if (non_manifold_edges++ == 0) {
+        first_nm_key = uses[i].key;
+        first_nm_count = count;
+      }
+    }
+    i = j;
+  }
+
+  // Vertex fans: a vertex whose corners fall into more than one group (fan) is non-manifold.
+  std::vector<uint32_t> first_fan(n, UINT32_MAX);
+  std::vector<char> split_vertex(n, 0);
+  for (size_t f = 0; f < nf_in; ++f) {
+    if (!face_ok[f]) continue;
+    for (uint32_t k = 0; k < 3; ++k) {
+      const size_t v = static_cast<size_t>(d.triangles[f][k]);
+      const uint32_t root = corners.find(static_cast<uint32_t>(3 * f + k));
+      if (first_fan[v] == UINT32_MAX) first_fan[v] = root;
+      else if (root != first_fan[v]) split_vertex[v] = 1;
+    }
+  }
+  size_t non_manifold_vertices = 0;
+  uint32_t first_nm_vertex = 0;
+  for (size_t v = 0; v < n; ++v)
+    if (split_vertex[v] && non_manifold_vertices++ == 0) first_nm_vertex = static_cast<uint32_t>(v);
+
+  // Orientability: propagate flips over manifold edges.
+  bool orientable = true;
+  {
+    std::vector<uint32_t> off(nf_in + 1, 0);
+    for (const Link& l : links) {
+      ++off[l.f1 + 1];
+      ++off[l.f2 + 1];
+    }
+    for (size_t f = 0; f < nf_in; ++f) off[f + 1] += off[f];
+    std::vector<std::pair<uint32_t, uint8_t>> adj(off[nf_in]);
+    std::vector<uint32_t> fill(off.begin(), off.end() - 1);
+    for (const Link& l : links) {
+      adj[fill[l.f1]++] = {l.f2, l.flip};
+      adj[fill[l.f2]++] = {l.f1, l.flip};
+    }
+    std::vector<int8_t> sign(nf_in, 0);
+    std::vector<uint32_t> stack;
+    for (size_t s = 0; s < nf_in && orientable; ++s) {
+      if (!face_ok[s] || sign[s]) continue;
+      sign[s] = 1;
+      stack.push_back(static_cast<uint32_t>(s));
+      while (!stack.empty() && orientable) {
+        const uint32_t f = stack.back();
+        stack.pop_back();
+        for (uint32_t e = off[f]; e < off[f + 1]; ++e) {
+          const auto [g, flip] = adj[e];
+          const int8_t want = flip ? static_cast<int8_t>(-sign[f]) : sign[f];
+          if (!sign[g]) {
+            sign[g] = want;
+            stack.push_back(g);
+          } else if (sign[g] != want) {
+            orientable = false;
+            break;
+          }
+        }
+      }
+    }
+  }
+
+  // Components and boundary loops.
+  std::vector<char> root_seen(n, 0);
+  for (size_t v = 0; v < n; ++v) {
+    if (!used[v]) continue;
+    const uint32_t root = pieces.find(static_cast<uint32_t>(v));
+    if (!root_seen[root]) {
+      root_seen[root] = 1;
+      ++r.components;
+    }
+  }
+  std::fill(root_seen.begin(), root_seen.end(), 0);
+  for (size_t v = 0; v < n; ++v) {
+    if (!on_boundary[v]) continue;
+    const uint32_t root = boundary.find(static_cast<uint32_t>(v));
+    if (!root_seen[root]) {
+      root_seen[root] = 1;
+      ++r.boundary_loops;
+    }
+  }
+
+  const size_t valid_faces = static_cast<size_t>(std::count(face_ok.begin(), face_ok.end(), 1));
+  r.euler = static_cast<long>(r.vertices) - static_cast<long>(r.edges) + static_cast<long>(valid_faces);
+  r.manifold = non_manifold_edges == 0 && non_manifold_vertices == 0 && bad_index == 0 && repeated == 0;
+  r.closed = r.boundary_edges == 0 && non_manifold_edges == 0;
+  r.oriented = inconsistent == 0 && r.manifold;
+  r.orientable = orientable && r.manifold;
+  if (r.manifold && r.orientable) {
+    const long twice_g = 2 * static_cast<long>(r.components) - static_cast<long>(r.boundary_loops) - r.euler;
+    if (twice_g >= 0 && twice_g % 2 == 0) r.genus = static_cast<int>(twice_g / 2);
+  }
+
+  // Problems, most fundamental first.
+  auto& P = r.problems;
+  if (bad_index)
+    P.push_back({ErrorCode::kIndexOutOfRange,
+                 plural(bad_index, "face refers", "faces refer") + " to vertices that do not exist, e.g. face " +
+                     std::to_string(first_bad_index) + " (there are " + std::to_string(n) + " vertices)",
+                 {{"count", bad_index}, {"face", first_bad_index}}});
+  if (non_finite)
+    P.push_back({ErrorCode::kNonFiniteCoordinate,
+                 plural(non_finite, "vertex has", "vertices have") + " a NaN or infinite coordinate, e.g. vertex " +
+                     std::to_string(first_non_finite),
+                 {{"count", non_finite}, {"vertex", first_non_finite}}});
+  if (repeated || zero_area) {
+    std::string msg;
+    nlohmann::json det = {{"count", repeated + zero_area}};
+    if (repeated) {
+      msg = plural(repeated, "face uses", "faces use") + " one vertex twice, e.g. face " + std::to_string(first_repeated);
+      det["face"] = first_repeated;
+      det["repeated_vertex_faces"] = repeated;
+    }
+    if (zero_area) {
+      if (!msg.empty()) msg += "; ";
+      msg += plural(zero_area, "face has", "faces have") + " zero area, e.g. face " + std::to_string(first_zero_area);
+      if (!det.contains("face")) det["face"] = first_zero_area;
+      det["zero_area_faces"] = zero_area;
+    }
+    P.push_back({ErrorCode::kDegenerateFace, msg, det});
+  }
+  if (non_manifold_edges) {
+    const int a = static_cast<int>(first_nm_key >> 32), b = static_cast<int>(first_nm_key & 0xFFFFFFFFu);
+    P.push_back({ErrorCode::kNonManifoldEdge,
+                 plural(non_manifold_edges, "edge is", "edges are") + " shared by more than two faces, e.g. edge " +
+                     edge_name(a, b) + " by " + std::to_string(first_nm_count) + " faces",
+                 {{"count", non_manifold_edges}, {"edge", {a, b}}, {"faces", first_nm_count}}});
+  }
+  if (non_manifold_vertices)
+    P.push_back({ErrorCode::kNonManifoldVertex,
+                 plural(non_manifold_vertices, "vertex joins", "vertices join") +
+                     " separate fans of faces (faces that share only the vertex), e.g. vertex " +
+                     std::to_string(first_nm_vertex),
+                 {{"count", non_manifold_vertices}, {"vertex", first_nm_vertex}}});
+  if (inconsistent) {
+    const int a = static_cast<int>(first_inc_key >> 32), b = static_cast<int>(first_inc_key & 0xFFFFFFFFu);
+    P.push_back({ErrorCode::kInconsistentOrientation,
+                 plural(inconsistent, "edge is", "edges are") + " traversed in the same direction by both faces, e.g. edge " +
+                     edge_name(a, b) + " of faces " + std::to_string(inc_f1) + " and " + std::to_string(inc_f2) +
+                     (orientable ? " (flipping faces would fix it)" : " (the surface is not orientable)"),
+                 {{"count", inconsistent}, {"edge", {a, b}}, {"faces", {inc_f1, inc_f2}}, {"orientable", orientable}}});
+  }
+  if (r.components > 1)
+    P.push_back({ErrorCode::kMultipleComponents,
+                 "the mesh has " + std::to_string(r.components) + " separate pieces; morphing needs one",
+                 {{"count", r.components}}});
+  if (r.boundary_edges) {
+    const int a = static_cast<int>(first_boundary_key >> 32), b = static_cast<int>(first_boundary_key & 0xFFFFFFFFu);
+    P.push_back({ErrorCode::kOpenBoundary,
+                 "the mesh is open: " + plural(r.boundary_edges, "boundary edge", "boundary edges") + " in " +
+                     plural(r.boundary_loops, "loop", "loops") + ", e.g. edge " + edge_name(a, b),
+                 {{"count", r.boundary_edges}, {"loops", r.boundary_loops}, {"edge", {a, b}}}});
+  }
+  return r;
+}
+
+MeshReport validate(const SurfaceMesh& mesh) {
+  io::MeshData d;
+  d.positions = mesh.positions();
+  d.triangles.reserve(mesh.n_faces());
+  for (size_t f = 0; f < mesh.n_faces(); ++f) {
+    auto v = mesh.vertices(Face(static_cast<int>(f)));
+    d.triangles.push_back({v[0].idx(), v[1].idx(), v[2].idx()});
+  }
+  return validate(d);
+}
+
+namespace {
+std::string unfit(const MeshReport& m, const char* name) {
+  const std::string n(name);
+  if (m.faces == 0) return n + " is empty";
+  if (!m.manifold) return n + " is not a manifold surface";
+  if (!m.closed) return n + " is open (" + plural(m.boundary_edges, "boundary edge", "boundary edges") + ")";
+  if (m.components != 1) return n + " has " + std::to_string(m.components) + " components";
+  if (!m.orientable) return n + " is not orientable";
+  if (m.genus < 0) return n + " has no well-defined genus";
+  return {};
+}
+}  // namespace
+
+HomeomorphismCheck homeomorphic(const MeshReport& a, const MeshReport& b) {
+  for (auto [m, name] : {std::pair{&a, "A"}, std::pair{&b, "B"}}) {
+    std::string why = unfit(*m, name);
+    if (!why.empty()) return {false, why};
+  }
+  if (a.genus != b.genus)
+    return {false, "A has genus " + std::to_string(a.genus) + " but B has genus " + std::to_string(b.genus)};
+  return {true, "both are closed, connected, orientable surfaces of genus " + std::to_string(a.genus)};
+}
+
+HomeomorphismCheck homeomorphic(const SurfaceMesh& a, const SurfaceMesh& b) { return homeomorphic(validate(a), validate(b)); }
+
+void require_homeomorphic(const MeshReport& a, const MeshReport& b) {
+  HomeomorphismCheck h = homeomorphic(a, b);
+  if (!h.ok)
+    throw Error(ErrorCode::kNotHomeomorphic, "the meshes cannot be morphed into each other: " + h.reason,
+                {{"genus_a", a.genus}, {"genus_b", b.genus}});
+}
+
+}  // namespace polymorph
