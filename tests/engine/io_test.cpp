@@ -200,11 +200,13 @@ TEST(Negative, EveryFileIsRefusedWithTheRightCode) {
   EXPECT_EQ(io::inspect_mesh_file(shared_data("negative/plane_holes.obj")).report.boundary_loops, 27u);
   // The skull is a fine mesh of genus 2: refused against any genus-0 or genus-1 partner.
   io::LoadedMesh skull = io::load_for_morphing_file(shared_data("negative/skull_low_resolution.obj"));
-  EXPECT_EQ(skull.report.genus, 2);
+  const MeshReport skull_report = validate(skull.mesh);
+  EXPECT_EQ(skull_report.genus, 2);
   for (const char* partner : {"genus0/small/spot_dec300.obj", "genus1/small/bob_dec300.obj"}) {
     io::LoadedMesh p = io::load_for_morphing_file(shared_data(partner));
-    EXPECT_FALSE(homeomorphic(skull.report, p.report).ok);
-    EXPECT_EQ(code_of([&] { require_homeomorphic(skull.report, p.report); }), ErrorCode::kNotHomeomorphic);
+    const MeshReport partner_report = validate(p.mesh);
+    EXPECT_FALSE(homeomorphic(skull_report, partner_report).ok);
+    EXPECT_EQ(code_of([&] { require_homeomorphic(skull_report, partner_report); }), ErrorCode::kNotHomeomorphic);
   }
 }
 

@@ -206,7 +206,7 @@ TEST(Validate, ReportJsonHasTheInfoFields) {
 }
 
 TEST(Homeomorphic, RealPairs) {
-  auto load = [](const char* f) { return io::load_for_morphing_file(shared_data(f)).report; };
+  auto load = [](const char* f) { return validate(io::load_for_morphing_file(shared_data(f)).mesh); };
   const MeshReport spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
   const MeshReport bob = load("genus1/small/bob_dec300.obj"), torus = load("genus1/small/torus_16x8.obj");
   EXPECT_TRUE(homeomorphic(spot, blub).ok);

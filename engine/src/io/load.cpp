@@ -133,7 +133,6 @@ LoadedMesh finish(const MeshData& raw, const LoadOptions& opt, bool strict) {
   }
   out.raw_vertices = raw.positions.size();
   out.welded_vertices = w.merged;
-  out.report = std::move(report);
   return out;
 }
 

@@ -27,7 +27,6 @@ struct LoadedMesh {
   SurfaceMesh mesh;
   size_t raw_vertices = 0;     ///< vertices in the file
   size_t welded_vertices = 0;  ///< how many were merged by welding
-  MeshReport report;           ///< validate() of the welded data (welded_vertices filled in)
 };
 
 /// Parses bytes into raw triangle data. From memory, every glTF buffer/image URI that is not a
