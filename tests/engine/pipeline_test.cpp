@@ -13,6 +13,7 @@
 #include <set>
 
 #include "fixtures.h"
+#include "net_cases.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
 #include "polymorph/overlay/predicates.h"
@@ -315,26 +316,7 @@ namespace {
 // Octahedral net on real meshes: features at the extreme vertices along +-x, +-y, +-z of the
 // bounding box (as 3D points), chains along the 12 octahedron edges.
 FeatureSpec octahedral_spec(const SurfaceMesh& a, const SurfaceMesh& b) {
-  auto extremes = [](const SurfaceMesh& m) {
-    Vec3 lo = m.positions()[0], hi = lo;
-    for (const Vec3& p : m.positions()) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-    const Vec3 c = 0.5 * (lo + hi);
-    std::vector<Vec3> out;
-    for (int k = 0; k < 3; ++k)
-      for (double s : {1.0, -1.0}) {
-        Vec3 best = m.positions()[0];
-        for (const Vec3& p : m.positions())
-          if (s * (p[k] - c[k]) > s * (best[k] - c[k])) best = p;
-        out.push_back(best);
-      }
-    return out;
-  };
-  const auto ea = extremes(a), eb = extremes(b);
-  nlohmann::json j;
-  for (size_t i = 0; i < 6; ++i)
-    j["features"].push_back({{"a", {ea[i].x(), ea[i].y(), ea[i].z()}}, {"b", {eb[i].x(), eb[i].y(), eb[i].z()}}});
-  j["chains"] = nlohmann::json::parse("[[0,2],[0,3],[0,4],[0,5],[1,2],[1,3],[1,4],[1,5],[2,4],[2,5],[3,4],[3,5]]");
-  return parse_features(j);
+  return parse_features(test::octahedral_net(a, b));
 }
 
 SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
