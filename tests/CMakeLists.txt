@@ -16,6 +16,9 @@ foreach(src ${POLYMORPH_ENGINE_TESTS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
 endforeach()
 
+# CGAL peer library and the overlay oracle test (tests/bench/peer.cmake).
+include(${CMAKE_CURRENT_SOURCE_DIR}/bench/peer.cmake)
+
 # tests/cli/*.sh style checks and server tests add themselves here.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET polymorphd)
   add_subdirectory(server)
