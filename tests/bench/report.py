@@ -12,7 +12,19 @@ import re
 
 STAGES = ["load", "decompose", "map", "overlay", "trajectories", "glb", "draco", "e2e"]
 COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#111111"]
+PEER_LINES = {"map_mvc_cgal": ("CGAL MVC map", "#2ca02c"), "overlay_cgal": ("CGAL overlay", "#d62728")}
 TO_MS = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
+
+
+def cgal_version():
+    try:
+        for line in open("/usr/include/CGAL/version.h"):
+            m = re.match(r"#define CGAL_VERSION\s+(\S+)", line)
+            if m:
+                return m.group(1)
+    except OSError:
+        pass
+    return "?"
 
 
 def machine():
@@ -117,37 +129,109 @@ def markdown(doc, runs, memory):
         ok = memory["peak_rss_mb"] < 2048 and memory["wall_s"] < 5
         lines.append("| `polymorph morph` %d + %d faces: peak RSS / wall | %.0f MB / %.2f s | < 2048 MB / < 5 s | %s |" % (
             memory["faces_a"], memory["faces_b"], memory["peak_rss_mb"], memory["wall_s"], "yes" if ok else "NO"))
-    peers = [(n, b) for n, b in runs.items() if n.startswith("peer/")]
-    if peers:
-        lines += ["", "## Peers in the same run (same patches)", "",
-                  "| case | stage | ours (ms) | peer (ms) | peer / ours | check |", "|---|---|---:|---:|---:|---|"]
-        groups = {}
-        for n, b in peers:
-            _, case, what = n.split("/")
-            kind, who = what.rsplit("_", 1)
-            groups.setdefault((case, kind), {})[who] = b
-        for (case, kind), g in sorted(groups.items()):
-            ours, peer = g.get("ours"), g.get("cgal")
-            if not ours or not peer:
-                continue
-            check = peer.get("check", "")
-            if kind == "overlay":
-                same = all(ours.get(k) == peer.get(k) for k in ("V", "E", "F"))
-                check = "V/E/F %s: ours %d/%d/%d, CGAL %d/%d/%d" % (
-                    "equal" if same else "MISMATCH", ours.get("V", -1), ours.get("E", -1), ours.get("F", -1),
-                    peer.get("V", -1), peer.get("E", -1), peer.get("F", -1))
-            elif kind == "map":
-                check = "flips ours %d, CGAL %d" % (ours.get("flips", -1), peer.get("flips", -1))
-            lines.append("| %s | %s | %s | %s | %.2f | %s |" % (case, kind, fmt(ours["ms"]), fmt(peer["ms"]),
-                                                              peer["ms"] / ours["ms"], check))
+    lines += peer_bars(runs)
+    lines += peer_section(runs)
     lines += ["", "![time vs size](time_vs_size.svg)", ""]
     return "\n".join(lines)
 
 
+def peer_bars(runs):
+    """Bar rows for the peers: worst case over the peer cases."""
+    maps, ovs = [], []
+    for name, b in runs.items():
+        parts = name.split("/")
+        if len(parts) != 3 or parts[0] != "peer":
+            continue
+        if parts[2] == "map_mvc_cgal" and runs.get("peer/%s/map_mvc_ours" % parts[1]):
+            maps.append((ratio(b, runs["peer/%s/map_mvc_ours" % parts[1]]), parts[1]))
+        if parts[2] == "overlay_cgal" and runs.get("peer/%s/overlay_ours" % parts[1]):
+            ovs.append((ratio(b, runs["peer/%s/overlay_ours" % parts[1]]), parts[1], b.get("mismatched_patches", -1)))
+    rows = []
+    if maps:
+        r, c = min(maps)
+        rows.append("| mapping: CGAL MVC / ours mean_value, CPU, worst case (%s) | %.2f | >= 1 | %s |" % (c, r, "yes" if r >= 1 else "NO"))
+    if ovs:
+        r, c, _ = min(ovs)
+        bad = sum(m != 0 for _, _, m in ovs)
+        rows.append("| overlay: CGAL overlay / ours, CPU, worst case (%s); cases with count mismatches | %.2f; %d of %d | >= 3; 0 | %s |" % (
+            c, r, bad, len(ovs), "yes" if r >= 3 and bad == 0 else "NO"))
+    return rows
+
+
+def ratio(peer, ours):
+    """peer / ours on the CPU time of the benchmark thread (both single-threaded), else wall."""
+    if not peer or not ours:
+        return None
+    if peer.get("cpu_ms") and ours.get("cpu_ms"):
+        return peer["cpu_ms"] / ours["cpu_ms"]
+    return peer["ms"] / ours["ms"]
+
+
+def cell(b):
+    return "%s (%s)" % (fmt(b["cpu_ms"]), fmt(b["ms"])) if b else "-"
+
+
+def peer_section(runs):
+    cases = []
+    for name in runs:
+        parts = name.split("/")
+        if len(parts) == 3 and parts[0] == "peer" and parts[1] not in cases:
+            cases.append(parts[1])
+    if not cases:
+        return []
+    get = lambda c, w: runs.get("peer/%s/%s" % (c, w))
+    out = ["", "## Peers in the same run, on the same patches", "",
+           "Binary `polymorph_peer_bench` (tests/bench/peers.cpp, CGAL %s). Every cell is `cpu (wall)` in ms for all "
+           "patches of the case, one after another on one thread; ratios are CGAL / ours on CPU time (the machine is "
+           "shared, so wall time includes waiting for a core). Inputs are prepared untimed (the refined decomposition; "
+           "CGAL Surface_mesh per patch side; the exact input segments)." % cgal_version(), "",
+           "### Mapping: CGAL `Mean_value_coordinates_parameterizer_3` vs our `map_patch`", "",
+           "CGAL gets our polygon border (a border parameterizer that puts each boundary vertex where our map put it) and "
+           "its default solver (Eigen BiCGSTAB + IncompleteLUT). `uv diff` is the largest distance between CGAL's and our "
+           "mean-value uv (polygon circumradius 1); flips are inverted or zero-area triangles (exact orientation).", "",
+           "| case | faces A+B | patches | ours mean_value | ours area | CGAL MVC | CGAL / ours mean_value | CGAL / ours area | uv diff | flips ours / CGAL |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for c in cases:
+        mvc, area, cg = get(c, "map_mvc_ours"), get(c, "map_area_ours"), get(c, "map_mvc_cgal")
+        if not (mvc and cg):
+            continue
+        r1, r2 = ratio(cg, mvc), ratio(cg, area)
+        out.append("| %s | %d | %d | %s | %s | %s | **%.2f** | %s | %.1e | %d / %d |" % (
+            c, cg.get("faces", 0), cg.get("patches", 0), cell(mvc), cell(area), cell(cg), r1,
+            "%.2f" % r2 if r2 else "-", cg.get("uv_diff", float("nan")), mvc.get("flips", -1), cg.get("flips", -1)))
+    out += ["", "### Overlay: `CGAL::overlay` of two exact `Arrangement_2` vs our `overlay_patch`", "",
+            "Arr_segment_traits_2 over Exact_predicates_exact_constructions_kernel. Ours includes the triangulation of "
+            "the convex cells; CGAL's overlay time excludes building its two input arrangements (shown apart, "
+            "`insert_non_intersecting_curves`). Counts: V / E / F summed over patches, F with one unbounded face per "
+            "patch; ours are counted on the overlay before cell triangulation (edges on an input edge; faces = "
+            "triangles joined across cell diagonals), see tests/bench/cgal_peer.h. `mismatched` is the number of "
+            "patches whose counts differ.", "",
+            "| case | faces A+B | patches | ours | CGAL overlay | CGAL arrangements | CGAL / ours | (CGAL arr. + overlay) / ours | V / E / F ours | V / E / F CGAL | mismatched |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---|---|---:|"]
+    for c in cases:
+        ours, cg, arr = get(c, "overlay_ours"), get(c, "overlay_cgal"), get(c, "arrangements_cgal")
+        if not (ours and cg):
+            continue
+        r = ratio(cg, ours)
+        both = (cg["cpu_ms"] + arr["cpu_ms"]) / ours["cpu_ms"] if arr else None
+        vef = lambda b: "%d / %d / %d" % (b.get("V", -1), b.get("E", -1), b.get("F", -1))
+        out.append("| %s | %d | %d | %s | %s | %s | **%.2f** | %s | %s | %s | %d |" % (
+            c, cg.get("faces", 0), cg.get("patches", 0), cell(ours), cell(cg), cell(arr), r,
+            "%.2f" % both if both else "-", vef(ours), vef(cg), cg.get("mismatched_patches", -1)))
+    return out
+
+
 def svg(runs):
     blob = series(runs, "blob_")
+    # CGAL peers on the same blob patches (dashed).
+    peers = {}
+    for name, b in runs.items():
+        parts = name.split("/")
+        if len(parts) == 3 and parts[0] == "peer" and parts[1].startswith("blob_") and parts[2] in PEER_LINES and "faces" in b:
+            peers.setdefault(parts[2], []).append((b["faces"], b["ms"]))
+    peers = {k: sorted(v) for k, v in peers.items()}
     W, H, L, R, T, B = 760, 480, 70, 200, 30, 50
-    pts = [p for s in blob.values() for p in s]
+    pts = [p for s in list(blob.values()) + list(peers.values()) for p in s]
     if not pts:
         return '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"/>'
     x0, x1 = math.floor(math.log10(min(p[0] for p in pts))), math.ceil(math.log10(max(p[0] for p in pts)))
@@ -157,7 +241,7 @@ def svg(runs):
     Y = lambda v: H - B - (math.log10(v) - y0) / (y1 - y0) * (H - T - B)
     o = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" font-size="12">' % (W, H),
          '<rect width="100%" height="100%" fill="white"/>',
-         '<text x="%d" y="18" font-size="14">Time per stage vs input size (procedural blob pairs, log-log)</text>' % L]
+         '<text x="%d" y="18" font-size="14">Wall time per stage vs input size (procedural blob pairs, log-log; dashed: CGAL peers)</text>' % L]
     for e in range(x0, x1 + 1):
         x = X(10 ** e)
         o.append('<line x1="%.1f" y1="%d" x2="%.1f" y2="%d" stroke="#ddd"/>' % (x, T, x, H - B))
@@ -180,6 +264,17 @@ def svg(runs):
         ly = T + 14 + 18 * k
         o.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" stroke-width="2"/>' % (W - R + 12, ly - 4, W - R + 32, ly - 4, c))
         o.append('<text x="%d" y="%d">%s (slope %.2f)</text>' % (W - R + 38, ly, s, slope(blob[s])))
+        k += 1
+    for key, (label, c) in PEER_LINES.items():
+        if key not in peers:
+            continue
+        path = " ".join("%.1f,%.1f" % (X(x), Y(y)) for x, y in peers[key])
+        o.append('<polyline points="%s" fill="none" stroke="%s" stroke-width="2" stroke-dasharray="6,4"/>' % (path, c))
+        for x, y in peers[key]:
+            o.append('<rect x="%.1f" y="%.1f" width="6" height="6" fill="%s"/>' % (X(x) - 3, Y(y) - 3, c))
+        ly = T + 14 + 18 * k
+        o.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" stroke-width="2" stroke-dasharray="6,4"/>' % (W - R + 12, ly - 4, W - R + 32, ly - 4, c))
+        o.append('<text x="%d" y="%d">%s (slope %.2f)</text>' % (W - R + 38, ly, label, slope(peers[key])))
         k += 1
     o.append("</svg>")
     return "\n".join(o)
