@@ -42,7 +42,11 @@ def machine():
 def load(paths):
     runs, doc = {}, {}
     for path in paths:
-        d = json.load(open(path))
+        try:
+            d = json.load(open(path))
+        except (OSError, ValueError) as e:
+            print("report.py: skipping %s (%s)" % (path, e))
+            continue
         doc = doc or d
         _add(d, runs)
     return doc, runs
@@ -127,8 +131,9 @@ def markdown(doc, runs, memory):
             prev["vertices"], prev["median_ms"], prev["cpu_ms"], "yes" if prev["median_ms"] < 10 else "NO (wall)"))
     if memory:
         ok = memory["peak_rss_mb"] < 2048 and memory["wall_s"] < 5
-        lines.append("| `polymorph morph` %d + %d faces: peak RSS / wall | %.0f MB / %.2f s | < 2048 MB / < 5 s | %s |" % (
-            memory["faces_a"], memory["faces_b"], memory["peak_rss_mb"], memory["wall_s"], "yes" if ok else "NO"))
+        lines.append("| `polymorph morph` %d + %d faces: peak RSS / wall (user + sys CPU) | %.0f MB / %.2f s (%s) | < 2048 MB / < 5 s | %s |" % (
+            memory["faces_a"], memory["faces_b"], memory["peak_rss_mb"], memory["wall_s"],
+            "%.2f s" % memory["cpu_s"] if "cpu_s" in memory else "-", "yes" if ok else "NO"))
     lines += peer_bars(runs)
     lines += peer_section(runs)
     lines += ["", "![time vs size](time_vs_size.svg)", ""]
