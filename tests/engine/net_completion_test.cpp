@@ -205,3 +205,54 @@ INSTANTIATE_TEST_SUITE_P(Genus1, CompletedDecomposition,
                          ::testing::Combine(::testing::Values("genus1/small/torus_16x8.obj"),
                                             ::testing::Values("genus1/small/torus_24x12_thin.obj"),
                                             ::testing::Values(20, 30)));
+
+#include "net_cases.h"
+#include "polymorph/features/feature_spec.h"
+
+namespace {
+
+struct Genus1Pair {
+  const char* a;
+  TorusFrame fa;
+  const char* b;
+  TorusFrame fb;
+};
+
+const Genus1Pair kGenus1Pairs[] = {
+    {"genus1/small/torus_16x8.obj", {}, "genus1/small/torus_24x12_thin.obj", {}},
+    {"genus1/small/torus_16x8.obj", {}, "genus1/small/bob_dec300.obj", {1, Vec3(0.15, 0, 0)}},
+    {"genus1/small/torus_16x8.obj", {}, "genus1/small/bob_dec600.obj", {1, Vec3(0.15, 0, 0)}},
+    {"genus1/small/torus_16x8.obj", {}, "genus1/medium/bob_tri.obj", {1, Vec3(0.15, 0, 0)}},
+};
+
+/// Feature count of random set `seed`: 8 to 20.
+int census_count(unsigned seed) {
+  const char* base = std::getenv("POLYMORPH_CENSUS_BASE");
+  return (base ? std::atoi(base) : 8) + static_cast<int>(seed % 13);
+}
+
+}  // namespace
+
+// Success counts of completion + routing on random feature sets (run with
+// --gtest_also_run_disabled_tests --gtest_filter='*Census*'; POLYMORPH_CENSUS_SETS sets how many).
+TEST(NetCompletion, DISABLED_Genus1Census) {
+  const char* env = std::getenv("POLYMORPH_CENSUS_SETS");
+  const unsigned sets = env ? static_cast<unsigned>(std::atoi(env)) : 30u;
+  for (const auto& pr : kGenus1Pairs) {
+    auto a = io::load_mesh_file(shared_data(pr.a)).mesh;
+    auto b = io::load_mesh_file(shared_data(pr.b)).mesh;
+    int ok = 0;
+    for (unsigned s = 0; s < sets; ++s) {
+      FeatureSpec spec = parse_features(random_torus_features(a, pr.fa, b, pr.fb, census_count(s), s));
+      spec.options.complete_net = true;
+      try {
+        Decomposition d = decompose(a, b, spec);
+        expect_valid_decomposition(d);
+        ++ok;
+      } catch (const Error& e) {
+        std::printf("  %s <-> %s set %u (%zu features): %s\n", pr.a, pr.b, s, spec.features.size(), e.what());
+      }
+    }
+    std::printf("%s <-> %s: %d of %u\n", pr.a, pr.b, ok, sets);
+  }
+}

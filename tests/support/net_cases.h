@@ -3,10 +3,12 @@
 // axis-extreme vertices, and dense nets on procedural star-shaped blobs.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <random>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -123,6 +125,81 @@ inline nlohmann::json dense_net(const SurfaceMesh& a, const SurfaceMesh& b, int 
   nlohmann::json j;
   for (const Vec3& d : dirs) j["features"].push_back({{"a", closest(a, d)}, {"b", closest(b, d)}});
   for (auto [x, y] : hull_edges(dirs)) j["chains"].push_back({x, y});
+  return j;
+}
+
+}  // namespace polymorph::test
+
+namespace polymorph::test {
+
+/// Angles (u, v) of every vertex of a genus-1 mesh: u around the hole axis through `centre`
+/// (right-handed about +axis), v around the tube, measured from the mean radius and height of
+/// the vertices in u's 16-sector bin.
+inline std::vector<std::pair<double, double>> torus_angles(const SurfaceMesh& m, int axis, const Vec3& centre) {
+  const int o0 = (axis + 1) % 3, o1 = (axis + 2) % 3;
+  const int bins = 16;
+  std::vector<double> R(bins, 0), H(bins, 0), C(bins, 0);
+  std::vector<std::array<double, 3>> urh;
+  for (const Vec3& p : m.positions()) {
+    const Vec3 d = p - centre;
+    urh.push_back({std::atan2(d[o1], d[o0]), std::hypot(d[o0], d[o1]), d[axis]});
+  }
+  auto bin = [&](double u) { return static_cast<size_t>(static_cast<int>((u + M_PI) / (2 * M_PI) * bins) % bins); };
+  for (const auto& [u, r, h] : urh) R[bin(u)] += r, H[bin(u)] += h, C[bin(u)] += 1;
+  std::vector<std::pair<double, double>> uv;
+  for (const auto& [u, r, h] : urh) {
+    const size_t b = bin(u);
+    uv.emplace_back(u, std::atan2(h - H[b] / std::max(C[b], 1.0), r - R[b] / std::max(C[b], 1.0)));
+  }
+  return uv;
+}
+
+/// The vertex whose angles are nearest to (u, v).
+inline int torus_vertex_at(const std::vector<std::pair<double, double>>& uv, double u, double v) {
+  int best = 0;
+  double bd = 1e300;
+  for (size_t k = 0; k < uv.size(); ++k) {
+    const double du = std::remainder(uv[k].first - u, 2 * M_PI), dv = std::remainder(uv[k].second - v, 2 * M_PI);
+    if (du * du + dv * dv < bd) bd = du * du + dv * dv, best = static_cast<int>(k);
+  }
+  return best;
+}
+
+/// A genus-1 mesh with the axis of its hole, for corresponding features by angle.
+struct TorusFrame {
+  int axis = 2;
+  Vec3 centre = Vec3::Zero();
+};
+
+/// `n` random corresponding feature pairs (seeded, deterministic) on two genus-1 meshes: angles
+/// (u, v) drawn uniformly, at least `min_sep` apart on the unit-radius torus (R = 1, r = 0.4),
+/// each snapped to the vertex nearest in angle on both meshes (pairs that would reuse a vertex
+/// are drawn again). Returns the feature file (features by vertex id, no chains).
+inline nlohmann::json random_torus_features(const SurfaceMesh& a, const TorusFrame& fa, const SurfaceMesh& b,
+                                            const TorusFrame& fb, int n, unsigned seed, double min_sep = 0.35) {
+  const auto uva = torus_angles(a, fa.axis, fa.centre), uvb = torus_angles(b, fb.axis, fb.centre);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ang(-M_PI, M_PI);
+  std::vector<std::pair<double, double>> picked;
+  std::vector<int> va, vb;
+  nlohmann::json j;
+  j["features"] = nlohmann::json::array();
+  for (int tries = 0; static_cast<int>(picked.size()) < n && tries < 100000; ++tries) {
+    const double u = ang(rng), v = ang(rng);
+    bool close = false;
+    for (const auto& [pu, pv] : picked) {
+      const double du = std::remainder(u - pu, 2 * M_PI) * (1 + 0.4 * std::cos(0.5 * (v + pv))),
+                   dv = 0.4 * std::remainder(v - pv, 2 * M_PI);
+      close = close || du * du + dv * dv < min_sep * min_sep;
+    }
+    if (close) continue;
+    const int ia = torus_vertex_at(uva, u, v), ib = torus_vertex_at(uvb, u, v);
+    if (std::find(va.begin(), va.end(), ia) != va.end() || std::find(vb.begin(), vb.end(), ib) != vb.end()) continue;
+    picked.emplace_back(u, v);
+    va.push_back(ia);
+    vb.push_back(ib);
+    j["features"].push_back({{"a", ia}, {"b", ib}});
+  }
   return j;
 }
 

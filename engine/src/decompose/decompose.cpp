@@ -18,6 +18,49 @@ int mesh_genus(const SurfaceMesh& m) {
   return static_cast<int>((2 - chi) / 2);
 }
 
+namespace {
+
+/// Genus-1 completion that cuts the handle first (features::complete_torus_net), then routes the
+/// rest of the net inside the cut disk; an added chain that cannot be routed is forbidden and the
+/// net completed again.
+Decomposition decompose_torus(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const NetOptions& o) {
+  const std::vector<Vertex> fa = resolve_features(spec, a, 'a');
+  const std::vector<Vertex> fb = resolve_features(spec, b, 'b');
+  features::CompletionOptions copt;
+  for (int attempt = 0;; ++attempt) {
+    features::TorusNet tn = features::complete_torus_net(a, fa, b, fb, copt);
+    FeatureSpec full;
+    full.options = o;
+    for (size_t i = 0; i < tn.fa.size(); ++i) {
+      FeaturePair fp;
+      fp.a.vertex = tn.fa[i].idx();
+      fp.b.vertex = tn.fb[i].idx();
+      full.features.push_back(fp);
+    }
+    for (size_t c = 0; c < tn.chains.size(); ++c)
+      full.chains.push_back({tn.chains[c][0], tn.chains[c][1],
+                             (c < tn.n_loop_chains ? "added[" + std::to_string(c) + "] (handle loop)" : "added[" + std::to_string(c) + "]")});
+    try {
+      NetSession session(tn.mesh_a, tn.mesh_b, full, o);
+      for (size_t c = 0; c < tn.n_loop_chains; ++c) session.fix_chain(static_cast<int>(c), tn.loop_path_a[c], tn.loop_path_b[c]);
+      session.set_target_rotation(tn.rotation, "handle_loops");
+      session.route_all();
+      Decomposition d = session.decomposition();
+      for (Chain& c : d.chains) c.added = true;
+      return d;
+    } catch (const Error& e) {
+      const auto& det = e.details();
+      const bool retry = attempt < 8 && e.code() == ErrorCode::kRoutingFailed && det.contains("chain") &&
+                         det["chain"].is_number_integer() && det["chain"].get<int>() >= static_cast<int>(tn.n_loop_chains) &&
+                         det["chain"].get<size_t>() < tn.chains.size();
+      if (!retry) throw;
+      copt.forbidden.push_back(tn.chains[det["chain"].get<size_t>()]);
+    }
+  }
+}
+
+}  // namespace
+
 Decomposition decompose(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec) {
   return decompose(a, b, spec, spec.options);
 }
@@ -29,9 +72,28 @@ Decomposition decompose(const SurfaceMesh& a, const SurfaceMesh& b, const Featur
     // forbid that pair and complete again (its quad gets the other diagonal).
     NetOptions o = options;
     o.complete_net = false;
+    // Genus 1 without drawn chains: cut the handle with two loops first; when that fails, the
+    // Voronoi triangulation below, and when both fail, an error with both reasons.
+    std::string torus_error;
+    if (spec.chains.empty() && mesh_genus(a) == 1 && mesh_genus(b) == 1 && spec.features.size() >= 7) {
+      try {
+        return decompose_torus(a, b, spec, o);
+      } catch (const Error& e) {
+        if (e.code() == ErrorCode::kCanceled) throw;
+        torus_error = e.what();
+      }
+    }
     std::vector<std::array<int, 2>> forbidden;
     for (int attempt = 0;; ++attempt) {
-      const FeatureSpec full = features::complete_feature_spec(a, b, spec, forbidden);
+      FeatureSpec full;
+      try {
+        full = features::complete_feature_spec(a, b, spec, forbidden);
+      } catch (const Error& e) {
+        if (torus_error.empty()) throw;
+        throw Error(e.code(), "cannot complete the net on the torus: cutting the handle first failed (" + torus_error +
+                                  "); the Voronoi triangulation failed too (" + e.what() + ")",
+                    e.details());
+      }
       try {
         Decomposition d = decompose(a, b, full, o);
         for (size_t i = 0; i < d.chains.size() && i < full.chains.size(); ++i)
@@ -43,6 +105,8 @@ Decomposition decompose(const SurfaceMesh& a, const SurfaceMesh& b, const Featur
                            det["chain"].is_number_integer() &&
                            det["chain"].get<int>() >= static_cast<int>(spec.chains.size()) &&
                            det["chain"].get<size_t>() < full.chains.size();
+        if (!retry && !torus_error.empty())
+          throw Error(e.code(), std::string(e.what()) + " (cutting the handle first had failed: " + torus_error + ")", e.details());
         if (!retry) throw;
         const ChainSpec& bad = full.chains[det["chain"].get<size_t>()];
         forbidden.push_back({bad.from, bad.to});

@@ -193,10 +193,25 @@ void NetSession::compute_geometry() {
   (void)g;
 }
 
+void NetSession::fix_chain(int c, const std::vector<Vertex>& path_a, const std::vector<Vertex>& path_b) {
+  a_->embed(c, path_a, true);
+  b_->embed(c, path_b, true);
+}
+
+void NetSession::set_target_rotation(Rotation rot, std::string source) {
+  POLYMORPH_CHECK(rot.size() == feature_alive_.size(), "target rotation has the wrong number of features");
+  hint_rotation_ = std::move(rot);
+  hint_source_ = std::move(source);
+  have_hint_ = true;
+}
+
 std::vector<int> NetSession::routing_order() const {
   std::vector<int> ids;
   live_graph(&ids);
   std::stable_sort(ids.begin(), ids.end(), [&](int x, int y) { return est_len_[static_cast<size_t>(x)] < est_len_[static_cast<size_t>(y)]; });
+  // Chains embedded already (fix_chain) come first and join their features from the start.
+  std::stable_partition(ids.begin(), ids.end(), [&](int c) { return a_->routed(c); });
+
   std::vector<int> parent(feature_alive_.size());
   std::iota(parent.begin(), parent.end(), 0);
   auto find = [&](int x) {
@@ -206,6 +221,11 @@ std::vector<int> NetSession::routing_order() const {
   std::vector<int> tree, rest;
   for (int c : ids) {
     const auto [f, t] = a_->chain_ends(c);
+    if (a_->routed(c)) {
+      parent[static_cast<size_t>(find(f))] = find(t);
+      tree.push_back(c);
+      continue;
+    }
     const int rf = find(f), rt = find(t);
     if (rf != rt) {
       parent[static_cast<size_t>(rf)] = rt;
@@ -281,6 +301,9 @@ void NetSession::route_all() {
       target = oriented_by_a(*pr);
       rotation_source_ = "planar_embedding";
     }
+  } else if (have_hint_) {
+    target = hint_rotation_;
+    rotation_source_ = hint_source_;
   } else if (euler_fits(geo_a_)) {
     target = geo_a_;
     rotation_source_ = "geometry_of_a";
@@ -289,8 +312,8 @@ void NetSession::route_all() {
   if (target) {
     for (int c : order) {
       throw_if_canceled();
-      route_on(*a_, c, &*target);
-      route_on(*b_, c, &*target);
+      if (!a_->routed(c)) route_on(*a_, c, &*target);
+      if (!b_->routed(c)) route_on(*b_, c, &*target);
     }
   } else {
     rotation_source_ = "routed_on_a";

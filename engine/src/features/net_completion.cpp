@@ -6,6 +6,10 @@
 #include <map>
 #include <queue>
 #include <set>
+#include <unordered_map>
+
+#include <memory>
+#include <numeric>
 
 #include <boost/graph/adjacency_list.hpp>
 #include <boost/graph/boyer_myrvold_planar_test.hpp>
@@ -536,6 +540,546 @@ CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, c
   }
   out.triangles = result;
   return out;
+}
+
+
+// ------------------------------------------------------------------ genus 1: cut the handle first
+
+std::vector<std::array<int, 2>> torus_cocycle(const SurfaceMesh& m) {
+  const size_t nv = m.n_vertices(), nf = m.n_faces(), ne = m.n_edges();
+  POLYMORPH_CHECK(nv > 0 && nf > 0, "torus_cocycle of an empty mesh");
+  std::vector<char> in_tree(ne, 0), seen(nv, 0);
+  std::vector<int> queue{0};
+  seen[0] = 1;
+  for (size_t q = 0; q < queue.size(); ++q)
+    for (Halfedge h : m.outgoing(Vertex(queue[q]))) {
+      const size_t w = static_cast<size_t>(m.to_vertex(h).idx());
+      if (seen[w]) continue;
+      seen[w] = 1;
+      in_tree[static_cast<size_t>(SurfaceMesh::edge(h).idx())] = 1;
+      queue.push_back(static_cast<int>(w));
+    }
+  // Dual spanning tree over the edges not in the tree; fvia[g] is the halfedge of the parent
+  // face that crosses into g.
+  std::vector<int> fparent(nf, -1), fdepth(nf, 0);
+  std::vector<Halfedge> fvia(nf);
+  std::vector<char> fseen(nf, 0), in_cotree(ne, 0);
+  std::vector<int> fqueue{0};
+  fseen[0] = 1;
+  for (size_t q = 0; q < fqueue.size(); ++q)
+    for (Halfedge h : m.halfedges(Face(fqueue[q]))) {
+      const size_t e = static_cast<size_t>(SurfaceMesh::edge(h).idx());
+      if (in_tree[e]) continue;
+      const Face g = m.face(SurfaceMesh::opposite(h));
+      if (!g.is_valid() || fseen[static_cast<size_t>(g.idx())]) continue;
+      const size_t gi = static_cast<size_t>(g.idx());
+      fseen[gi] = 1;
+      fparent[gi] = fqueue[q];
+      fdepth[gi] = fdepth[static_cast<size_t>(fqueue[q])] + 1;
+      fvia[gi] = h;
+      in_cotree[e] = 1;
+      fqueue.push_back(g.idx());
+    }
+  std::vector<std::array<int, 2>> w(ne, {0, 0});
+  auto add = [&](Halfedge h, int k) {  // the dual cycle crosses from face(h) into face(opposite(h))
+    w[static_cast<size_t>(SurfaceMesh::edge(h).idx())][static_cast<size_t>(k)] += (h.idx() & 1) ? -1 : 1;
+  };
+  int k = 0;
+  for (size_t e = 0; e < ne; ++e) {
+    if (in_tree[e] || in_cotree[e]) continue;
+    POLYMORPH_CHECK(k < 2, "torus_cocycle: the mesh has more than two generators (genus > 1)");
+    const Halfedge h = SurfaceMesh::halfedge(Edge(static_cast<int>(e)), 0);
+    add(h, k);
+    int x = m.face(SurfaceMesh::opposite(h)).idx(), y = m.face(h).idx();
+    while (x != y) {
+      if (fdepth[static_cast<size_t>(x)] >= fdepth[static_cast<size_t>(y)]) {
+        add(SurfaceMesh::opposite(fvia[static_cast<size_t>(x)]), k);
+        x = fparent[static_cast<size_t>(x)];
+      } else {
+        add(fvia[static_cast<size_t>(y)], k);
+        y = fparent[static_cast<size_t>(y)];
+      }
+    }
+    ++k;
+  }
+  POLYMORPH_CHECK(k == 2, "torus_cocycle: the mesh is not a torus (" + std::to_string(k) + " generators)");
+  return w;
+}
+
+namespace {
+
+using Cls = std::array<int, 2>;
+
+Cls cls_of(const std::vector<Cls>& w, Halfedge h) {
+  const Cls& c = w[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+  return (h.idx() & 1) ? Cls{-c[0], -c[1]} : c;
+}
+Cls operator+(Cls a, Cls b) { return {a[0] + b[0], a[1] + b[1]}; }
+Cls operator-(Cls a, Cls b) { return {a[0] - b[0], a[1] - b[1]}; }
+Cls operator-(Cls a) { return {-a[0], -a[1]}; }
+int det(Cls a, Cls b) { return a[0] * b[1] - a[1] * b[0]; }
+bool primitive(Cls a) { return std::gcd(std::abs(a[0]), std::abs(a[1])) == 1; }
+
+/// Voronoi neighbours of the features on one mesh, with the homology class of each dual path
+/// (feature i -> boundary edge -> feature j): per unordered pair (i < j), class -> length.
+std::map<Pair, std::map<Cls, double>> dual_paths(const SurfaceMesh& mesh, const std::vector<Vertex>& sources) {
+  const std::vector<Cls> w = torus_cocycle(mesh);
+  const size_t nv = mesh.n_vertices();
+  std::vector<int> region(nv, -1);
+  std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+  std::vector<Cls> pot(nv, Cls{0, 0});
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (size_t i = 0; i < sources.size(); ++i) {
+    const size_t v = static_cast<size_t>(sources[i].idx());
+    dist[v] = 0;
+    region[v] = static_cast<int>(i);
+    queue.push({0.0, static_cast<int>(v)});
+  }
+  while (!queue.empty()) {
+    const auto [d, vi] = queue.top();
+    queue.pop();
+    if (d > dist[static_cast<size_t>(vi)]) continue;
+    for (Halfedge h : mesh.outgoing(Vertex(vi))) {
+      const size_t wi = static_cast<size_t>(mesh.to_vertex(h).idx());
+      const double nd = d + mesh.edge_length(SurfaceMesh::edge(h));
+      if (nd < dist[wi]) {
+        dist[wi] = nd;
+        region[wi] = region[static_cast<size_t>(vi)];
+        pot[wi] = pot[static_cast<size_t>(vi)] + cls_of(w, h);
+        queue.push({nd, static_cast<int>(wi)});
+      }
+    }
+  }
+  std::map<Pair, std::map<Cls, double>> out;
+  for (size_t hi = 0; hi < mesh.n_halfedges(); ++hi) {
+    const Halfedge h(static_cast<int>(hi));
+    const size_t u = static_cast<size_t>(mesh.from_vertex(h).idx()), v = static_cast<size_t>(mesh.to_vertex(h).idx());
+    if (region[u] < 0 || region[v] < 0 || region[u] >= region[v]) continue;
+    const Cls c = pot[u] + cls_of(w, h) - pot[v];
+    const double len = dist[u] + mesh.edge_length(SurfaceMesh::edge(h)) + dist[v];
+    auto& slot = out[{region[u], region[v]}];
+    auto it = slot.find(c);
+    if (it == slot.end() || len < it->second) slot[c] = len;
+  }
+  return out;
+}
+
+struct HEdge {
+  int to;
+  Cls ca, cb;
+  double len;
+};
+
+/// Shortest simple cycle of at least three chains through `base` in the feature graph whose
+/// classes on A and on B satisfy `ok`, avoiding the features in `avoid`. Empty when none.
+template <class Ok>
+std::vector<int> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int base, const std::vector<char>& avoid, Ok ok) {
+  constexpr int kR = 3, kW = 2 * kR + 1;
+  auto in_range = [&](Cls c) { return std::abs(c[0]) <= kR && std::abs(c[1]) <= kR; };
+  auto key = [&](int node, Cls a, Cls b, int steps) {
+    long k = node;
+    for (int x : {a[0], a[1], b[0], b[1]}) k = k * kW + (x + kR);
+    return k * 4 + steps;
+  };
+  struct St {
+    int node;
+    Cls a, b;
+    int steps;
+  };
+  std::unordered_map<long, double> dist;
+  std::unordered_map<long, std::pair<long, St>> parent;  // key -> (parent key, state)
+  using Item = std::pair<double, long>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  std::unordered_map<long, St> state;
+  const St s0{base, {0, 0}, {0, 0}, 0};
+  const long k0 = key(base, s0.a, s0.b, 0);
+  dist[k0] = 0;
+  state[k0] = s0;
+  open.push({0.0, k0});
+  int hits = 0;
+  while (!open.empty() && hits < 64) {
+    const auto [d, k] = open.top();
+    open.pop();
+    if (d > dist[k]) continue;
+    const St s = state[k];
+    if (s.node == base && k != k0) {
+      if (s.steps >= 3 && ok(s.a, s.b)) {
+        ++hits;
+        std::vector<int> walk;
+        for (long x = k; x != k0; x = parent[x].first) walk.push_back(state[x].node);
+        walk.push_back(base);
+        std::reverse(walk.begin(), walk.end());  // base ... base
+        walk.pop_back();
+        std::set<int> uniq(walk.begin(), walk.end());
+        if (uniq.size() == walk.size()) return walk;
+      }
+      continue;  // a walk never passes through the base
+    }
+    for (const HEdge& e : adj[static_cast<size_t>(s.node)]) {
+      if (e.to != base && avoid[static_cast<size_t>(e.to)]) continue;
+      const St t{e.to, s.a + e.ca, s.b + e.cb, std::min(3, s.steps + 1)};
+      if (!in_range(t.a) || !in_range(t.b)) continue;
+      const long kt = key(t.node, t.a, t.b, t.steps);
+      const double nd = d + e.len;
+      auto it = dist.find(kt);
+      if (it != dist.end() && it->second <= nd) continue;
+      dist[kt] = nd;
+      state[kt] = t;
+      parent[kt] = {k, s};
+      open.push({nd, kt});
+    }
+  }
+  return {};
+}
+
+/// Sector of every outgoing halfedge of every feature: the dart of the net edge just clockwise
+/// before it (-1 at a feature on no chain).
+std::vector<std::map<int, int>> sector_keys(const MeshNet& net) {
+  const SurfaceMesh& m = net.mesh();
+  std::vector<std::map<int, int>> out(net.features().size());
+  for (size_t i = 0; i < net.features().size(); ++i) {
+    const Vertex v = net.features()[i];
+    const auto outs = m.outgoing(v);
+    const size_t n = outs.size();
+    std::vector<int> dart(n, -1);
+    for (size_t k = 0; k < n; ++k) {
+      const int c = net.edge_chain(SurfaceMesh::edge(outs[k]));
+      if (c >= 0) dart[k] = dart_of(c, net.features()[static_cast<size_t>(net.chain_ends(c).first)] != v);
+    }
+    int last = -1;
+    for (size_t k = 0; k < n; ++k)
+      if (dart[k] >= 0) last = dart[k];  // the last net edge wraps round to the first slots
+    for (size_t k = 0; k < n; ++k) {
+      if (dart[k] >= 0) {
+        last = dart[k];
+        continue;
+      }
+      out[i][outs[k].idx()] = last;
+    }
+  }
+  return out;
+}
+
+/// Distances through free vertices from one corner (feature, sector) to every node.
+std::vector<double> corner_distances(const MeshNet& net, const std::vector<std::map<int, int>>& keys,
+                                     const std::map<std::pair<int, int>, int>& node_of, int feature, int key, size_t n_nodes) {
+  const SurfaceMesh& m = net.mesh();
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> out(n_nodes, inf), dist(m.n_vertices(), inf);
+  std::map<int, int> feature_at;
+  for (size_t i = 0; i < net.features().size(); ++i) feature_at[net.features()[i].idx()] = static_cast<int>(i);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+  const Vertex src = net.features()[static_cast<size_t>(feature)];
+  for (Halfedge h : m.outgoing(src)) {
+    const Vertex w = m.to_vertex(h);
+    if (net.vertex_mark(w) != -1) continue;
+    auto it = keys[static_cast<size_t>(feature)].find(h.idx());
+    if (it == keys[static_cast<size_t>(feature)].end() || it->second != key) continue;
+    const double d = m.edge_length(SurfaceMesh::edge(h));
+    if (d < dist[static_cast<size_t>(w.idx())]) {
+      dist[static_cast<size_t>(w.idx())] = d;
+      open.push({d, w.idx()});
+    }
+  }
+  while (!open.empty()) {
+    const auto [d, vi] = open.top();
+    open.pop();
+    if (d > dist[static_cast<size_t>(vi)]) continue;
+    for (Halfedge h : m.outgoing(Vertex(vi))) {
+      const Vertex y = m.to_vertex(h);
+      const double nd = d + m.edge_length(SurfaceMesh::edge(h));
+      const int mark = net.vertex_mark(y);
+      if (mark == -1) {
+        if (nd < dist[static_cast<size_t>(y.idx())]) {
+          dist[static_cast<size_t>(y.idx())] = nd;
+          open.push({nd, y.idx()});
+        }
+      } else if (mark == -2) {
+        const int f = feature_at[y.idx()];
+        const Halfedge back = SurfaceMesh::opposite(h);
+        auto kit = keys[static_cast<size_t>(f)].find(back.idx());
+        if (kit == keys[static_cast<size_t>(f)].end()) continue;
+        auto nit = node_of.find({f, kit->second});
+        if (nit != node_of.end()) out[static_cast<size_t>(nit->second)] = std::min(out[static_cast<size_t>(nit->second)], nd);
+      }
+    }
+  }
+  return out;
+}
+
+/// Corners of the disk the embedded loop chains cut, walking its boundary with the disk on the
+/// left from the base's first loop chain: (feature, dart just clockwise before the corner).
+std::vector<std::pair<int, int>> disk_corners(const MeshNet& net) {
+  std::vector<std::pair<int, int>> out;
+  const int d0 = dart_of(0, false);
+  int d = d0;
+  const size_t limit = 4 * net.n_chains() + 4;
+  do {
+    const int c = dart_chain(d);
+    const auto [from, to] = net.chain_ends(c);
+    const int u = dart_reversed(d) ? from : to;
+    const int r = d ^ 1;
+    const auto rot = net.rotation_at(u);
+    const auto it = std::find(rot.begin(), rot.end(), r);
+    POLYMORPH_CHECK(it != rot.end(), "loop dart missing from the rotation");
+    const size_t pos = static_cast<size_t>(it - rot.begin());
+    const int prev = rot[(pos + rot.size() - 1) % rot.size()];
+    out.push_back({u, prev});
+    d = prev;
+  } while (d != d0 && out.size() <= limit);
+  return out;
+}
+
+struct LoopAttempt {
+  std::vector<int> alpha, beta;
+};
+
+}  // namespace
+
+TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, const SurfaceMesh& b,
+                            const std::vector<Vertex>& fb, const CompletionOptions& opt) {
+  const int n = static_cast<int>(fa.size());
+  POLYMORPH_CHECK(fa.size() == fb.size(), "feature lists differ in length");
+  if (n < 7)
+    throw Error(ErrorCode::kInvalidFeatures,
+                "net completion needs at least 7 features on a genus-1 surface, got " + std::to_string(n),
+                {{"features", n}, {"minimum", 7}});
+  if (!opt.existing.empty())
+    throw Error(ErrorCode::kInvalidFeatures, "cutting the handle first needs a net without drawn chains");
+  std::set<Pair> forbidden;
+  for (const auto& f : opt.forbidden) forbidden.insert(undirected(f[0], f[1]));
+  const auto pa = dual_paths(a, fa), pb = dual_paths(b, fb);
+  // Feature graph: pairs that are Voronoi neighbours on both meshes, each way they touch.
+  std::vector<std::vector<HEdge>> adj(static_cast<size_t>(n));
+  for (const auto& [pr, ca] : pa) {
+    if (forbidden.count(pr)) continue;
+    auto it = pb.find(pr);
+    if (it == pb.end()) continue;
+    for (const auto& [cla, la] : ca)
+      for (const auto& [clb, lb] : it->second) {
+        adj[static_cast<size_t>(pr[0])].push_back({pr[1], cla, clb, la + lb});
+        adj[static_cast<size_t>(pr[1])].push_back({pr[0], -cla, -clb, la + lb});
+      }
+  }
+  auto euclid = [](const SurfaceMesh& m, const std::vector<Vertex>& f, int i, int j) {
+    return (m.position(f[static_cast<size_t>(i)]) - m.position(f[static_cast<size_t>(j)])).norm();
+  };
+  std::string why = "no feature has a loop of chains around the handle on both meshes";
+  std::string last_loops;
+  for (int base = 0; base < n; ++base) {
+    std::vector<char> avoid(static_cast<size_t>(n), 0);
+    const std::vector<int> alpha = shortest_cycle(adj, base, avoid, [](Cls x, Cls y) {
+      return x != Cls{0, 0} && y != Cls{0, 0} && primitive(x) && primitive(y);
+    });
+    if (alpha.empty()) continue;
+    // classes of alpha on A and B
+    auto loop_class = [&](const std::vector<int>& loop, bool on_a) {
+      Cls c{0, 0};
+      for (size_t k = 0; k < loop.size(); ++k) {
+        const int i = loop[k], j = loop[(k + 1) % loop.size()];
+        double best = std::numeric_limits<double>::infinity();
+        Cls bc{0, 0};
+        for (const HEdge& e : adj[static_cast<size_t>(i)])
+          if (e.to == j && e.len < best) best = e.len, bc = on_a ? e.ca : e.cb;
+        c = c + bc;
+      }
+      return c;
+    };
+    const Cls alpha_a = loop_class(alpha, true), alpha_b = loop_class(alpha, false);
+    for (int f : alpha) avoid[static_cast<size_t>(f)] = 1;
+    const std::vector<int> beta = shortest_cycle(adj, base, avoid, [&](Cls x, Cls y) {
+      return std::abs(det(x, alpha_a)) == 1 && std::abs(det(y, alpha_b)) == 1;
+    });
+    if (beta.empty()) {
+      why = "the features on the loop round the handle through feature " + std::to_string(base) +
+            " leave no second loop that crosses it once on both meshes";
+      continue;
+    }
+    // Embed both loops on scratch nets.
+    std::vector<std::pair<int, int>> ends;
+    for (const auto* loop : {&alpha, &beta})
+      for (size_t k = 0; k < loop->size(); ++k) ends.emplace_back((*loop)[k], (*loop)[(k + 1) % loop->size()]);
+    const int na = static_cast<int>(alpha.size()), nb = static_cast<int>(beta.size());
+    const int alpha_out = dart_of(0, false), alpha_in = dart_of(na - 1, true);
+    const int beta_out = dart_of(na, false), beta_in = dart_of(na + nb - 1, true);
+    std::unique_ptr<MeshNet> nets[2];
+    bool placed = false;
+    std::string loop_text;
+    for (int f : alpha) loop_text += (loop_text.empty() ? "" : "-") + std::to_string(f);
+    loop_text += " and ";
+    for (size_t k = 0; k < beta.size(); ++k) loop_text += (k ? "-" : "") + std::to_string(beta[k]);
+    last_loops = loop_text;
+    for (int choice = 0; choice < 2 && !placed; ++choice) {
+      nets[0] = std::make_unique<MeshNet>(a, fa, ends, "A");
+      nets[1] = std::make_unique<MeshNet>(b, fb, ends, "B");
+      Rotation target(static_cast<size_t>(n));
+      for (int c = 0; c < na + nb; ++c) {
+        target[static_cast<size_t>(ends[static_cast<size_t>(c)].first)].push_back(dart_of(c, false));
+        target[static_cast<size_t>(ends[static_cast<size_t>(c)].second)].push_back(dart_of(c, true));
+      }
+      target[static_cast<size_t>(base)] = choice == 0 ? std::vector<int>{alpha_out, beta_out, alpha_in, beta_in}
+                                                      : std::vector<int>{alpha_out, beta_in, alpha_in, beta_out};
+      bool ok = true;
+      for (int s = 0; s < 2 && ok; ++s)
+        for (int c = 0; c < na + nb && ok; ++c) ok = nets[s]->route(c, &target, true);
+      if (!ok) continue;
+      const auto ca = disk_corners(*nets[0]), cb = disk_corners(*nets[1]);
+      bool same = ca.size() == static_cast<size_t>(2 * (na + nb)) && ca.size() == cb.size();
+      for (size_t k = 0; same && k < ca.size(); ++k) same = ca[k].first == cb[k].first;
+      placed = same;
+    }
+    if (!placed) {
+      why = "the loops " + loop_text + " cannot be embedded crossing once on both meshes";
+      continue;
+    }
+    // Nodes: the disk's corners, then the features inside it.
+    const auto corners = disk_corners(*nets[0]);
+    const auto corners_b = disk_corners(*nets[1]);
+    const size_t m = corners.size();
+    std::vector<int> label;
+    std::map<std::pair<int, int>, int> node_of[2];
+    for (size_t k = 0; k < m; ++k) {
+      label.push_back(corners[k].first);
+      node_of[0][corners[k]] = static_cast<int>(k);
+      node_of[1][corners_b[k]] = static_cast<int>(k);
+    }
+    std::vector<char> on_loop(static_cast<size_t>(n), 0);
+    for (int f : alpha) on_loop[static_cast<size_t>(f)] = 1;
+    for (int f : beta) on_loop[static_cast<size_t>(f)] = 1;
+    for (int f = 0; f < n; ++f)
+      if (!on_loop[static_cast<size_t>(f)]) {
+        node_of[0][{f, -1}] = static_cast<int>(label.size());
+        node_of[1][{f, -1}] = static_cast<int>(label.size());
+        label.push_back(f);
+      }
+    const size_t nn = label.size(), inf_node = nn;
+    std::vector<std::vector<double>> cost(nn, std::vector<double>(nn, 0.0));
+    for (int s = 0; s < 2; ++s) {
+      const auto keys = sector_keys(*nets[s]);
+      for (const auto& [corner, node] : node_of[s]) {
+        const auto d = corner_distances(*nets[s], keys, node_of[s], corner.first, corner.second, nn);
+        for (size_t y = 0; y < nn; ++y) cost[static_cast<size_t>(node)][y] += 0.5 * d[y];
+      }
+    }
+    std::set<Pair> used;
+    std::vector<Pair> edges;
+    for (size_t k = 0; k < m; ++k) {
+      edges.push_back({static_cast<int>(k), static_cast<int>((k + 1) % m)});
+      edges.push_back({static_cast<int>(k), static_cast<int>(inf_node)});
+      used.insert(undirected(label[k], label[(k + 1) % m]));
+    }
+    std::vector<std::pair<double, Pair>> cand;
+    for (size_t x = 0; x < nn; ++x)
+      for (size_t y = x + 1; y < nn; ++y) {
+        const double c = cost[x][y] + cost[y][x];
+        if (label[x] == label[y] || !std::isfinite(c)) continue;
+        cand.push_back({c, {static_cast<int>(x), static_cast<int>(y)}});
+      }
+    std::sort(cand.begin(), cand.end());
+    const size_t total = 3 * (nn + 1) - 6;
+    const int nodes = static_cast<int>(nn + 1);
+    std::vector<Pair> added;
+    for (const auto& [c, e] : cand) {
+      if (edges.size() >= total) break;
+      const Pair lp = undirected(label[static_cast<size_t>(e[0])], label[static_cast<size_t>(e[1])]);
+      if (used.count(lp) || forbidden.count(lp)) continue;
+      edges.push_back(e);
+      if (!planar(nodes, edges)) {
+        edges.pop_back();
+        continue;
+      }
+      used.insert(lp);
+      added.push_back(e);
+    }
+    if (edges.size() != total) {
+      why = "the disk cut by the loops " + loop_text + " cannot be triangulated without joining two features twice";
+      continue;
+    }
+    auto faces = planar_faces(nodes, edges);
+    // Orient: the patch beside the first boundary side runs corner 0 -> corner 1.
+    bool flip = false;
+    for (const auto& f : faces) {
+      if (f.size() != 3 || std::find(f.begin(), f.end(), static_cast<int>(inf_node)) != f.end()) continue;
+      for (int k = 0; k < 3; ++k) {
+        if (f[static_cast<size_t>(k)] == 0 && f[static_cast<size_t>((k + 1) % 3)] == 1) flip = false;
+        if (f[static_cast<size_t>(k)] == 1 && f[static_cast<size_t>((k + 1) % 3)] == 0) flip = true;
+      }
+    }
+    std::vector<Tri> tris;
+    for (const auto& f : faces) {
+      if (f.size() != 3 || std::find(f.begin(), f.end(), static_cast<int>(inf_node)) != f.end()) continue;
+      Tri t{label[static_cast<size_t>(f[0])], label[static_cast<size_t>(f[1])], label[static_cast<size_t>(f[2])]};
+      if (flip) std::swap(t[1], t[2]);
+      tris.push_back(t);
+    }
+    std::string bad;
+    if (!is_closed_triangulation(tris, n, 1, &bad)) {
+      why = "the triangulation of the disk cut by the loops " + loop_text + " does not close: " + bad;
+      continue;
+    }
+    TorusNet out;
+    out.loop_a = alpha;
+    out.loop_b = beta;
+    std::map<Pair, int> chain_of;
+    for (size_t c = 0; c < ends.size(); ++c) {
+      out.chains.push_back({ends[c].first, ends[c].second});
+      chain_of[undirected(ends[c].first, ends[c].second)] = static_cast<int>(c);
+    }
+    out.n_loop_chains = ends.size();
+    std::sort(added.begin(), added.end(), [&](const Pair& x, const Pair& y) {
+      return cost[static_cast<size_t>(x[0])][static_cast<size_t>(x[1])] < cost[static_cast<size_t>(y[0])][static_cast<size_t>(y[1])];
+    });
+    for (const Pair& e : added) {
+      const int i = label[static_cast<size_t>(e[0])], j = label[static_cast<size_t>(e[1])];
+      chain_of[undirected(i, j)] = static_cast<int>(out.chains.size());
+      out.chains.push_back({i, j});
+    }
+    out.rotation.assign(static_cast<size_t>(n), {});
+    for (int v = 0; v < n; ++v) {
+      std::map<int, int> next;
+      for (const Tri& t : tris)
+        for (int k = 0; k < 3; ++k)
+          if (t[static_cast<size_t>(k)] == v) next[t[static_cast<size_t>((k + 1) % 3)]] = t[static_cast<size_t>((k + 2) % 3)];
+      int cur = next.begin()->first;
+      for (size_t s = 0; s < next.size(); ++s) {
+        const int c = chain_of.at(undirected(v, cur));
+        out.rotation[static_cast<size_t>(v)].push_back(dart_of(c, out.chains[static_cast<size_t>(c)][0] != v));
+        cur = next[cur];
+      }
+    }
+    // The loops as embedded must run round each feature in the order the triangulation gives.
+    bool agrees = true;
+    for (int s = 0; s < 2; ++s)
+      for (int v = 0; v < n && agrees; ++v) {
+        const auto emb = nets[s]->rotation_at(v);
+        std::vector<int> sub;
+        for (int d : out.rotation[static_cast<size_t>(v)])
+          if (std::find(emb.begin(), emb.end(), d) != emb.end()) sub.push_back(d);
+        agrees = same_cyclic_order(sub, emb);
+      }
+    if (!agrees) {
+      why = "the triangulation of the disk cut by the loops " + loop_text + " disagrees with their embedding";
+      continue;
+    }
+    for (size_t c = 0; c < ends.size(); ++c) {
+      out.loop_path_a.push_back(nets[0]->path(static_cast<int>(c)));
+      out.loop_path_b.push_back(nets[1]->path(static_cast<int>(c)));
+    }
+    out.triangles = tris;
+    out.fa = nets[0]->features();
+    out.fb = nets[1]->features();
+    out.mesh_a = nets[0]->release_mesh();
+    out.mesh_b = nets[1]->release_mesh();
+    (void)euclid;
+    return out;
+  }
+  throw Error(ErrorCode::kInvalidFeatures,
+              "cannot cut the handle through the " + std::to_string(n) + " features: " + why +
+                  (last_loops.empty() ? "" : " (last loops tried: " + last_loops + ")") +
+                  "; spread the features around the handle in both directions",
+              {{"features", n}, {"reason", why}});
 }
 
 FeatureSpec complete_feature_spec(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec,

@@ -23,6 +23,14 @@ class NetSession {
   /// least two chains, equal genus). \throw Error kInvalidFeatures, kNotHomeomorphic.
   NetSession(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const NetOptions& options);
 
+  /// Embeds chain c along given paths (vertices of the meshes the session was made with, from its
+  /// `from` feature to its `to` feature) before route_all(), which then keeps them.
+  /// \throw Error kInternal when a path is not a free simple path between the chain's features.
+  void fix_chain(int c, const std::vector<Vertex>& path_a, const std::vector<Vertex>& path_b);
+  /// The rotation route_all() imposes on both meshes (over all chains), instead of one it derives;
+  /// `source` is reported by rotation_source().
+  void set_target_rotation(Rotation rot, std::string source);
+
   /// Routes every chain on both meshes. \throw Error kRoutingFailed, kInconsistentNet, kCanceled.
   void route_all();
   /// Patches of the routed net. \throw Error kInconsistentNet, kPatchNotDisk.
@@ -91,6 +99,9 @@ class NetSession {
   std::vector<double> est_len_;
   Rotation target_;
   bool have_target_ = false;
+  Rotation hint_rotation_;
+  std::string hint_source_;
+  bool have_hint_ = false;
   std::string rotation_source_;
   std::vector<std::string> warnings_;
   // Cache of patches by their chain cycle (as dart list), for local recomputation.

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "polymorph/features/feature_spec.h"
+#include "polymorph/features/routing.h"
 #include "polymorph/mesh/surface_mesh.h"
 
 namespace polymorph::features {
@@ -53,6 +54,33 @@ struct CompletedNet {
 ///        that no common triangulation exists (names how many triangles were missing).
 CompletedNet complete_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, const SurfaceMesh& b,
                           const std::vector<Vertex>& fb, int genus, const CompletionOptions& opt = {});
+
+/// Integer 1-cocycle of a genus-1 mesh from a tree-cotree decomposition: per edge, the signed
+/// crossings of halfedge(e, 0) with the two dual generator cycles. The sum along a closed edge
+/// path is its homology class in Z^2 (zero exactly when the path is null-homologous).
+std::vector<std::array<int, 2>> torus_cocycle(const SurfaceMesh& mesh);
+
+/// A genus-1 net built by cutting the handle first: two generator loops through a common base
+/// feature (a cycle of chains each, crossing once, transversally, at the base), embedded on both
+/// meshes with the same order of their chains around the base, cut the torus into one disk; the
+/// remaining chains triangulate that disk (shortest combined A+B length first, no two chains
+/// between the same features), as on a sphere.
+struct TorusNet {
+  SurfaceMesh mesh_a, mesh_b;            ///< the inputs refined where the loops were embedded
+  std::vector<Vertex> fa, fb;            ///< feature vertices on mesh_a, mesh_b
+  std::vector<std::array<int, 2>> chains;  ///< loop chains first (loop_a, then loop_b), then the rest
+  size_t n_loop_chains = 0;
+  std::vector<std::vector<Vertex>> loop_path_a, loop_path_b;  ///< embedded paths of the loop chains
+  std::vector<int> loop_a, loop_b;       ///< features along each loop, starting at the base
+  std::vector<std::array<int, 3>> triangles;  ///< patches as feature triangles (CCW on A)
+  Rotation rotation;                     ///< target rotation (darts over `chains`)
+};
+
+/// \throw Error kInvalidFeatures naming what failed: fewer than 7 features, no pair of loops
+///        through features that cut the handle on both meshes alike, or no triangulation of the
+///        cut disk without repeating a chain.
+TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa, const SurfaceMesh& b,
+                            const std::vector<Vertex>& fb, const CompletionOptions& opt = {});
 
 /// The feature spec with the chains completion adds appended after the given ones (their
 /// `origin` is "added[k]"); options.complete_net is cleared. Features are resolved on both
