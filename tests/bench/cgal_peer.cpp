@@ -15,6 +15,7 @@
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
+#include <Eigen/SparseLU>
 #include <CGAL/Surface_mesh_parameterization/Error_code.h>
 #include <CGAL/Surface_mesh_parameterization/Mean_value_coordinates_parameterizer_3.h>
 #include <CGAL/Surface_mesh_parameterization/parameterize.h>
@@ -314,10 +315,16 @@ CgalMeanValueMap::~CgalMeanValueMap() = default;
 CgalMeanValueMap::CgalMeanValueMap(CgalMeanValueMap&&) noexcept = default;
 CgalMeanValueMap& CgalMeanValueMap::operator=(CgalMeanValueMap&&) noexcept = default;
 
-void CgalMeanValueMap::parameterize() {
-  using Param = SMP::Mean_value_coordinates_parameterizer_3<CMesh, GivenPolygonBorder>;
-  Param p{GivenPolygonBorder(&impl_->border_uv)};
-  const SMP::Error_code err = SMP::parameterize(impl_->mesh, p, impl_->border, impl_->uv);
+void CgalMeanValueMap::parameterize(Solver solver) {
+  SMP::Error_code err = SMP::OK;
+  if (solver == Solver::kSparseLu) {
+    using Lu = CGAL::Eigen_solver_traits<Eigen::SparseLU<CGAL::Eigen_sparse_matrix<double>::EigenType, Eigen::COLAMDOrdering<int>>>;
+    using Param = SMP::Mean_value_coordinates_parameterizer_3<CMesh, GivenPolygonBorder, Lu>;
+    err = SMP::parameterize(impl_->mesh, Param{GivenPolygonBorder(&impl_->border_uv)}, impl_->border, impl_->uv);
+  } else {
+    using Param = SMP::Mean_value_coordinates_parameterizer_3<CMesh, GivenPolygonBorder>;
+    err = SMP::parameterize(impl_->mesh, Param{GivenPolygonBorder(&impl_->border_uv)}, impl_->border, impl_->uv);
+  }
   if (err != SMP::OK) throw Error(ErrorCode::kMappingFailed, std::string("CGAL parameterize: ") + SMP::get_error_message(err));
 }
 

@@ -70,9 +70,13 @@ class CgalMeanValueMap {
   CgalMeanValueMap(CgalMeanValueMap&&) noexcept;
   CgalMeanValueMap& operator=(CgalMeanValueMap&&) noexcept;
 
+  enum class Solver {
+    kDefault,   ///< CGAL's default: Eigen BiCGSTAB preconditioned by IncompleteLUT
+    kSparseLu,  ///< Eigen SparseLU (COLAMD ordering), a direct solver
+  };
   /// Runs CGAL::Surface_mesh_parameterization::parameterize.
   /// \throw polymorph::Error kMappingFailed when CGAL reports an error.
-  void parameterize();
+  void parameterize(Solver solver = Solver::kDefault);
   /// uv per local vertex id of the side (after parameterize()).
   std::vector<Vec2> uv() const;
 

@@ -90,6 +90,11 @@ TEST(MappingOracle, MeanValueMatchesCgal) {
       // Same weights, same border, both solved to round-off: the maps agree far below the
       // polygon's size (circumradius 1).
       EXPECT_LT(worst, 1e-6);
+      cgal.parameterize(bench::CgalMeanValueMap::Solver::kSparseLu);
+      const std::vector<Vec2> lu = cgal.uv();
+      worst = 0.0;
+      for (size_t v = 0; v < lu.size(); ++v) worst = std::max(worst, (lu[v] - side->uv[v]).norm());
+      EXPECT_LT(worst, 1e-6) << "CGAL with SparseLU";
     }
   }
 }

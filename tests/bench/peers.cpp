@@ -1,7 +1,9 @@
 // Peers measured in the same run on the same patches (issue 8), binary polymorph_peer_bench:
 //   peer/<case>/map_mvc_ours     our map_patch, mean-value weights, every patch (A and B)
 //   peer/<case>/map_area_ours    our map_patch, default area-reducing weights
-//   peer/<case>/map_mvc_cgal     CGAL Mean_value_coordinates_parameterizer_3, same border
+//   peer/<case>/map_mvc_cgal     CGAL Mean_value_coordinates_parameterizer_3, same border,
+//                                default solver (Eigen BiCGSTAB + IncompleteLUT)
+//   peer/<case>/map_mvc_cgal_sparselu  the same with Eigen SparseLU as its solver
 //   peer/<case>/overlay_ours     our overlay_patch of every patch (incl. cell triangulation)
 //   peer/<case>/overlay_cgal     CGAL::overlay of the two exact arrangements of every patch
 //   peer/<case>/arrangements_cgal  building those two arrangements (insert_non_intersecting_curves)
@@ -122,7 +124,7 @@ void map_ours(benchmark::State& st, const CaseDef& def, MappingMethod method) {
   st.counters["flips"] = flips;
 }
 
-void map_cgal(benchmark::State& st, const CaseDef& def) {
+void map_cgal(benchmark::State& st, const CaseDef& def, bench::CgalMeanValueMap::Solver solver) {
   CaseState& s = state_of(def);
   if (s.cgal_map.empty())
     for (const PatchMap& m : s.mvc) {
@@ -130,7 +132,7 @@ void map_cgal(benchmark::State& st, const CaseDef& def) {
       s.cgal_map.push_back(std::make_unique<bench::CgalMeanValueMap>(s.d.mesh_b, m.b));
     }
   for (auto _ : st)
-    for (auto& m : s.cgal_map) m->parameterize();
+    for (auto& m : s.cgal_map) m->parameterize(solver);
   int flips = 0;
   double diff = 0.0;
   for (size_t p = 0; p < s.mvc.size(); ++p)
@@ -209,7 +211,8 @@ bool register_all() {
     };
     reg("map_mvc_ours", [&c](benchmark::State& st) { map_ours(st, c, MappingMethod::kMeanValue); });
     reg("map_area_ours", [&c](benchmark::State& st) { map_ours(st, c, MappingMethod::kArea); });
-    reg("map_mvc_cgal", [&c](benchmark::State& st) { map_cgal(st, c); });
+    reg("map_mvc_cgal", [&c](benchmark::State& st) { map_cgal(st, c, bench::CgalMeanValueMap::Solver::kDefault); });
+    reg("map_mvc_cgal_sparselu", [&c](benchmark::State& st) { map_cgal(st, c, bench::CgalMeanValueMap::Solver::kSparseLu); });
     reg("overlay_ours", [&c](benchmark::State& st) { overlay_ours(st, c); });
     reg("arrangements_cgal", [&c](benchmark::State& st) { arrangements_cgal(st, c); });
     reg("overlay_cgal", [&c](benchmark::State& st) { overlay_cgal(st, c); });

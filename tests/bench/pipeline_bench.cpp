@@ -4,7 +4,8 @@
 //
 // Benchmarks are named "pipeline/<case>/<stage>" with counters faces_a, faces_b, faces (A + B)
 // so tests/bench/report.py can plot time against size per stage. Stages are timed alone: the
-// inputs of a stage are computed once, untimed, and cached for the current case only.
+// inputs of a stage are computed once, untimed, and cached for the current case only (a timed
+// stage's first result is kept as the next stage's input, so large cases are not recomputed).
 
 #include <benchmark/benchmark.h>
 
@@ -125,9 +126,16 @@ void stage_map(benchmark::State& st, const CaseDef& def) {
   const Decomposition& d0 = decomposed(s);
   for (auto _ : st) {
     st.PauseTiming();
-    Decomposition d = d0;
+    auto d = std::make_unique<Decomposition>(d0);
     st.ResumeTiming();
-    benchmark::DoNotOptimize(map_patches(d).data());
+    std::vector<PatchMap> maps = map_patches(*d);
+    benchmark::DoNotOptimize(maps.data());
+    st.PauseTiming();
+    if (!s.mapped) {  // the later stages start from this result instead of mapping again
+      s.mapped = std::move(d);
+      s.maps = std::move(maps);
+    }
+    st.ResumeTiming();
   }
   size_counters(st, s);
   st.counters["patches"] = static_cast<double>(d0.patches.size());
@@ -141,6 +149,9 @@ void stage_overlay(benchmark::State& st, const CaseDef& def) {
     MergedMesh m = merge_patches(*s.mapped, s.maps);
     faces = m.n_faces();
     benchmark::DoNotOptimize(m.faces.data());
+    st.PauseTiming();
+    if (!s.merged) s.merged = std::make_unique<MergedMesh>(std::move(m));
+    st.ResumeTiming();
   }
   size_counters(st, s);
   st.counters["merged_faces"] = static_cast<double>(faces);
@@ -149,7 +160,13 @@ void stage_overlay(benchmark::State& st, const CaseDef& def) {
 void stage_trajectories(benchmark::State& st, const CaseDef& def) {
   CaseState& s = state_of(def);
   const MergedMesh& m = merged(s);
-  for (auto _ : st) benchmark::DoNotOptimize(morph::compute_trajectories(m, morph::TrajectorySettings{}).p1.data());
+  for (auto _ : st) {
+    morph::Trajectories t = morph::compute_trajectories(m, morph::TrajectorySettings{});
+    benchmark::DoNotOptimize(t.p1.data());
+    st.PauseTiming();
+    if (!s.traj) s.traj = std::make_unique<morph::Trajectories>(std::move(t));
+    st.ResumeTiming();
+  }
   size_counters(st, s);
   st.counters["merged_vertices"] = static_cast<double>(m.n_vertices());
 }
@@ -253,7 +270,7 @@ bool register_all() {
       auto* b = benchmark::RegisterBenchmark(("pipeline/" + c.name + "/" + stage).c_str(),
                                              [f = fn, &c](benchmark::State& st) { f(st, c); });
       b->Unit(benchmark::kMillisecond)->UseRealTime();
-      if (big) b->Iterations(c.blob_a >= 200 ? 1 : 2);
+      if (big) b->Iterations(1);  // keeps the whole suite to minutes on 2 shared cores
     }
   }
   benchmark::RegisterBenchmark("pipeline/chain_preview_200k", [](benchmark::State& st) { chain_preview(st, 224); })

@@ -97,6 +97,10 @@ def markdown(doc, runs, memory):
              "`tests/bench/report.py` wrote this file and time_vs_size.svg).", "",
              "Load average at start: %s (the machine is shared; wall time includes waiting for a core, "
              "so each cell is `wall (cpu of the benchmark thread)`)." % ctx.get("load_avg", "?"), "",
+             "How to reproduce: `tests/bench/run` (builds the `bench` preset, runs `polymorph_bench` and "
+             "`polymorph_peer_bench`, the memory case, then this report); `tests/bench/run --no-build --filter REGEX` for "
+             "a subset; `ctest --preset release -R Oracle` runs the CGAL correctness oracle (overlay counts, mean-value "
+             "uv) on spot_dec300 / blub_dec300.", "",
              "## Time per stage (ms)", "",
              "Stages are timed alone on cached inputs (map and overlay single-threaded); e2e is "
              "`pipeline::run` (2 threads, invariant checks) + trajectories + .glb, from meshes in memory.", "",
@@ -147,14 +151,14 @@ def peer_bars(runs):
         parts = name.split("/")
         if len(parts) != 3 or parts[0] != "peer":
             continue
-        if parts[2] == "map_mvc_cgal" and runs.get("peer/%s/map_mvc_ours" % parts[1]):
-            maps.append((ratio(b, runs["peer/%s/map_mvc_ours" % parts[1]]), parts[1]))
+        if parts[2] in ("map_mvc_cgal", "map_mvc_cgal_sparselu") and runs.get("peer/%s/map_mvc_ours" % parts[1]):
+            maps.append((ratio(b, runs["peer/%s/map_mvc_ours" % parts[1]]), parts[1] + (", SparseLU" if "sparselu" in parts[2] else "")))
         if parts[2] == "overlay_cgal" and runs.get("peer/%s/overlay_ours" % parts[1]):
             ovs.append((ratio(b, runs["peer/%s/overlay_ours" % parts[1]]), parts[1], b.get("mismatched_patches", -1)))
     rows = []
     if maps:
         r, c = min(maps)
-        rows.append("| mapping: CGAL MVC / ours mean_value, CPU, worst case (%s) | %.2f | >= 1 | %s |" % (c, r, "yes" if r >= 1 else "NO"))
+        rows.append("| mapping: CGAL MVC / ours mean_value, CPU, worst case over cases and CGAL solvers (%s) | %.2f | >= 1 | %s |" % (c, r, "yes" if r >= 1 else "NO"))
     if ovs:
         r, c, _ = min(ovs)
         bad = sum(m != 0 for _, _, m in ovs)
@@ -192,18 +196,21 @@ def peer_section(runs):
            "CGAL Surface_mesh per patch side; the exact input segments)." % cgal_version(), "",
            "### Mapping: CGAL `Mean_value_coordinates_parameterizer_3` vs our `map_patch`", "",
            "CGAL gets our polygon border (a border parameterizer that puts each boundary vertex where our map put it) and "
-           "its default solver (Eigen BiCGSTAB + IncompleteLUT). `uv diff` is the largest distance between CGAL's and our "
+           "its default solver (Eigen BiCGSTAB + IncompleteLUT), and again with Eigen SparseLU. Ours is `map_patch` with "
+           "`mean_value` (the same weights) and with the default `area` (mean value, then up to 8 area-reducing "
+           "reweightings: a different, costlier map). `uv diff` is the largest distance between CGAL's and our "
            "mean-value uv (polygon circumradius 1); flips are inverted or zero-area triangles (exact orientation).", "",
-           "| case | faces A+B | patches | ours mean_value | ours area | CGAL MVC | CGAL / ours mean_value | CGAL / ours area | uv diff | flips ours / CGAL |",
-           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+           "| case | faces A+B | patches | ours mean_value | ours area | CGAL MVC | CGAL MVC SparseLU | CGAL / ours mean_value | CGAL SparseLU / ours mean_value | CGAL / ours area | uv diff | flips ours / CGAL |",
+           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for c in cases:
-        mvc, area, cg = get(c, "map_mvc_ours"), get(c, "map_area_ours"), get(c, "map_mvc_cgal")
+        mvc, area, cg, lu = get(c, "map_mvc_ours"), get(c, "map_area_ours"), get(c, "map_mvc_cgal"), get(c, "map_mvc_cgal_sparselu")
         if not (mvc and cg):
             continue
-        r1, r2 = ratio(cg, mvc), ratio(cg, area)
-        out.append("| %s | %d | %d | %s | %s | %s | **%.2f** | %s | %.1e | %d / %d |" % (
-            c, cg.get("faces", 0), cg.get("patches", 0), cell(mvc), cell(area), cell(cg), r1,
-            "%.2f" % r2 if r2 else "-", cg.get("uv_diff", float("nan")), mvc.get("flips", -1), cg.get("flips", -1)))
+        r1, r2, r3 = ratio(cg, mvc), ratio(cg, area), ratio(lu, mvc)
+        out.append("| %s | %d | %d | %s | %s | %s | %s | **%.2f** | %s | %s | %.1e | %d / %d |" % (
+            c, cg.get("faces", 0), cg.get("patches", 0), cell(mvc), cell(area), cell(cg), cell(lu), r1,
+            "**%.2f**" % r3 if r3 else "-", "%.2f" % r2 if r2 else "-",
+            max(cg.get("uv_diff", float("nan")), lu.get("uv_diff", 0.0) if lu else 0.0), mvc.get("flips", -1), cg.get("flips", -1)))
     out += ["", "### Overlay: `CGAL::overlay` of two exact `Arrangement_2` vs our `overlay_patch`", "",
             "Arr_segment_traits_2 over Exact_predicates_exact_constructions_kernel. Ours includes the triangulation of "
             "the convex cells; CGAL's overlay time excludes building its two input arrangements (shown apart, "
