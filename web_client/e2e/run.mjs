@@ -8,30 +8,37 @@
 // follows the stream to done, scrubs the timeline, drags a tangent handle, downloads the .glb
 // and validates it. Screenshots go to web_client/test-output/.
 //
-// Environment: POLYMORPH_BIN (polymorphd), POLYMORPH_CHROMIUM (default /usr/bin/chromium),
-// POLYMORPH_E2E_MESH_A / _B (mesh files; default the shared spot and blub, else examples/),
-// POLYMORPH_E2E_TIMEOUT (seconds for the job, default 300), POLYMORPH_E2E_DOCS=1 also copies
-// one screenshot of each kind to docs/images/.
+// Environment: POLYMORPH_BIN (polymorphd), POLYMORPH_CHROMIUM (default: the first of
+// /usr/bin/chromium, /usr/bin/chromium-browser), POLYMORPH_E2E_MESH_A / _B (mesh files; default
+// the shared spot and blub, else examples/), POLYMORPH_E2E_TIMEOUT (seconds for the job, default
+// 300), POLYMORPH_E2E_OUT (screenshot folder, default web_client/test-output),
+// POLYMORPH_E2E_DOCS=1 also copies one screenshot of each kind to docs/images/.
+//
+// Exit codes: 0 all checks passed, 1 a check failed, 77 skipped because there is no Chromium
+// (ctest's SKIP_RETURN_CODE). The page is rebuilt first when dist/ is older than its sources.
 
 import { spawn } from 'node:child_process';
-import { copyFileSync, existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { copyFileSync, existsSync, mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { createServer } from 'node:net';
 import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
-import validator from 'gltf-validator';
 
+const SKIP = 77;
+// Sidebar controls do not move: click them at once (a real mouse click at the control) instead of
+// waiting for layout to settle over several frames, which is slow under software GL.
+const FORCE = { force: true };
+const started = Date.now();
 const here = dirname( fileURLToPath( import.meta.url ) );
 const client = resolve( here, '..' );
 const repo = resolve( client, '..' );
-const out = join( client, 'test-output' );
+const out = resolve( process.env.POLYMORPH_E2E_OUT || join( client, 'test-output' ) );
 const shared = process.env.POLYMORPH_SHARED_DATA || resolve( repo, '../shared/data' );
 const firstExisting = ( ...paths ) => paths.find( ( p ) => p && existsSync( p ) );
 const meshA = firstExisting( process.env.POLYMORPH_E2E_MESH_A, join( shared, 'genus0/small/spot_dec600.obj' ), join( repo, 'examples/spot_dec300.obj' ) );
 const meshB = firstExisting( process.env.POLYMORPH_E2E_MESH_B, join( shared, 'genus0/small/blub_dec600.obj' ), join( repo, 'examples/blub_dec300.obj' ) );
 const bin = process.env.POLYMORPH_BIN || resolve( repo, 'build/release/server/polymorphd' );
-const chromiumPath = process.env.POLYMORPH_CHROMIUM || '/usr/bin/chromium';
+const chromiumPath = firstExisting( process.env.POLYMORPH_CHROMIUM, '/usr/bin/chromium', '/usr/bin/chromium-browser' );
 const jobTimeout = 1000 * Number( process.env.POLYMORPH_E2E_TIMEOUT || 300 );
 
 const results = [];
@@ -47,7 +54,7 @@ function check( name, ok, detail = '' ) {
 
 	results.push( { name, ok, detail } );
 	if ( ! ok ) failures ++;
-	console.log( ( ok ? 'ok   ' : 'FAIL ' ) + name + ( detail ? ' — ' + detail : '' ) );
+	console.log( ( ok ? 'ok   ' : 'FAIL ' ) + name + ( detail ? ' — ' + detail : '' ) + `  [${ ( ( Date.now() - started ) / 1000 ).toFixed( 1 ) } s]` );
 	return ok;
 
 }
@@ -93,10 +100,21 @@ async function waitForHealth( url, proc, ms = 30000 ) {
 
 }
 
+// Newest modification time of a file or of any file below a folder.
+function newest( path ) {
+
+	const st = statSync( path );
+	if ( ! st.isDirectory() ) return st.mtimeMs;
+	return readdirSync( path ).reduce( ( m, f ) => Math.max( m, newest( join( path, f ) ) ), st.mtimeMs );
+
+}
+
 function ensureBuilt() {
 
-	if ( existsSync( join( client, 'dist/index.html' ) ) ) return Promise.resolve();
-	console.log( 'e2e: building web_client/dist' );
+	const index = join( client, 'dist/index.html' );
+	const sources = [ 'src', 'index.html', 'vite.config.js', 'package-lock.json' ].map( ( f ) => join( client, f ) ).filter( existsSync );
+	if ( existsSync( index ) && statSync( index ).mtimeMs >= Math.max( ...sources.map( newest ) ) ) return Promise.resolve();
+	console.log( 'e2e: building web_client/dist (missing or older than src/)' );
 	return new Promise( ( res, rej ) => {
 
 		const p = spawn( process.execPath, [ join( client, 'node_modules/vite/bin/vite.js' ), 'build' ], { cwd: client, stdio: 'inherit' } );
@@ -112,8 +130,29 @@ const NAMES = [ '+x', '+y', '-x', '-y', '+z', '-z' ];
 async function main() {
 
 	const external = process.env.POLYMORPH_E2E_URL; // test a running server instead of starting one
+	if ( ! chromiumPath ) {
+
+		console.log( 'e2e: SKIPPED — no Chromium (' + ( process.env.POLYMORPH_CHROMIUM || '/usr/bin/chromium' ) + ' does not exist; scripts/deps installs Debian\'s chromium)' );
+		process.exit( SKIP );
+
+	}
+
 	if ( ! external && ! existsSync( bin ) ) throw new Error( 'e2e: no polymorphd at ' + bin + ' (set POLYMORPH_BIN)' );
-	if ( ! existsSync( chromiumPath ) ) throw new Error( 'e2e: no Chromium at ' + chromiumPath + ' (apt-get install chromium)' );
+	const need = async ( name ) => {
+
+		try {
+
+			return await import( name );
+
+		} catch ( e ) {
+
+			throw new Error( 'e2e: cannot load npm package ' + name + ' (' + e.code + '): run `npm ci` in web_client first' );
+
+		}
+
+	};
+	const { chromium } = await need( 'playwright-core' );
+	const validator = ( await need( 'gltf-validator' ) ).default;
 	await ensureBuilt();
 	mkdirSync( out, { recursive: true } );
 	const dataDir = mkdtempSync( join( tmpdir(), 'polymorph-e2e-' ) );
@@ -214,8 +253,8 @@ async function main() {
 
 		};
 
-		const setRadio = ( name, value ) => page.locator( 'label', { has: page.locator( `input[name="${ name }"][value="${ value }"]` ) } ).click();
-		await page.uncheck( '#link-cameras' );
+		const setRadio = ( name, value ) => page.locator( 'label', { has: page.locator( `input[name="${ name }"][value="${ value }"]` ) } ).click( { force: true } );
+		await page.uncheck( '#link-cameras', FORCE );
 		// Equator as a loop: +x, +y, -x, -y, then +x again closes it.
 		await setRadio( 'mode', 'loop' );
 		for ( const i of [ 0, 1, 2, 3 ] ) await choose( i, true );
@@ -225,7 +264,7 @@ async function main() {
 		await choose( 4, true );
 		await choose( 0, false );
 		await choose( 5, true );
-		await page.click( '#finish' );
+		await page.click( '#finish', FORCE );
 		// The remaining six edges as single chains.
 		await setRadio( 'mode', 'single' );
 		for ( const [ i, j ] of [ [ 4, 1 ], [ 4, 2 ], [ 4, 3 ], [ 5, 1 ], [ 5, 2 ], [ 5, 3 ] ] ) {
@@ -242,7 +281,7 @@ async function main() {
 		const edgeCount = ( net.chains || [] ).length + ( net.multichains || [] ).reduce( ( s, m ) => s + m.length - 1, 0 ) + ( net.loops || [] ).reduce( ( s, l ) => s + l.length, 0 );
 		check( 'octahedral net: 6 features, 12 chains (loop + multi-chain + chains)', net.features.length === 6 && edgeCount === 12 && ( net.loops || [] ).length === 1 && ( net.multichains || [] ).length === 1, JSON.stringify( { chains: net.chains, multichains: net.multichains, loops: net.loops } ) );
 		if ( caps.path ) await page.evaluate( () => window.polymorph.previewsSettled() );
-		await page.check( '#link-cameras' );
+		await page.check( '#link-cameras', FORCE );
 		await page.evaluate( () => {
 
 			window.polymorph.viewA.lookFrom( [ 0.6, 0.35, 1 ] );
@@ -256,7 +295,7 @@ async function main() {
 		if ( process.env.POLYMORPH_E2E_STOP_AFTER === 'picking' ) return finish();
 
 		// Save the feature file through the page.
-		const [ saved ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#save-features' ) ] );
+		const [ saved ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#save-features', FORCE ) ] );
 		const savedPath = join( out, 'features.json' );
 		await saved.saveAs( savedPath );
 		const savedJson = JSON.parse( readFileSync( savedPath, 'utf8' ) );
@@ -270,7 +309,7 @@ async function main() {
 		}
 
 		// Decompose: patches in matching colours.
-		await page.click( '#decompose' );
+		await page.click( '#decompose', FORCE );
 		await page.waitForFunction( () => window.polymorph.decomposition || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } );
 		const dec = await page.evaluate( () => {
 
@@ -316,7 +355,7 @@ async function main() {
 
 		// Run: progress, streamed patches, done.
 		const t0 = Date.now();
-		await page.click( '#run-job' );
+		await page.click( '#run-job', FORCE );
 		await page.waitForFunction( () => {
 
 			const j = window.polymorph.job;
@@ -350,6 +389,8 @@ async function main() {
 
 		};
 
+		// Frames of the morph canvas stay in the page (copying megapixels out is slow); `pixels`
+		// returns a handle, `diff` the fraction of pixels whose colour changed clearly.
 		const pixels = () => page.evaluate( () => {
 
 			const src = window.polymorph.viewMorph.canvas;
@@ -358,18 +399,28 @@ async function main() {
 			c.height = src.height;
 			const g = c.getContext( '2d' );
 			g.drawImage( src, 0, 0 );
-			return Array.from( g.getImageData( 0, 0, c.width, c.height ).data );
+			const snaps = window.__e2eSnaps = window.__e2eSnaps || [];
+			snaps.push( g.getImageData( 0, 0, c.width, c.height ).data );
+			return snaps.length - 1;
 
 		} );
-		const diff = ( p, q ) => {
+		const diffs = new Map();
+		const diff = ( a, b ) => diffs.get( a + ',' + b );
+		const measure = async ( ...pairs ) => {
 
-			let n = 0;
-			for ( let i = 0; i < p.length; i += 4 ) if ( Math.abs( p[ i ] - q[ i ] ) + Math.abs( p[ i + 1 ] - q[ i + 1 ] ) + Math.abs( p[ i + 2 ] - q[ i + 2 ] ) > 30 ) n ++;
-			return n / ( p.length / 4 );
+			const values = await page.evaluate( ( pairs ) => pairs.map( ( [ a, b ] ) => {
+
+				const p = window.__e2eSnaps[ a ], q = window.__e2eSnaps[ b ];
+				let n = 0;
+				for ( let i = 0; i < p.length; i += 4 ) if ( Math.abs( p[ i ] - q[ i ] ) + Math.abs( p[ i + 1 ] - q[ i + 1 ] ) + Math.abs( p[ i + 2 ] - q[ i + 2 ] ) > 30 ) n ++;
+				return n / ( p.length / 4 );
+
+			} ), pairs );
+			pairs.forEach( ( [ a, b ], k ) => diffs.set( a + ',' + b, values[ k ] ) );
 
 		};
 
-		await page.uncheck( '#show-handles' );
+		await page.uncheck( '#show-handles', FORCE );
 		await scrub( 0 );
 		const f0 = await pixels();
 		await page.screenshot( { path: join( out, 'morph-t0.png' ) } );
@@ -378,20 +429,22 @@ async function main() {
 		await page.screenshot( { path: join( out, 'morph-t1.png' ) } );
 		await scrub( 0 );
 		const f0again = await pixels();
+		await measure( [ f0, f1 ], [ f0, f0again ] );
 		const d01 = diff( f0, f1 );
 		check( 'canvas differs between t=0 and t=1', d01 > 0.01, ( 100 * d01 ).toFixed( 2 ) + '% of pixels' );
 		check( 'scrubbing back to t=0 gives the same frame', diff( f0, f0again ) < 0.001 );
-		await page.check( '#show-handles' );
+		await page.check( '#show-handles', FORCE );
 		await scrub( 0.5 );
 		const fHalf = await pixels();
 		await page.screenshot( { path: join( out, 'morph.png' ) } );
+		await measure( [ fHalf, f0 ], [ fHalf, f1 ] );
 		check( 'mid-morph differs from both ends', diff( fHalf, f0 ) > 0.002 && diff( fHalf, f1 ) > 0.002 );
 
 		// Play for a moment: time advances.
-		await page.click( '#play' );
+		await page.click( '#play', FORCE );
 		await page.waitForTimeout( 700 );
 		const tPlaying = await page.evaluate( () => window.polymorph.playback.time );
-		await page.click( '#play' );
+		await page.click( '#play', FORCE );
 		check( 'play advances the timeline', tPlaying !== 0.5, 't = ' + tPlaying.toFixed( 3 ) );
 		await scrub( 0.5 );
 
@@ -414,6 +467,7 @@ async function main() {
 		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
 		const after = await page.evaluate( () => ( { revision: window.polymorph.job.revision, ms: window.polymorph.lastTrajectoryUpdateMs, traj: window.polymorph.net.toJSON().trajectories } ) );
 		const framesAfter = await pixels();
+		await measure( [ framesBefore, framesAfter ] );
 		check( 'tangent drag makes a new revision', after.revision === before + 1 && after.traj && after.traj[ 0 ].feature === 4, 'revision ' + after.revision + ', ' + after.ms.toFixed( 0 ) + ' ms round trip' );
 		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
 		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
@@ -423,7 +477,7 @@ async function main() {
 		async function downloadAndValidate() {
 
 		// Download the .glb and validate it.
-		const [ download ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#download-glb' ) ] );
+		const [ download ] = await Promise.all( [ page.waitForEvent( 'download' ), page.click( '#download-glb', FORCE ) ] );
 		const glbPath = join( out, 'morph.glb' );
 		await download.saveAs( glbPath );
 		const glb = readFileSync( glbPath );
@@ -467,7 +521,7 @@ async function main() {
 main().then( () => {
 
 	const passed = results.filter( ( r ) => r.ok ).length;
-	console.log( `e2e: ${ passed } passed, ${ failures } failed` + ( skipped.length ? `, ${ skipped.length } skipped` : '' ) );
+	console.log( `e2e: ${ passed } passed, ${ failures } failed` + ( skipped.length ? `, ${ skipped.length } skipped` : '' ) + ` in ${ ( ( Date.now() - started ) / 1000 ).toFixed( 1 ) } s; screenshots in ${ out }` );
 	process.exit( failures ? 1 : 0 );
 
 } ).catch( ( e ) => {

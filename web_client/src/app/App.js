@@ -74,7 +74,7 @@ export class App {
 
 			} else {
 
-				this.info( 'No stored meshes yet: upload A and B.' );
+				this._emptyNote = this.info( 'No stored meshes yet: upload A and B.' );
 
 			}
 
@@ -119,11 +119,24 @@ export class App {
 
 	async upload( side, file ) {
 
-		this.info( 'Uploading ' + file.name + '…' );
-		const record = await this.api.uploadMesh( await file.arrayBuffer(), file.name );
+		if ( this._emptyNote ) this._emptyNote.remove();
+		const note = this.info( 'Uploading ' + file.name + '…' );
+		let record;
+		try {
+
+			record = await this.api.uploadMesh( await file.arrayBuffer(), file.name );
+
+		} catch ( e ) {
+
+			note.remove();
+			throw e;
+
+		}
+
 		await this.refreshMeshes();
 		await this.selectMesh( side, record.id );
-		this.info( 'Uploaded ' + file.name + ': ' + record.vertices + ' vertices, ' + record.faces + ' faces, genus ' + record.genus );
+		// The same note says how it went, so uploads do not pile up messages.
+		note.textContent = 'Uploaded ' + file.name + ' as ' + side.toUpperCase() + ': ' + record.vertices + ' vertices, ' + record.faces + ' faces, genus ' + record.genus;
 		return record;
 
 	}
@@ -399,7 +412,8 @@ export class App {
 				if ( ! framed ) {
 
 					framed = true;
-					this._frameMorph();
+					// First patch: look from where view A looks; done frames the whole mesh again.
+					this._frameMorph( this.viewA.surface ? this.viewA.viewDirection().toArray() : null );
 
 				}
 
@@ -410,8 +424,9 @@ export class App {
 			this.events.push( e );
 			this.job = e.job;
 			$( 'cancel-job' ).disabled = true;
-			this._setProgress( 1, 'done · ' + this.morph.patches.size + ' patches' );
+			this._setProgress( 1, 'done · decoding patches' );
 			await this._pendingFrames;
+			this._setProgress( 1, 'done · ' + this.morph.patches.size + ' patches' );
 			this._onJobDone();
 
 		} ).on( 'failed', ( e ) => {
@@ -460,10 +475,12 @@ export class App {
 
 	}
 
-	_frameMorph() {
+	/** Fits the morph view to the merged mesh at A, at B and half way, so it fills the view. */
+	_frameMorph( direction = null ) {
 
 		const s = this.morph.bounds();
-		this.viewMorph.frame( s.center, s.radius );
+		this.viewMorph.radius = s.radius;
+		this.viewMorph.fitTo( this.morph.fitSets(), direction );
 		this.handles.setSize( s.radius * 0.025 );
 
 	}
@@ -566,15 +583,16 @@ export class App {
 
 	// ---- messages -------------------------------------------------------------------------
 
+	/** Shows a note; returns its element (to update or remove it). */
 	info( text ) {
 
-		this._message( text, 'info' );
+		return this._message( text, 'info' );
 
 	}
 
 	warn( text ) {
 
-		this._message( text, 'warn' );
+		return this._message( text, 'warn' );
 
 	}
 
@@ -603,6 +621,7 @@ export class App {
 		const box = $( 'messages' );
 		box.prepend( el );
 		while ( box.children.length > 6 ) box.lastChild.remove();
+		return el;
 
 	}
 
@@ -785,7 +804,9 @@ export class App {
 		const dt = Math.min( 0.1, ( now - this._lastFrameTime ) / 1000 );
 		this._lastFrameTime = now;
 		this.playback.tick( dt );
-		$( 'play' ).textContent = this.playback.playing ? 'Pause' : 'Play';
+		// Touch the DOM only on a change: rewriting text every frame repaints the page every frame.
+		const label = this.playback.playing ? 'Pause' : 'Play';
+		if ( this._playLabel !== label ) $( 'play' ).textContent = this._playLabel = label;
 		this.viewA.render();
 		this.viewB.render();
 		this.viewMorph.render();

@@ -83,6 +83,11 @@ export class MorphPatches extends Group {
 		g.setAttribute( 'timing', new BufferAttribute( timing, 2 ) );
 		// The bounding sphere must hold the whole motion, not only the A shape.
 		g.boundingSphere = _motionBounds( attributes );
+		// What the camera frames: the shape at A, at B and half way (curved paths bulge out).
+		const p0 = attributes.position.array, p1 = attributes.control1.array, p2 = attributes.control2.array, p3 = attributes.positionB.array;
+		const mid = new Float32Array( p0.length );
+		for ( let i = 0; i < mid.length; i ++ ) mid[ i ] = ( p0[ i ] + 3 * p1[ i ] + 3 * p2[ i ] + p3[ i ] ) / 8;
+		g.userData.fitPoints = [ p0, p3, mid ];
 		const material = new MorphMaterial( { color: patchColor( patch ), time: this.time } ).setEasing( this.easing ).setUseTiming( this.useTiming && !! attributes.timing );
 		const mesh = new Mesh( g, material );
 		mesh.name = 'patch ' + patch;
@@ -111,19 +116,22 @@ export class MorphPatches extends Group {
 
 	}
 
-	/** Bounding sphere of all patches over the whole motion. */
+	/** Flat xyz arrays of every patch at A, at B and half way: what a camera should frame. */
+	fitSets() {
+
+		const sets = [];
+		for ( const { mesh } of this.patches.values() ) sets.push( ...mesh.geometry.userData.fitPoints );
+		return sets;
+
+	}
+
+	/** Bounding sphere of the box around every patch at A, at B and half way. */
 	bounds() {
 
 		const box = new Box3();
-		for ( const { mesh } of this.patches.values() ) {
-
-			const s = mesh.geometry.boundingSphere;
-			box.expandByPoint( s.center.clone().addScalar( s.radius ) );
-			box.expandByPoint( s.center.clone().addScalar( - s.radius ) );
-
-		}
-
-		return box.getBoundingSphere( new Sphere() );
+		const v = new Vector3();
+		for ( const a of this.fitSets() ) for ( let i = 0; i + 2 < a.length; i += 3 ) box.expandByPoint( v.set( a[ i ], a[ i + 1 ], a[ i + 2 ] ) );
+		return box.isEmpty() ? new Sphere( new Vector3(), 1 ) : box.getBoundingSphere( new Sphere() );
 
 	}
 

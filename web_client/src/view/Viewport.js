@@ -13,6 +13,112 @@ import { LineMaterial } from 'three/examples/jsm/lines/LineMaterial.js';
 
 const PREFIX = 'Viewport: ';
 const CLICK_SLOP = 5; // pixels a press may move and still count as a click
+const DEFAULT_DIRECTION = [ 0.35, 0.25, 1 ]; // from the target towards the camera
+const FIT_MARGIN = 0.06; // fraction of the view height kept free around a fitted shape
+const TITLE_INSET = 26; // pixels at the top of a view taken by its title line
+
+/**
+ * Camera placement that shows every point: looking along -direction with the given up vector, a
+ * perspective camera with vertical field of view `fov` (degrees) and `aspect`, the points fill
+ * the view up to `margin` (fraction of the view's height on each side), below a band of
+ * `inset` (fraction of the height) kept free at the top. `pointSets` is a list of flat xyz arrays.
+ * Returns { target, distance, extent } (target: where the camera looks) or null without points.
+ */
+export function fitPoints( pointSets, direction, up, fov, aspect, margin = FIT_MARGIN, inset = 0 ) {
+
+	const back = new Vector3().fromArray( direction ).normalize();
+	const right = new Vector3().crossVectors( up, back );
+	if ( right.lengthSq() < 1e-12 ) right.set( 1, 0, 0 ).cross( back );
+	right.normalize();
+	const upv = new Vector3().crossVectors( back, right );
+	let n = 0;
+	let x0 = Infinity, x1 = - Infinity, y0 = Infinity, y1 = - Infinity, z0 = Infinity, z1 = - Infinity;
+	for ( const a of pointSets ) {
+
+		for ( let i = 0; i + 2 < a.length; i += 3 ) {
+
+			const px = a[ i ], py = a[ i + 1 ], pz = a[ i + 2 ];
+			const x = px * right.x + py * right.y + pz * right.z;
+			const y = px * upv.x + py * upv.y + pz * upv.z;
+			const z = px * back.x + py * back.y + pz * back.z;
+			if ( x < x0 ) x0 = x;
+			if ( x > x1 ) x1 = x;
+			if ( y < y0 ) y0 = y;
+			if ( y > y1 ) y1 = y;
+			if ( z < z0 ) z0 = z;
+			if ( z > z1 ) z1 = z;
+			n ++;
+
+		}
+
+	}
+
+	if ( ! n ) return null;
+	let xc = ( x0 + x1 ) / 2, yc = ( y0 + y1 ) / 2;
+	const zc = ( z0 + z1 ) / 2;
+	const tanFov = Math.tan( fov * Math.PI / 360 );
+	// The window the points must fill, in tan units (NDC times tanFov): |x| <= wx, lo <= y <= hi.
+	const wx = tanFov * aspect * ( 1 - 2 * margin * Math.min( 1, 1 / aspect ) );
+	const hi = tanFov * ( 1 - 2 * margin - 2 * inset ), lo = - tanFov * ( 1 - 2 * margin );
+	// A point at (x, y, z) from the target in the camera frame (z towards the camera) is inside
+	// when the camera distance d gives x / (d - z) within ±wx and y / (d - z) within [lo, hi]:
+	// d >= z + |x| / wx and d >= z + y / hi (y > 0) or z + y / lo (y < 0). Near points look
+	// bigger, so the target then moves to centre the points' screen extent in the window (a few
+	// times: the distance changes a little with it).
+	const pass = () => {
+
+		let d = 0;
+		for ( const a of pointSets ) {
+
+			for ( let i = 0; i + 2 < a.length; i += 3 ) {
+
+				const px = a[ i ], py = a[ i + 1 ], pz = a[ i + 2 ];
+				const x = px * right.x + py * right.y + pz * right.z - xc;
+				const y = px * upv.x + py * upv.y + pz * upv.z - yc;
+				const z = px * back.x + py * back.y + pz * back.z - zc;
+				d = Math.max( d, z + Math.abs( x ) / wx, z + ( y > 0 ? y / hi : y / lo ) );
+
+			}
+
+		}
+
+		let sx0 = Infinity, sx1 = - Infinity, sy0 = Infinity, sy1 = - Infinity;
+		for ( const a of pointSets ) {
+
+			for ( let i = 0; i + 2 < a.length; i += 3 ) {
+
+				const px = a[ i ], py = a[ i + 1 ], pz = a[ i + 2 ];
+				const depth = Math.max( d - ( px * back.x + py * back.y + pz * back.z - zc ), 1e-12 );
+				const sx = ( px * right.x + py * right.y + pz * right.z - xc ) / depth;
+				const sy = ( px * upv.x + py * upv.y + pz * upv.z - yc ) / depth;
+				if ( sx < sx0 ) sx0 = sx;
+				if ( sx > sx1 ) sx1 = sx;
+				if ( sy < sy0 ) sy0 = sy;
+				if ( sy > sy1 ) sy1 = sy;
+
+			}
+
+		}
+
+		return { d, sx: ( sx0 + sx1 ) / 2, sy: ( sy0 + sy1 ) / 2 - ( lo + hi ) / 2 };
+
+	};
+
+	let r = pass();
+	for ( let k = 0; k < 3; k ++ ) {
+
+		xc += r.sx * r.d;
+		yc += r.sy * r.d;
+		r = pass();
+
+	}
+
+	const d = r.d;
+	const extent = Math.max( x1 - x0, y1 - y0, z1 - z0, 1e-9 );
+	const target = new Vector3().addScaledVector( right, xc ).addScaledVector( upv, yc ).addScaledVector( back, zc );
+	return { target, distance: Math.max( d, extent * 0.05 ), extent };
+
+}
 
 export class Viewport {
 
@@ -32,7 +138,7 @@ export class Viewport {
 		this.scene = new Scene();
 		this.scene.background = new Color( background );
 		this.camera = new PerspectiveCamera( 40, 1, 0.01, 1000 );
-		this.camera.position.set( 0, 0, 3 );
+		this.camera.position.fromArray( DEFAULT_DIRECTION ).setLength( 3 );
 		this.scene.add( new AmbientLight( 0xffffff, 0.9 ) );
 		const key = new DirectionalLight( 0xffffff, 1.6 );
 		key.position.set( 1, 2, 3 );
@@ -46,6 +152,8 @@ export class Viewport {
 		this.scene.add( this.content, this.overlay );
 		this.surface = null;
 		this.radius = 1;
+		this._fitSets = null; // point sets the camera frames (fitTo)
+		this._zoomUnit = 3; // camera distance of the last fit: linked views zoom relative to it
 		this.linked = [];
 		this.linkEnabled = false;
 		this._syncing = false;
@@ -59,6 +167,8 @@ export class Viewport {
 
 		} );
 		this.canvas.addEventListener( 'pointerup', ( e ) => this._onPointerUp( e ) );
+		// Double click: frame the whole shape again from the current direction.
+		this.canvas.addEventListener( 'dblclick', () => this.fitView() );
 		// Hover: show which vertex a click would snap to.
 		this.hoverLabel = document.createElement( 'div' );
 		this.hoverLabel.className = 'hover-label';
@@ -103,7 +213,8 @@ export class Viewport {
 		if ( surface ) {
 
 			this.content.add( surface.mesh );
-			this.frame( surface.center, surface.radius );
+			this.radius = surface.radius;
+			this.fitTo( [ surface.positions ] );
 
 		}
 
@@ -112,34 +223,82 @@ export class Viewport {
 
 	}
 
-	/** Points the camera at a sphere (centre, radius). */
-	frame( center, radius ) {
+	/**
+	 * Frames point sets (flat xyz arrays, e.g. a surface's positions, or a morph's A and B
+	 * positions) so that they fill the view, looking from `direction` (default: the current one).
+	 * The sets are kept: fitView() and lookFrom() frame them again.
+	 */
+	fitTo( pointSets, direction = null ) {
 
-		this.radius = radius;
-		this.controls.target.copy( center );
-		const dir = new Vector3( 0.35, 0.25, 1 ).normalize();
-		this.camera.position.copy( center ).addScaledVector( dir, radius * 2.8 );
-		this.camera.near = radius / 100;
-		this.camera.far = radius * 100;
+		this._fitSets = pointSets;
+		return this.fitView( direction );
+
+	}
+
+	/** Frames the kept point sets from `direction` (default: the current view direction). */
+	fitView( direction = null ) {
+
+		const d = direction ? new Vector3().fromArray( direction ).normalize() : this.viewDirection();
+		this._setUpFor( d );
+		const h = Math.max( 1, this.container.clientHeight );
+		const fit = this._fitSets && fitPoints( this._fitSets, d.toArray(), this.camera.up, this.camera.fov, this.camera.aspect, FIT_MARGIN, Math.min( 0.3, TITLE_INSET / h ) );
+		if ( ! fit ) return this;
+		this.controls.target.copy( fit.target );
+		this.camera.position.copy( fit.target ).addScaledVector( d, fit.distance );
+		this.camera.near = Math.max( fit.distance - fit.extent * 2, fit.distance / 1000, 1e-6 );
+		this.camera.far = fit.distance + fit.extent * 4;
 		this.camera.updateProjectionMatrix();
+		this.camera.lookAt( fit.target );
+		this._zoomUnit = fit.distance;
+		this.controls.minDistance = fit.extent * 0.05;
+		this.controls.maxDistance = fit.distance * 20;
 		this.controls.update();
 		this.requestRender();
+		if ( this.linkEnabled && ! this._syncing ) {
+
+			// Linked views frame their own shapes from the same direction.
+			for ( const other of this.linked ) {
+
+				if ( ! other.linkEnabled || ! other._fitSets ) continue;
+				other._syncing = true;
+				other.fitView( d.toArray() );
+				other._syncing = false;
+
+			}
+
+		}
+
 		return this;
 
 	}
 
-	/** Looks at the target from a direction (unit vector from target to camera). */
+	/** Unit vector from the orbit target towards the camera. */
+	viewDirection() {
+
+		const d = new Vector3().subVectors( this.camera.position, this.controls.target );
+		return d.lengthSq() > 0 ? d.normalize() : new Vector3().fromArray( DEFAULT_DIRECTION ).normalize();
+
+	}
+
+	/** Looks at the shape from a direction (unit vector from target to camera), framing it. */
 	lookFrom( direction ) {
 
+		if ( this._fitSets ) return this.fitView( direction );
 		const d = new Vector3().fromArray( direction ).normalize();
 		const dist = this.camera.position.distanceTo( this.controls.target );
+		this._setUpFor( d );
 		this.camera.position.copy( this.controls.target ).addScaledVector( d, dist );
-		if ( Math.abs( d.y ) > 0.99 ) this.camera.up.set( 0, 0, - Math.sign( d.y ) );
-		else this.camera.up.set( 0, 1, 0 );
 		this.camera.lookAt( this.controls.target );
 		this.controls.update();
 		this._onControlsChange();
 		return this;
+
+	}
+
+	_setUpFor( d ) {
+
+		if ( Math.abs( d.y ) > 0.99 ) this.camera.up.set( 0, 0, - Math.sign( d.y ) );
+		else this.camera.up.set( 0, 1, 0 );
 
 	}
 
@@ -155,7 +314,8 @@ export class Viewport {
 
 		this.linkEnabled = on;
 		for ( const v of this.linked ) v.linkEnabled = on;
-		if ( on ) this._onControlsChange();
+		// Linked: every view frames its shape from this view's direction.
+		if ( on ) this.fitView();
 		return this;
 
 	}
@@ -401,12 +561,12 @@ export class Viewport {
 		if ( ! this.linkEnabled || this._syncing ) return;
 		const offset = new Vector3().subVectors( this.camera.position, this.controls.target );
 		const sph = new Spherical().setFromVector3( offset );
-		const scale = sph.radius / this.radius;
+		const scale = sph.radius / this._zoomUnit;
 		for ( const other of this.linked ) {
 
 			if ( ! other.linkEnabled ) continue;
 			other._syncing = true;
-			const o = new Vector3().setFromSpherical( new Spherical( scale * other.radius, sph.phi, sph.theta ) );
+			const o = new Vector3().setFromSpherical( new Spherical( scale * other._zoomUnit, sph.phi, sph.theta ) );
 			other.camera.position.copy( other.controls.target ).add( o );
 			other.camera.up.copy( this.camera.up );
 			other.camera.lookAt( other.controls.target );
