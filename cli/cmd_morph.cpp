@@ -12,6 +12,7 @@
 #include "command.h"
 #include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
+#include "polymorph/export/texture.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
 #include "polymorph/morph/attributes.h"
@@ -48,6 +49,51 @@ FeatureSpec load_features(const std::string& path) {
   return parse_features(j);
 }
 
+// The base color texture of one input: the image given by --texture-a/-b, else the one a glTF
+// input's material uses (embedded, or a file beside a .gltf). nullopt when there is none.
+struct InputTexture {
+  std::string name;  // what the stats report
+  exporter::TextureImage image;
+};
+
+std::optional<InputTexture> input_texture(const std::string& mesh_path, const std::string& flag_value, const char* which,
+                                          nlohmann::json* warnings) {
+  namespace fs = std::filesystem;
+  auto image_file = [&](const fs::path& file, const std::string& what) {
+    std::string bytes;
+    try {
+      bytes = io::read_file(file.string());
+    } catch (const Error& e) {
+      throw Error(ErrorCode::kInvalidArgument, what + ": " + e.what());
+    }
+    const std::string mime = exporter::sniff_image_mime(bytes);
+    if (mime.empty()) throw Error(ErrorCode::kInvalidArgument, what + ": " + file.string() + " is neither PNG nor JPEG");
+    return exporter::TextureImage{std::move(bytes), mime};
+  };
+  if (!flag_value.empty())
+    return InputTexture{fs::path(flag_value).filename().string(),
+                        image_file(flag_value, std::string(which[0] == 'A' ? "--texture-a" : "--texture-b"))};
+  const std::string ext = fs::path(mesh_path).extension().string();
+  const bool glb = ext == ".glb" || ext == ".GLB", gltf = ext == ".gltf" || ext == ".GLTF";
+  if (!glb && !gltf) return std::nullopt;
+  const auto tex = exporter::find_base_color_texture(io::read_file(mesh_path), glb);
+  if (!tex) return std::nullopt;
+  if (!tex->problem.empty()) {
+    warnings->push_back(std::string("mesh ") + which + ": texture " + tex->name + " not used: " + tex->problem);
+    return std::nullopt;
+  }
+  if (!tex->uri.empty()) {
+    // A file beside the .gltf: relative, inside its folder (the mesh reader's rule).
+    const fs::path rel(tex->uri);
+    bool inside = !rel.is_absolute() && tex->uri.find(':') == std::string::npos;
+    for (const auto& part : rel)
+      if (part == "..") inside = false;
+    if (!inside) throw Error(ErrorCode::kExternalUri, std::string("mesh ") + which + ": texture URI '" + tex->uri + "' is refused");
+    return InputTexture{tex->name, image_file(fs::path(mesh_path).parent_path() / rel, std::string("mesh ") + which + " texture")};
+  }
+  return InputTexture{tex->name, tex->data};
+}
+
 // A positive integer flag value in [lo, hi].
 int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
   const std::string t = args.get(flag);
@@ -61,7 +107,7 @@ int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
 int run_morph(const std::vector<std::string>& argv) {
   Args args(argv,
             {"--features", "-o", "--out", "--stats", "--mapping", "--routing", "--threads", "--frames", "--frames-dir",
-             "--frames-format", "--keyframes", "--draco", "--check-self-intersections"},
+             "--frames-format", "--keyframes", "--draco", "--check-self-intersections", "--texture-a", "--texture-b"},
             {"--quiet", "--complete-net"});
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
   if (!args.has("--features")) throw UsageError{"--features F.json is required"};
@@ -99,6 +145,9 @@ int run_morph(const std::vector<std::string>& argv) {
   }
   const io::LoadedMesh a = load_input(args.positional()[0], "A");
   const io::LoadedMesh b = load_input(args.positional()[1], "B");
+  nlohmann::json texture_warnings = nlohmann::json::array();
+  const auto tex_a = input_texture(args.positional()[0], args.get("--texture-a", ""), "A", &texture_warnings);
+  const auto tex_b = input_texture(args.positional()[1], args.get("--texture-b", ""), "B", &texture_warnings);
 
   const bool quiet = args.has("--quiet");
   pipeline::RunOptions run;
@@ -113,6 +162,7 @@ int run_morph(const std::vector<std::string>& argv) {
     }
   };
   pipeline::MorphResult res = pipeline::run(a.mesh, b.mesh, spec, opt, run);
+  for (const auto& w : texture_warnings) res.stats["warnings"].push_back(w);
   if (!quiet && res.stats.contains("warnings"))
     for (const auto& w : res.stats["warnings"]) std::cerr << "polymorph morph: warning: " << w.get<std::string>() << '\n';
   if (!res.invariants.ok()) {
@@ -134,12 +184,28 @@ int run_morph(const std::vector<std::string>& argv) {
   const SurfaceMesh& ma = res.decomposition.mesh_a;
   const SurfaceMesh& mb = res.decomposition.mesh_b;
   std::optional<morph::MorphAttributes> attrs;
+  // Textures: one shared image (equal bytes) lets UVs interpolate; two different images (or one
+  // side without) are both kept, with both UV sets, and cross-fade by t.
+  const bool shared_texture = tex_a && tex_b && tex_a->image.bytes == tex_b->image.bytes;
+  morph::AttributeOptions attr_opt;
+  if (!shared_texture) {
+    attr_opt.texture_a = tex_a ? "A:" + tex_a->name : "";
+    attr_opt.texture_b = tex_b ? "B:" + tex_b->name : "";
+  }
   if (ma.has_corner_normals() || mb.has_corner_normals() || ma.has_corner_uvs() || mb.has_corner_uvs() ||
       ma.has_corner_colors() || mb.has_corner_colors()) {
     tt = std::chrono::steady_clock::now();
-    attrs = morph::carry_attributes(res.merged, ma, mb);
+    attrs = morph::carry_attributes(res.merged, ma, mb, attr_opt);
     res.stats["timings_ms"]["attributes"] = ms(std::chrono::steady_clock::now() - tt).count();
   }
+  nlohmann::json textures = {{"a", tex_a ? nlohmann::json(tex_a->name) : nlohmann::json()},
+                             {"b", tex_b ? nlohmann::json(tex_b->name) : nlohmann::json()}};
+  if (!tex_a && !tex_b) textures["mode"] = "none";
+  else if (!attrs || !attrs->has_uvs()) {
+    textures["mode"] = "none";
+    textures["reason"] = std::string(ma.has_corner_uvs() ? "B" : "A") + " has no texture coordinates";
+    res.stats["warnings"].push_back("textures not used: " + textures["reason"].get<std::string>());
+  } else textures["mode"] = attrs->same_texture ? "shared" : "crossfade";
   if (si_samples) {
     tt = std::chrono::steady_clock::now();
     const auto si = morph::check_self_intersections(traj, res.merged.faces, si_samples);
@@ -152,6 +218,8 @@ int run_morph(const std::vector<std::string>& argv) {
   exporter::MorphGlbOptions glb;
   glb.keyframes = keyframes;
   glb.attributes = attrs ? &*attrs : nullptr;
+  if (tex_a) glb.texture_a = tex_a->image;
+  if (tex_b) glb.texture_b = tex_b->image;
   exporter::MorphGlbInfo glb_info;
   const std::string bytes = exporter::write_morph_glb(res.merged, traj, glb, &glb_info);
   io::write_file(out, bytes);
@@ -161,7 +229,8 @@ int run_morph(const std::vector<std::string>& argv) {
       added.push_back({{"chain", i}, {"from", res.decomposition.chains[i].from}, {"to", res.decomposition.chains[i].to}});
   res.stats["added_chains"] = added;
   res.stats["output"] = {{"glb", out}, {"bytes", bytes.size()}, {"mode", glb_info.bezier ? "bezier" : "keyshapes"},
-                         {"targets", glb_info.targets}, {"vertices", glb_info.vertices}};
+                         {"targets", glb_info.targets}, {"vertices", glb_info.vertices},
+                         {"primitives", glb_info.primitives}, {"textures", textures}};
   if (args.has("--draco")) {
     const auto patches = exporter::encode_draco_patches(res.merged, traj, {}, glb.attributes);
     size_t raw = 0, packed = 0;
@@ -203,7 +272,8 @@ POLYMORPH_REGISTER_COMMAND(
     "                      [--mapping area|mean_value|uniform|harmonic] [--routing consistent|sequential]\n"
     "                      [--threads N] [--quiet] [--keyframes K] [--draco OUT.drc]\n"
     "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
-    "                      [--check-self-intersections K] [--complete-net]\n\n"
+    "                      [--check-self-intersections K] [--complete-net]\n"
+    "                      [--texture-a IMAGE] [--texture-b IMAGE]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
     "polygon (--mapping, default area), overlays the two triangulations exactly and joins the\n"
     "patches into one merged mesh holding the connectivity of both. Writes OUT.glb (positions\n"
@@ -217,6 +287,10 @@ POLYMORPH_REGISTER_COMMAND(
     "timing differs per feature). --draco writes the Draco stream (PMPF frames, one per patch,\n"
     "proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
     "reports in the stats whether the surface crosses itself at K sampled times (and where).\n"
+    "Textures: a glTF input's base color texture (embedded, or a file beside the .gltf) is kept;\n"
+    "--texture-a/-b IMAGE (PNG or JPEG) give or replace one (e.g. for OBJ inputs with UVs). One\n"
+    "image for both: the UVs interpolate. Two different images: the .glb keeps both (two\n"
+    "materials, both UV sets) and cross-fades them by t; stats output.textures says which.\n"
     "--complete-net adds the chains the net needs (features alone suffice: at least 3 on genus 0,\n"
     "about 20 well spread on genus 1); the stats list them under \"added_chains\".\n"
     "Exit 2 with a message for invalid input (unreadable mesh, bad feature file, meshes that\n"

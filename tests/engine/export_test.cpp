@@ -444,3 +444,173 @@ TEST(RealPair, SpotBlubTexturedMorph) {
 
 }  // namespace
 }  // namespace polymorph
+
+#include <fstream>
+
+#include "polymorph/export/texture.h"
+
+namespace polymorph {
+namespace {
+
+// Bytes of the image a glb's texture `t` uses (bufferView images only: what polymorph writes).
+std::string texture_bytes(const Glb& g, size_t t) {
+  const auto& img = g.doc["images"][g.doc["textures"][t]["source"].get<size_t>()];
+  const auto& view = g.doc["bufferViews"][img["bufferView"].get<size_t>()];
+  return g.bin.substr(view.value("byteOffset", size_t{0}), view["byteLength"].get<size_t>());
+}
+
+// Value of an attribute of primitive `prim` played at animation sample `s`, per output vertex.
+std::vector<std::vector<double>> played_attribute(const Glb& g, int prim, const char* name, size_t s) {
+  const auto& p = g.doc["meshes"][0]["primitives"][static_cast<size_t>(prim)];
+  const auto base = g.floats(p["attributes"][name].get<int>());
+  const auto w = g.floats(g.doc["animations"][0]["samplers"][0]["output"].get<int>());
+  const size_t nt = p["targets"].size();
+  std::vector<std::vector<double>> out(base.size());
+  for (size_t i = 0; i < base.size(); ++i) out[i].assign(base[i].begin(), base[i].end());
+  for (size_t k = 0; k < nt; ++k) {
+    if (!p["targets"][k].contains(name)) continue;
+    const auto t = g.floats(p["targets"][k][name].get<int>());
+    for (size_t i = 0; i < base.size(); ++i)
+      for (size_t c = 0; c < base[i].size(); ++c) out[i][c] += w[s * nt + k][0] * t[i][c];
+  }
+  return out;
+}
+
+struct CliMorph {
+  int status = -1;
+  std::string output;
+  nlohmann::json stats;
+  std::string glb;
+};
+
+// polymorph morph A B with an octahedral net of their axis-extreme vertices and extra flags.
+CliMorph run_cli_morph(const std::string& a, const std::string& b, const std::string& flags, const std::string& tag) {
+  const auto dir = std::filesystem::temp_directory_path() / ("polymorph_tex_" + tag + "_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir / "features.json");
+    f << test::octahedral_net(io::load_mesh_file(a).mesh, io::load_mesh_file(b).mesh).dump();
+  }
+  CliMorph r;
+  r.output = test::run_capture(std::string(POLYMORPH_CLI) + " morph '" + a + "' '" + b + "' --features '" +
+                                   (dir / "features.json").string() + "' -o '" + (dir / "m.glb").string() + "' --quiet " +
+                                   flags + " 2>&1",
+                               &r.status);
+  if (r.status == 0) {
+    r.stats = nlohmann::json::parse(r.output);
+    r.glb = io::read_file((dir / "m.glb").string());
+  }
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+TEST(GltfTexture, FindsTheDucksEmbeddedImage) {
+  const std::string duck = io::read_file(test::shared_data("gltf/khronos/Duck.glb"));
+  const auto tex = exporter::find_base_color_texture(duck, true);
+  ASSERT_TRUE(tex.has_value());
+  EXPECT_TRUE(tex->uri.empty());
+  EXPECT_TRUE(tex->problem.empty());
+  EXPECT_EQ(tex->data.mime_type, exporter::sniff_image_mime(tex->data.bytes));
+  EXPECT_FALSE(tex->data.mime_type.empty());
+  // The same bytes as the Duck's own bufferView, read independently.
+  const Glb g = Glb::parse(duck);
+  const auto& img = g.doc["images"][static_cast<size_t>(tex->image)];
+  const auto& view = g.doc["bufferViews"][img["bufferView"].get<size_t>()];
+  EXPECT_EQ(tex->data.bytes, g.bin.substr(view.value("byteOffset", size_t{0}), view["byteLength"].get<size_t>()));
+  // An untextured glTF has none; a broken container is a parse error.
+  EXPECT_FALSE(exporter::find_base_color_texture(io::read_file(test::shared_data("gltf/converted/spot.glb")), true));
+  try {
+    exporter::find_base_color_texture(duck.substr(0, 40), true);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kParseError);
+  }
+}
+
+// The Duck (a glb with its own texture and UVs) into spot (OBJ with UVs, its texture given by
+// --texture-b): the .glb keeps both images and both UV sets, B fades in over A.
+TEST(MorphCli, GltfTexturesCrossFade) {
+  const std::string duck = test::shared_data("gltf/khronos/Duck.glb");
+  const std::string spot = test::shared_data("genus0/medium/spot_triangulated.obj");
+  const std::string spot_png = test::shared_data("textures/spot_texture.png");
+  const CliMorph r = run_cli_morph(duck, spot, "--texture-b '" + spot_png + "'", "fade");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto& out = r.stats["output"];
+  EXPECT_EQ(out["textures"]["mode"], "crossfade");
+  EXPECT_EQ(out["textures"]["b"], "spot_texture.png");
+  EXPECT_EQ(out["primitives"], 2);
+  const auto duck_tex = exporter::find_base_color_texture(io::read_file(duck), true);
+  ASSERT_TRUE(duck_tex.has_value());
+  EXPECT_EQ(out["textures"]["a"], duck_tex->name);
+
+  const Glb g = Glb::parse(r.glb);
+  const auto& prims = g.doc["meshes"][0]["primitives"];
+  ASSERT_EQ(prims.size(), 2u);
+  ASSERT_EQ(g.doc["images"].size(), 2u);
+  // Primitive 0 draws A's image opaque with A's UVs, primitive 1 B's image blended with B's UVs.
+  const std::string want[2] = {duck_tex->data.bytes, io::read_file(spot_png)};
+  for (size_t k = 0; k < 2; ++k) {
+    const auto& mat = g.doc["materials"][prims[k]["material"].get<size_t>()];
+    ASSERT_TRUE(mat["pbrMetallicRoughness"].contains("baseColorTexture")) << k;
+    EXPECT_EQ(texture_bytes(g, mat["pbrMetallicRoughness"]["baseColorTexture"]["index"].get<size_t>()), want[k]) << k;
+    EXPECT_EQ(mat.value("alphaMode", "OPAQUE"), k ? "BLEND" : "OPAQUE");
+    ASSERT_TRUE(prims[k]["attributes"].contains("TEXCOORD_0"));
+    for (const auto& t : prims[k]["targets"]) EXPECT_FALSE(t.contains("TEXCOORD_0")) << "UVs of two images do not interpolate";
+  }
+  EXPECT_NE(prims[0]["attributes"]["TEXCOORD_0"], prims[1]["attributes"]["TEXCOORD_0"]);
+  // The UVs are the inputs' own: inside the range of each input's texture coordinates.
+  const auto in_a = io::load_mesh_file(duck).mesh, in_b = io::load_mesh_file(spot).mesh;
+  for (size_t k = 0; k < 2; ++k) {
+    const auto& corner = (k ? in_b : in_a).corner_uvs();
+    Vec2 lo = corner[0], hi = corner[0];
+    for (const Vec2& uv : corner) lo = lo.cwiseMin(uv), hi = hi.cwiseMax(uv);
+    for (const auto& uv : g.floats(prims[k]["attributes"]["TEXCOORD_0"].get<int>()))
+      for (int c = 0; c < 2; ++c) {
+        ASSERT_GE(uv[static_cast<size_t>(c)], lo[c] - 1e-6) << k;
+        ASSERT_LE(uv[static_cast<size_t>(c)], hi[c] + 1e-6) << k;
+      }
+  }
+  // Cross-fade: B's alpha is 0 at the first sample, 1 at the last, and rises in between.
+  const size_t samples = g.floats(g.doc["animations"][0]["samplers"][0]["input"].get<int>()).size();
+  const auto a0 = played_attribute(g, 1, "COLOR_0", 0), amid = played_attribute(g, 1, "COLOR_0", samples / 2),
+             a1 = played_attribute(g, 1, "COLOR_0", samples - 1);
+  for (size_t i = 0; i < a0.size(); ++i) {
+    ASSERT_NEAR(a0[i][3], 0.0, 1e-6) << i;
+    ASSERT_NEAR(a1[i][3], 1.0, 1e-6) << i;
+    ASSERT_GT(amid[i][3], 0.05) << i;
+    ASSERT_LT(amid[i][3], 0.95) << i;
+  }
+  // The shape still goes from the Duck to spot.
+  const auto idx = g.indices(prims[0]["indices"].get<int>());
+  std::vector<std::array<int, 3>> faces;
+  for (size_t i = 0; i < idx.size(); i += 3)
+    faces.push_back({static_cast<int>(idx[i]), static_cast<int>(idx[i + 1]), static_cast<int>(idx[i + 2])});
+  EXPECT_LT(test::rel_diff(test::area_at(played(g, 0, 0), faces), in_a.surface_area()), 1e-5);
+  EXPECT_LT(test::rel_diff(test::area_at(played(g, 0, samples - 1), faces), in_b.surface_area()), 1e-5);
+  const auto report = test::validate_gltf(r.glb, "duck_spot_fade");
+  EXPECT_EQ(report["errors"], 0) << report.dump(1);
+}
+
+// One image for both sides: one textured primitive whose UVs interpolate from A's to B's.
+TEST(MorphCli, SharedTextureInterpolatesUvs) {
+  const std::string spot_png = test::shared_data("textures/spot_texture.png");
+  const CliMorph r = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/medium/spot_triangulated.obj"),
+                                   "--texture-a '" + spot_png + "' --texture-b '" + spot_png + "'", "shared");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.stats["output"]["textures"]["mode"], "shared");
+  EXPECT_EQ(r.stats["output"]["primitives"], 1);
+  const Glb g = Glb::parse(r.glb);
+  ASSERT_EQ(g.doc["images"].size(), 1u);
+  const auto& prim = g.doc["meshes"][0]["primitives"][0];
+  ASSERT_TRUE(prim["targets"][0].contains("TEXCOORD_0"));
+  EXPECT_EQ(texture_bytes(g, 0), io::read_file(spot_png));
+  const auto report = test::validate_gltf(r.glb, "duck_spot_shared");
+  EXPECT_EQ(report["errors"], 0) << report.dump(1);
+  // A texture that is not an image is bad input.
+  const CliMorph bad = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/medium/spot_triangulated.obj"),
+                                     "--texture-b '" + test::shared_data("MANIFEST.tsv") + "'", "bad");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+}
+
+}  // namespace
+}  // namespace polymorph
