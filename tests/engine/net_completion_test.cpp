@@ -256,3 +256,143 @@ TEST(NetCompletion, DISABLED_Genus1Census) {
     std::printf("%s <-> %s: %d of %u\n", pr.a, pr.b, ok, sets);
   }
 }
+
+#include "polymorph/pipeline/pipeline.h"
+
+namespace {
+
+/// Every patch is a disk on both meshes (one piece, Euler characteristic 1, one boundary loop),
+/// and both meshes have the same patch graph: the face left of every side of a patch, on A and
+/// on B, is in that patch.
+void expect_same_disk_patches(const Decomposition& d) {
+  for (int s = 0; s < 2; ++s) {
+    const SurfaceMesh& m = s == 0 ? d.mesh_a : d.mesh_b;
+    const std::vector<int>& fp = s == 0 ? d.face_patch_a : d.face_patch_b;
+    for (size_t p = 0; p < d.patches.size(); ++p) {
+      const auto& faces = s == 0 ? d.patches[p].faces_a : d.patches[p].faces_b;
+      std::set<int> vs, es;
+      std::map<int, int> next;  // boundary halfedge chain: from vertex -> to vertex
+      for (Face f : faces)
+        for (Halfedge h : m.halfedges(f)) {
+          vs.insert(m.to_vertex(h).idx());
+          es.insert(SurfaceMesh::edge(h).idx());
+          const Face o = m.face(SurfaceMesh::opposite(h));
+          if (!o.is_valid() || fp[static_cast<size_t>(o.idx())] != static_cast<int>(p)) next[m.from_vertex(h).idx()] = m.to_vertex(h).idx();
+        }
+      const long chi = static_cast<long>(vs.size()) - static_cast<long>(es.size()) + static_cast<long>(faces.size());
+      EXPECT_EQ(chi, 1) << "patch " << p << " on mesh " << "AB"[s];
+      ASSERT_FALSE(next.empty());
+      size_t loop = 0;
+      int v = next.begin()->first;
+      do {
+        v = next.count(v) ? next[v] : -1;
+        ++loop;
+      } while (v != next.begin()->first && v >= 0 && loop <= next.size());
+      EXPECT_EQ(loop, next.size()) << "patch " << p << " on mesh " << "AB"[s] << " has more than one boundary loop";
+      for (const PatchSide& side : d.patches[p].sides) {
+        const Chain& c = d.chains[static_cast<size_t>(side.chain)];
+        std::vector<Vertex> path = s == 0 ? c.path_a : c.path_b;
+        if (side.reversed) std::reverse(path.begin(), path.end());
+        for (size_t k = 0; k + 1 < path.size(); ++k)
+          ASSERT_EQ(fp[static_cast<size_t>(m.face(m.find_halfedge(path[k], path[k + 1])).idx())], static_cast<int>(p))
+              << "chain " << side.chain << " does not border patch " << p << " on mesh " << "AB"[s];
+      }
+    }
+  }
+}
+
+void expect_merged_invariants(const pipeline::MorphResult& r, int genus) {
+  const MergedInvariants& inv = r.invariants;
+  EXPECT_TRUE(inv.ok()) << inv.problem;
+  EXPECT_TRUE(inv.closed);
+  EXPECT_TRUE(inv.manifold);
+  EXPECT_EQ(inv.components, 1);
+  EXPECT_EQ(inv.genus, genus);
+  EXPECT_EQ(inv.expected_genus, genus);
+  EXPECT_LT(inv.area_error_a, 1e-9);
+  EXPECT_LT(inv.area_error_b, 1e-9);
+  EXPECT_EQ(inv.missing_vertices_a, 0);
+  EXPECT_EQ(inv.missing_vertices_b, 0);
+  EXPECT_EQ(inv.flips_2d, 0);
+  EXPECT_EQ(r.stats["flips"].get<int>(), 0);
+}
+
+struct Genus1Case {
+  int pair;  // index into kGenus1Pairs
+  int features;
+  unsigned seed;
+};
+
+std::ostream& operator<<(std::ostream& os, const Genus1Case& c) {
+  return os << kGenus1Pairs[c.pair].b << " with " << c.features << " random features (seed " << c.seed << ")";
+}
+
+}  // namespace
+
+class CompletedTorusMorph : public ::testing::TestWithParam<Genus1Case> {};
+
+// Random corresponding features (by angle round the hole and round the tube), net completed by
+// cutting the handle first, then the whole pipeline: valid decomposition, merged invariants.
+TEST_P(CompletedTorusMorph, CutsTheHandleAlikeAndMergesCleanly) {
+  const Genus1Case c = GetParam();
+  const Genus1Pair& pr = kGenus1Pairs[c.pair];
+  auto a = io::load_mesh_file(shared_data(pr.a)).mesh;
+  auto b = io::load_mesh_file(shared_data(pr.b)).mesh;
+  FeatureSpec spec = parse_features(random_torus_features(a, pr.fa, b, pr.fb, c.features, c.seed));
+  ASSERT_EQ(static_cast<int>(spec.features.size()), c.features);
+  spec.options.complete_net = true;
+  const pipeline::MorphResult r = pipeline::run(a, b, spec);
+  const Decomposition& d = r.decomposition;
+  EXPECT_EQ(d.genus, 1);
+  expect_valid_decomposition(d);
+  expect_same_disk_patches(d);
+  EXPECT_EQ(static_cast<int>(d.patches.size()), 2 * c.features);  // a triangulated torus: F = 2V
+  EXPECT_EQ(static_cast<int>(d.chains.size()), 3 * c.features);
+  for (const Chain& ch : d.chains) EXPECT_TRUE(ch.added);
+  expect_merged_invariants(r, 1);
+  if (std::getenv("POLYMORPH_PRINT_STATS")) std::printf("%s\n", r.stats["timings_ms"].dump().c_str()), std::printf("%s\n", r.stats["merged"].dump().c_str()), std::printf("%zu %zu\n", r.decomposition.mesh_a.n_faces(), r.decomposition.mesh_b.n_faces());
+  if (std::getenv("POLYMORPH_PRINT_STATS")) {
+    for (const auto& pp : r.stats["per_patch"]) std::printf("%s\n", pp.dump().c_str());
+    for (const Patch& p : d.patches) { std::printf("patch sides"); for (auto& sd : p.sides) std::printf(" %d(%d-%d)", sd.chain, d.chains[sd.chain].from, d.chains[sd.chain].to); std::printf(" faces %zu %zu\n", p.faces_a.size(), p.faces_b.size()); }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Genus1, CompletedTorusMorph,
+                         ::testing::Values(Genus1Case{0, 12, 100}, Genus1Case{0, 16, 101}, Genus1Case{0, 20, 102},
+                                           Genus1Case{1, 12, 100}, Genus1Case{1, 16, 101}, Genus1Case{1, 20, 102},
+                                           Genus1Case{2, 12, 100}, Genus1Case{2, 16, 101}, Genus1Case{2, 20, 102},
+                                           Genus1Case{3, 12, 100}, Genus1Case{3, 16, 101}, Genus1Case{3, 20, 102}));
+
+class CompletedSphereMorph : public ::testing::TestWithParam<std::tuple<std::string, std::string, int>> {};
+
+// Genus-0 real pairs: features by farthest-point sampling, completed net, whole pipeline.
+TEST_P(CompletedSphereMorph, MergesCleanly) {
+  const auto& [fa, fb, n] = GetParam();
+  auto a = io::load_mesh_file(shared_data(fa)).mesh;
+  auto b = io::load_mesh_file(shared_data(fb)).mesh;
+  Picked p = farthest_points(a, b, n);
+  FeatureSpec spec;
+  for (size_t i = 0; i < p.a.size(); ++i) {
+    FeaturePair fp;
+    fp.a.vertex = p.a[i].idx();
+    fp.b.vertex = p.b[i].idx();
+    spec.features.push_back(fp);
+  }
+  spec.options.complete_net = true;
+  const pipeline::MorphResult r = pipeline::run(a, b, spec);
+  expect_valid_decomposition(r.decomposition);
+  expect_same_disk_patches(r.decomposition);
+  EXPECT_EQ(static_cast<int>(r.decomposition.patches.size()), 2 * n - 4);
+  expect_merged_invariants(r, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Genus0, CompletedSphereMorph,
+    ::testing::Values(std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 4),
+                      std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 6),
+                      std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 10),
+                      std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 20),
+                      std::make_tuple("genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj", 10),
+                      std::make_tuple("genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj", 10),
+                      std::make_tuple("genus0/medium/spot_triangulated.obj", "genus0/medium/bunny.obj", 10),
+                      std::make_tuple("genus0/medium/penguin.obj", "genus0/medium/bunny.obj", 6)));

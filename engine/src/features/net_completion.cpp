@@ -622,8 +622,8 @@ bool primitive(Cls a) { return std::gcd(std::abs(a[0]), std::abs(a[1])) == 1; }
 
 /// Voronoi neighbours of the features on one mesh, with the homology class of each dual path
 /// (feature i -> boundary edge -> feature j): per unordered pair (i < j), class -> length.
-std::map<Pair, std::map<Cls, double>> dual_paths(const SurfaceMesh& mesh, const std::vector<Vertex>& sources) {
-  const std::vector<Cls> w = torus_cocycle(mesh);
+std::map<Pair, std::map<Cls, double>> dual_paths(const SurfaceMesh& mesh, const std::vector<Vertex>& sources,
+                                                 const std::vector<Cls>& w) {
   const size_t nv = mesh.n_vertices();
   std::vector<int> region(nv, -1);
   std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
@@ -673,8 +673,13 @@ struct HEdge {
 
 /// Shortest simple cycle of at least three chains through `base` in the feature graph whose
 /// classes on A and on B satisfy `ok`, avoiding the features in `avoid`. Empty when none.
+struct Step {
+  int node;
+  Cls ca, cb;  // classes of the chain from the previous node (or the base) to this one
+};
+
 template <class Ok>
-std::vector<int> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int base, const std::vector<char>& avoid, Ok ok) {
+std::vector<Step> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int base, const std::vector<char>& avoid, Ok ok) {
   constexpr int kR = 3, kW = 2 * kR + 1;
   auto in_range = [&](Cls c) { return std::abs(c[0]) <= kR && std::abs(c[1]) <= kR; };
   auto key = [&](int node, Cls a, Cls b, int steps) {
@@ -688,7 +693,7 @@ std::vector<int> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int 
     int steps;
   };
   std::unordered_map<long, double> dist;
-  std::unordered_map<long, std::pair<long, St>> parent;  // key -> (parent key, state)
+  std::unordered_map<long, std::pair<long, HEdge>> parent;  // key -> (parent key, edge taken)
   using Item = std::pair<double, long>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
   std::unordered_map<long, St> state;
@@ -706,13 +711,15 @@ std::vector<int> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int 
     if (s.node == base && k != k0) {
       if (s.steps >= 3 && ok(s.a, s.b)) {
         ++hits;
-        std::vector<int> walk;
-        for (long x = k; x != k0; x = parent[x].first) walk.push_back(state[x].node);
-        walk.push_back(base);
-        std::reverse(walk.begin(), walk.end());  // base ... base
-        walk.pop_back();
-        std::set<int> uniq(walk.begin(), walk.end());
-        if (uniq.size() == walk.size()) return walk;
+        std::vector<Step> walk;  // steps into base, ..., first feature after base
+        for (long x = k; x != k0; x = parent[x].first) walk.push_back({state[x].node, parent[x].second.ca, parent[x].second.cb});
+        std::reverse(walk.begin(), walk.end());  // first feature ... base
+        std::set<int> uniq;
+        for (const Step& st : walk) uniq.insert(st.node);
+        if (uniq.size() == walk.size()) {
+          std::rotate(walk.rbegin(), walk.rbegin() + 1, walk.rend());  // base first
+          return walk;
+        }
       }
       continue;  // a walk never passes through the base
     }
@@ -726,7 +733,7 @@ std::vector<int> shortest_cycle(const std::vector<std::vector<HEdge>>& adj, int 
       if (it != dist.end() && it->second <= nd) continue;
       dist[kt] = nd;
       state[kt] = t;
-      parent[kt] = {k, s};
+      parent[kt] = {k, e};
       open.push({nd, kt});
     }
   }
@@ -850,7 +857,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     throw Error(ErrorCode::kInvalidFeatures, "cutting the handle first needs a net without drawn chains");
   std::set<Pair> forbidden;
   for (const auto& f : opt.forbidden) forbidden.insert(undirected(f[0], f[1]));
-  const auto pa = dual_paths(a, fa), pb = dual_paths(b, fb);
+  const std::vector<Cls> wa = torus_cocycle(a), wb = torus_cocycle(b);
+  const auto pa = dual_paths(a, fa, wa), pb = dual_paths(b, fb, wb);
   // Feature graph: pairs that are Voronoi neighbours on both meshes, each way they touch.
   std::vector<std::vector<HEdge>> adj(static_cast<size_t>(n));
   for (const auto& [pr, ca] : pa) {
@@ -870,10 +878,12 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
   std::string last_loops;
   for (int base = 0; base < n; ++base) {
     std::vector<char> avoid(static_cast<size_t>(n), 0);
-    const std::vector<int> alpha = shortest_cycle(adj, base, avoid, [](Cls x, Cls y) {
+    const std::vector<Step> alpha_steps = shortest_cycle(adj, base, avoid, [](Cls x, Cls y) {
       return x != Cls{0, 0} && y != Cls{0, 0} && primitive(x) && primitive(y);
     });
-    if (alpha.empty()) continue;
+    if (alpha_steps.empty()) continue;
+    std::vector<int> alpha;
+    for (const Step& st : alpha_steps) alpha.push_back(st.node);
     // classes of alpha on A and B
     auto loop_class = [&](const std::vector<int>& loop, bool on_a) {
       Cls c{0, 0};
@@ -887,11 +897,23 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
       }
       return c;
     };
-    const Cls alpha_a = loop_class(alpha, true), alpha_b = loop_class(alpha, false);
+    Cls alpha_a{0, 0}, alpha_b{0, 0};
+    for (const Step& st : alpha_steps) alpha_a = alpha_a + st.ca, alpha_b = alpha_b + st.cb;
+    (void)loop_class;
     for (int f : alpha) avoid[static_cast<size_t>(f)] = 1;
-    const std::vector<int> beta = shortest_cycle(adj, base, avoid, [&](Cls x, Cls y) {
+    const std::vector<Step> beta_steps = shortest_cycle(adj, base, avoid, [&](Cls x, Cls y) {
       return std::abs(det(x, alpha_a)) == 1 && std::abs(det(y, alpha_b)) == 1;
     });
+    std::vector<int> beta;
+    for (const Step& st : beta_steps) beta.push_back(st.node);
+    // Class each loop chain must have on A and on B: the one of the dual path it follows.
+    std::vector<Cls> want[2];
+    for (const auto* steps : {&alpha_steps, &beta_steps})
+      for (size_t k = 0; k < steps->size(); ++k) {
+        const Step& next = (*steps)[(k + 1) % steps->size()];
+        want[0].push_back(next.ca);
+        want[1].push_back(next.cb);
+      }
     if (beta.empty()) {
       why = "the features on the loop round the handle through feature " + std::to_string(base) +
             " leave no second loop that crosses it once on both meshes";
@@ -912,8 +934,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     for (size_t k = 0; k < beta.size(); ++k) loop_text += (k ? "-" : "") + std::to_string(beta[k]);
     last_loops = loop_text;
     for (int choice = 0; choice < 2 && !placed; ++choice) {
-      nets[0] = std::make_unique<MeshNet>(a, fa, ends, "A");
-      nets[1] = std::make_unique<MeshNet>(b, fb, ends, "B");
+      nets[0] = std::make_unique<MeshNet>(a, fa, ends, "A", wa);
+      nets[1] = std::make_unique<MeshNet>(b, fb, ends, "B", wb);
       Rotation target(static_cast<size_t>(n));
       for (int c = 0; c < na + nb; ++c) {
         target[static_cast<size_t>(ends[static_cast<size_t>(c)].first)].push_back(dart_of(c, false));
@@ -923,7 +945,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
                                                       : std::vector<int>{alpha_out, beta_in, alpha_in, beta_out};
       bool ok = true;
       for (int s = 0; s < 2 && ok; ++s)
-        for (int c = 0; c < na + nb && ok; ++c) ok = nets[s]->route(c, &target, true);
+        for (int c = 0; c < na + nb && ok; ++c)
+          ok = nets[s]->route(c, &target, true) && nets[s]->path_class(c) == want[s][static_cast<size_t>(c)];
       if (!ok) continue;
       const auto ca = disk_corners(*nets[0]), cb = disk_corners(*nets[1]);
       bool same = ca.size() == static_cast<size_t>(2 * (na + nb)) && ca.size() == cb.size();

@@ -24,9 +24,10 @@ bool same_cyclic_order(const std::vector<int>& a, const std::vector<int>& b) {
 }
 
 MeshNet::MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std::pair<int, int>> chain_ends,
-                 std::string name)
+                 std::string name, std::vector<std::array<int, 2>> cocycle)
     : mesh_(std::move(mesh)), features_(std::move(features)), ends_(std::move(chain_ends)),
-      paths_(ends_.size()), name_(std::move(name)) {
+      paths_(ends_.size()), name_(std::move(name)), cocycle_(std::move(cocycle)) {
+  POLYMORPH_CHECK(cocycle_.empty() || cocycle_.size() == mesh_.n_edges(), "cocycle has the wrong number of edges");
   initial_vertices_ = mesh_.n_vertices();
   grow_marks();
   for (Vertex f : features_) vmark_[static_cast<size_t>(f.idx())] = kFeature;
@@ -37,8 +38,7 @@ MeshNet::MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std
       if (vmark_[static_cast<size_t>(mesh_.to_vertex(h).idx())] == kFeature && mesh_.to_vertex(h) > f)
         chords.push_back(SurfaceMesh::edge(h));
   for (Edge e : chords) {
-    mesh_.split_edge(e, 0.5);
-    grow_marks();
+    split(e, 0.5);
   }
 }
 
@@ -50,6 +50,50 @@ void MeshNet::grow_marks() {
   stamp_.resize(mesh_.n_vertices(), 0);
   closed_.resize(mesh_.n_vertices(), 0);
   goal_.resize(mesh_.n_vertices(), 0);
+}
+
+Vertex MeshNet::split(Edge e, double t) {
+  if (cocycle_.empty()) {
+    const Vertex m = mesh_.split_edge(e, t);
+    grow_marks();
+    return m;
+  }
+  // a->b keeps its value on a->m; m->b gets 0; m->c and m->d get the values of b->c and b->d,
+  // so every new face still sums to zero and every path keeps its class.
+  auto value = [&](Halfedge h) {
+    const auto& w = cocycle_[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+    return (h.idx() & 1) ? std::array<int, 2>{-w[0], -w[1]} : w;
+  };
+  const Halfedge h = SurfaceMesh::halfedge(e, 0), o = SurfaceMesh::opposite(h);
+  const Vertex b = mesh_.to_vertex(h);
+  const bool hf = !mesh_.is_boundary(h), of = !mesh_.is_boundary(o);
+  const Vertex c = hf ? mesh_.to_vertex(mesh_.next(h)) : Vertex(), d = of ? mesh_.to_vertex(mesh_.next(o)) : Vertex();
+  const auto wbc = hf ? value(mesh_.find_halfedge(b, c)) : std::array<int, 2>{0, 0};
+  const auto wbd = of ? value(mesh_.find_halfedge(b, d)) : std::array<int, 2>{0, 0};
+  const Vertex m = mesh_.split_edge(e, t);
+  grow_marks();
+  cocycle_.resize(mesh_.n_edges(), {0, 0});
+  auto set = [&](Halfedge x, std::array<int, 2> v) {
+    cocycle_[static_cast<size_t>(SurfaceMesh::edge(x).idx())] = (x.idx() & 1) ? std::array<int, 2>{-v[0], -v[1]} : v;
+  };
+  set(mesh_.find_halfedge(m, b), {0, 0});
+  if (hf) set(mesh_.find_halfedge(m, c), wbc);
+  if (of) set(mesh_.find_halfedge(m, d), wbd);
+  return m;
+}
+
+std::array<int, 2> MeshNet::path_class(int c) const {
+  std::array<int, 2> s{0, 0};
+  if (cocycle_.empty()) return s;
+  const auto& p = path(c);
+  for (size_t k = 0; k + 1 < p.size(); ++k) {
+    const Halfedge h = mesh_.find_halfedge(p[k], p[k + 1]);
+    const auto& w = cocycle_[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+    const int sign = (h.idx() & 1) ? -1 : 1;
+    s[0] += sign * w[0];
+    s[1] += sign * w[1];
+  }
+  return s;
 }
 
 double MeshNet::path_length(int c) const {
@@ -229,8 +273,7 @@ void MeshNet::split_chords_along(const std::vector<Vertex>& p) {
   std::sort(chords.begin(), chords.end());
   chords.erase(std::unique(chords.begin(), chords.end()), chords.end());
   for (Edge e : chords) {
-    mesh_.split_edge(e, 0.5);
-    grow_marks();
+    split(e, 0.5);
   }
 }
 
@@ -244,8 +287,7 @@ size_t MeshNet::split_all_chords() {
       chords.push_back(e);
   }
   for (Edge e : chords) {
-    mesh_.split_edge(e, 0.5);
-    grow_marks();
+    split(e, 0.5);
   }
   return chords.size();
 }
@@ -304,8 +346,7 @@ size_t MeshNet::vertex_at_arclength(int c, double fraction) {
     const Edge e = SurfaceMesh::edge(h);
     const bool along = SurfaceMesh::halfedge(e, 0) == h;
     const Vertex b = mesh_.to_vertex(SurfaceMesh::halfedge(e, 0));
-    const Vertex m = mesh_.split_edge(e, along ? ts : 1 - ts);
-    grow_marks();
+    const Vertex m = split(e, along ? ts : 1 - ts);
     emark_[static_cast<size_t>(mesh_.find_edge(m, b).idx())] = c;
     vmark_[static_cast<size_t>(m.idx())] = c;
     p.insert(p.begin() + static_cast<std::ptrdiff_t>(k + 1), m);

@@ -8,6 +8,7 @@
 // the free vertices are connected and each corner of the region has a free neighbour: a chain
 // that must leave a feature between two given chains always finds a free edge there.
 
+#include <array>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,9 +28,11 @@ bool same_cyclic_order(const std::vector<int>& a, const std::vector<int>& b);
 
 class MeshNet {
  public:
-  /// Takes the mesh and its features; splits every edge that joins two features.
+  /// Takes the mesh and its features; splits every edge that joins two features. A `cocycle`
+  /// (per edge, the value of halfedge(e, 0), e.g. features::torus_cocycle) is kept up to date
+  /// through every edge split, so path_class() measures homology classes on the refined mesh.
   MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std::pair<int, int>> chain_ends,
-          std::string name);
+          std::string name, std::vector<std::array<int, 2>> cocycle = {});
 
   const SurfaceMesh& mesh() const { return mesh_; }
   SurfaceMesh& mesh() { return mesh_; }
@@ -41,6 +44,8 @@ class MeshNet {
   bool routed(int c) const { return !paths_[static_cast<size_t>(c)].empty(); }
   const std::vector<Vertex>& path(int c) const { return paths_[static_cast<size_t>(c)]; }
   double path_length(int c) const;
+  /// Sum of the cocycle along chain c's path (zero when no cocycle was given).
+  std::array<int, 2> path_class(int c) const;
   /// Vertices the routing added by splitting edges.
   size_t added_vertices() const { return mesh_.n_vertices() - initial_vertices_; }
 
@@ -80,6 +85,7 @@ class MeshNet {
 
  private:
   void grow_marks();
+  Vertex split(Edge e, double t);  // split_edge that keeps the cocycle
   void split_chords_along(const std::vector<Vertex>& path);
   std::vector<Halfedge> allowed_out(int feature, int dart, const Rotation* target) const;
   int dart_at(Vertex v, Halfedge h) const;  // dart of the net edge of h leaving feature vertex v
@@ -90,6 +96,7 @@ class MeshNet {
   std::vector<std::vector<Vertex>> paths_;
   std::vector<int> vmark_, emark_;
   std::string name_;
+  std::vector<std::array<int, 2>> cocycle_;
   size_t initial_vertices_ = 0;
   // A* scratch, stamped per query.
   std::vector<double> dist_;
