@@ -5,6 +5,7 @@
 #include "fixtures.h"
 #include "polymorph/features/net_completion.h"
 #include "polymorph/io/load.h"
+#include "polymorph/pipeline/pipeline.h"
 
 using namespace polymorph;
 using namespace polymorph::test;
@@ -246,8 +247,16 @@ TEST(NetCompletion, DISABLED_Genus1Census) {
       FeatureSpec spec = parse_features(random_torus_features(a, pr.fa, b, pr.fb, census_count(s), s));
       spec.options.complete_net = true;
       try {
-        Decomposition d = decompose(a, b, spec);
-        expect_valid_decomposition(d);
+        if (std::getenv("POLYMORPH_CENSUS_PIPELINE")) {
+          const pipeline::MorphResult r = pipeline::run(a, b, spec);
+          if (!r.invariants.ok()) {
+            std::printf("  %s <-> %s set %u: merged mesh: %s\n", pr.a, pr.b, s, r.invariants.problem.c_str());
+            continue;
+          }
+        } else {
+          Decomposition d = decompose(a, b, spec);
+          expect_valid_decomposition(d);
+        }
         ++ok;
       } catch (const Error& e) {
         std::printf("  %s <-> %s set %u (%zu features): %s\n", pr.a, pr.b, s, spec.features.size(), e.what());
@@ -257,7 +266,6 @@ TEST(NetCompletion, DISABLED_Genus1Census) {
   }
 }
 
-#include "polymorph/pipeline/pipeline.h"
 
 namespace {
 
