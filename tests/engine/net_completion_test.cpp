@@ -404,3 +404,69 @@ INSTANTIATE_TEST_SUITE_P(
                       std::make_tuple("genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj", 10),
                       std::make_tuple("genus0/medium/spot_triangulated.obj", "genus0/medium/bunny.obj", 10),
                       std::make_tuple("genus0/medium/penguin.obj", "genus0/medium/bunny.obj", 6)));
+
+// Features that do not go round the handle: the completion refuses with an error that says what
+// it tried, and never hands on a broken decomposition.
+TEST(NetCompletion, TorusFeaturesOnOneSideGiveAClearError) {
+  auto a = io::load_mesh_file(shared_data("genus1/small/torus_16x8.obj")).mesh;
+  auto b = io::load_mesh_file(shared_data("genus1/small/bob_dec300.obj")).mesh;
+  const auto uva = torus_angles(a, 2, Vec3::Zero()), uvb = torus_angles(b, 1, Vec3(0.15, 0, 0));
+  FeatureSpec spec;
+  for (int i = 0; i < 9; ++i) {  // a 3 x 3 patch of angles on the outside of the tube
+    const double u = 0.25 * (i / 3), v = 0.3 * (i % 3);
+    FeaturePair fp;
+    fp.a.vertex = torus_vertex_at(uva, u, v);
+    fp.b.vertex = torus_vertex_at(uvb, u, v);
+    spec.features.push_back(fp);
+  }
+  spec.options.complete_net = true;
+  try {
+    decompose(a, b, spec);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidFeatures) << e.what();
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("cutting the handle first failed"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("handle"), std::string::npos) << msg;
+  }
+}
+
+TEST(NetCompletion, TorusCocycleMeasuresHomology) {
+  auto t = io::load_mesh_file(shared_data("genus1/small/torus_16x8.obj")).mesh;
+  const auto w = features::torus_cocycle(t);
+  // every face sums to zero
+  for (size_t f = 0; f < t.n_faces(); ++f) {
+    std::array<int, 2> s{0, 0};
+    for (Halfedge h : t.halfedges(Face(static_cast<int>(f)))) {
+      const auto& x = w[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+      const int sign = (h.idx() & 1) ? -1 : 1;
+      s[0] += sign * x[0];
+      s[1] += sign * x[1];
+    }
+    EXPECT_EQ(s, (std::array<int, 2>{0, 0})) << "face " << f;
+  }
+  // a loop round the tube and one round the hole have independent primitive classes
+  const auto uv = torus_angles(t, 2, Vec3::Zero());
+  auto loop_class = [&](bool round_tube) {
+    std::vector<Vertex> loop;
+    for (int k = 0; k < 32; ++k) {
+      const double s = -M_PI + 2 * M_PI * k / 32;
+      const Vertex v(round_tube ? torus_vertex_at(uv, 0.1, s) : torus_vertex_at(uv, s, 0.1));
+      if (loop.empty() || loop.back() != v) loop.push_back(v);
+    }
+    if (loop.front() == loop.back()) loop.pop_back();
+    std::array<int, 2> c{0, 0};
+    for (size_t k = 0; k < loop.size(); ++k) {
+      const Halfedge h = t.find_halfedge(loop[k], loop[(k + 1) % loop.size()]);
+      EXPECT_TRUE(h.is_valid()) << "the sampled loop is not an edge path";
+      if (!h.is_valid()) return c;
+      const auto& x = w[static_cast<size_t>(SurfaceMesh::edge(h).idx())];
+      const int sign = (h.idx() & 1) ? -1 : 1;
+      c[0] += sign * x[0];
+      c[1] += sign * x[1];
+    }
+    return c;
+  };
+  const auto m = loop_class(true), l = loop_class(false);
+  EXPECT_EQ(std::abs(m[0] * l[1] - m[1] * l[0]), 1) << m[0] << "," << m[1] << " / " << l[0] << "," << l[1];
+}
