@@ -16,7 +16,12 @@ int run_decompose(const std::vector<std::string>& argv) {
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
   if (!args.has("--features")) throw UsageError{"--features F.json is required"};
   nlohmann::json fj;
-  const std::string text = io::read_file(args.get("--features"));
+  std::string text;
+  try {
+    text = io::read_file(args.get("--features"));
+  } catch (const Error& e) {  // a feature file that cannot be read is bad input (exit 2)
+    throw Error(ErrorCode::kInvalidFeatures, std::string("feature file: ") + e.what());
+  }
   try {
     fj = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {

@@ -17,6 +17,8 @@ info:
     413 limit_exceeded (body, faces), 415 unsupported_format, 422 well-formed input that cannot be
     morphed (open_boundary, not_homeomorphic, patch_not_disk, ...), 429 limit_exceeded (jobs per
     client), 500 internal, 503 overloaded, 408/504 timeout.
+    A JSON body nested deeper than 64 levels is refused with 400 `invalid_argument`
+    (`details.limit = "json_depth"`). Bytes that are not UTF-8 in names or paths come back as U+FFFD.
 servers:
   - url: http://127.0.0.1:8080
 security:
@@ -290,8 +292,10 @@ paths:
         proto/stream-frames.md, each right after its `patch` event. A client that connects late gets
         the finished patches first. Browsers cannot set headers on a WebSocket, so with `--token`
         the token may also be given as the query parameter `access_token`.
-        The server closes the socket after the final event, and after `--ws-idle-timeout` seconds
-        without traffic from the client (pings count).
+        The server closes the socket after the final event (1000), after `--ws-idle-timeout` seconds
+        without traffic from the client (pings count), with 1009 when the client sends a message
+        over 64 KiB, and with 1008 (policy violation, reason "send queue over N bytes: client too
+        slow") when more than `--ws-queue-limit` bytes (default 64 MiB) wait to be sent to it.
       responses:
         '101': { description: switching protocols }
         '400': { $ref: '#/components/responses/Error' }

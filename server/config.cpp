@@ -26,6 +26,8 @@ usage: polymorphd [options]
   --request-timeout S      seconds to read a request or write a response (default 30)
   --work-timeout S         seconds a request may wait for and run its geometry work (default 120)
   --ws-idle-timeout S      seconds a WebSocket may stay silent (default 60)
+  --ws-queue-limit BYTES   bytes waiting to be sent to one WebSocket client; a slower reader
+                           is closed with 1008 (default 67108864)
   --quiet                  no request log
 )";
 }
@@ -56,6 +58,7 @@ ServerConfig parse_config(const std::vector<std::string>& args) {
       {"--request-timeout", [&](auto& f, auto& v) { c.request_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
       {"--work-timeout", [&](auto& f, auto& v) { c.work_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
       {"--ws-idle-timeout", [&](auto& f, auto& v) { c.ws_idle_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
+      {"--ws-queue-limit", [&](auto& f, auto& v) { c.ws_queue_limit = static_cast<size_t>(to_long(f, v, 1024, 1L << 34)); }},
   };
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];

@@ -195,14 +195,14 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   }
   auto send_replay = [&](const JobRecord& rec, const std::vector<std::shared_ptr<const std::string>>& frames, int revision) {
     long n = std::count_if(frames.begin(), frames.end(), [](const auto& f) { return f != nullptr; });
-    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", n}}.dump());
+    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", n}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     int total = static_cast<int>(frames.size());
     for (int p = 0; p < total; ++p) {
       const auto& f = frames[static_cast<size_t>(p)];
       if (!f) continue;
       sink->send_text(nlohmann::json{{"type", "patch"}, {"patch", p}, {"patches_total", total}, {"revision", revision},
                                      {"bytes", f->size()}, {"replay", true}}
-                          .dump());
+                          .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
       sink->send_binary(f);
     }
   };
@@ -217,7 +217,7 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
     std::lock_guard<std::mutex> lock(live->mu);
     send_replay(live->rec, live->frames, live->frames_revision);
     if (is_terminal(live->rec.state)) {
-      sink->send_text(final_event(live->rec).dump());
+      sink->send_text(final_event(live->rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
       sink->finish();
     } else {
       live->sinks.push_back(sink);
@@ -237,7 +237,7 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   if (rec->patches_total > 0 && frames.size() < static_cast<size_t>(rec->patches_total))
     frames.resize(static_cast<size_t>(rec->patches_total));
   send_replay(*rec, frames, revision);
-  sink->send_text(final_event(*rec).dump());
+  sink->send_text(final_event(*rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   sink->finish();
   return true;
 }
@@ -265,7 +265,7 @@ void JobManager::persist(Live& live) {
 }
 
 void JobManager::publish_text(Live& live, const nlohmann::json& event) {
-  std::string text = event.dump();
+  std::string text = event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   live.sinks.erase(std::remove_if(live.sinks.begin(), live.sinks.end(),
                                   [&](const std::weak_ptr<StreamSink>& w) {
                                     auto s = w.lock();

@@ -8,6 +8,7 @@
 #include "engine_bridge.h"
 #include "mesh_tools.h"
 #include "polymorph/io/load.h"
+#include "polymorph/mesh/validate.h"
 #include "util.h"
 
 #ifndef POLYMORPH_SOURCE_DIR
@@ -34,7 +35,9 @@ HttpResponse make_response(const HttpRequest& req, http::status status, std::str
 }
 
 HttpResponse json_response(const HttpRequest& req, http::status status, const json& body) {
-  auto res = make_response(req, status, body.dump(), "application/json");
+  // Strings that came from the request (names, paths) may hold invalid UTF-8: every dump in
+  // the server replaces such bytes (U+FFFD) instead of throwing.
+  auto res = make_response(req, status, body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), "application/json");
   res.set(http::field::cache_control, "no-store");
   return res;
 }
@@ -108,7 +111,33 @@ void require_method(const HttpRequest& req, std::initializer_list<http::verb> al
               {{"allow", allow}});
 }
 
+constexpr int kMaxJsonDepth = 64;
+
+/// Nesting depth of a JSON text (brackets outside strings); copying and dumping a json is
+/// recursive, so a body nested a million levels deep would overflow the stack.
+int json_depth(std::string_view text) {
+  int depth = 0, max_depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      max_depth = std::max(max_depth, ++depth);
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return max_depth;
+}
+
 json parse_json_body(const HttpRequest& req) {
+  if (json_depth(req.body()) > kMaxJsonDepth)
+    throw Error(ErrorCode::kInvalidArgument, "the request body nests deeper than " + std::to_string(kMaxJsonDepth) + " levels",
+                {{"limit", "json_depth"}, {"max", kMaxJsonDepth}});
   json body = json::parse(req.body(), nullptr, false);
   if (body.is_discarded()) throw Error(ErrorCode::kParseError, "the request body is not valid JSON");
   if (!body.is_object()) throw Error(ErrorCode::kInvalidArgument, "the request body must be a JSON object");
@@ -187,6 +216,12 @@ Reply upload_mesh(App& app, const HttpRequest& req, const Target& t) {
                               std::to_string(app.cfg.max_faces),
                           {{"limit", "faces"}, {"max", app.cfg.max_faces}, {"faces", raw.triangles.size()}});
             io::WeldResult w = io::weld(raw, io::LoadOptions{}.weld);
+            // NaN coordinates, degenerate faces, non-manifold or open input: the first problem, with its code.
+            try {
+              validate(w.data).throw_if_unusable();
+            } catch (const Error& e) {
+              throw Error(e.code(), name + ": " + e.what(), e.details());
+            }
             auto entry = std::make_shared<MeshEntry>();
             entry->loaded = io::LoadedMesh{io::to_surface_mesh(w.data), raw.positions.size(), w.merged};
             json info = mesh_info(entry->loaded);
@@ -538,7 +573,7 @@ HttpResponse error_response(unsigned version, bool keep_alive, int status, std::
   res.set(http::field::cache_control, "no-store");
   res.keep_alive(keep_alive);
   if (!details.is_object()) details = json::object();
-  res.body() = json{{"error", {{"code", std::string(code)}, {"message", message}, {"details", details}}}}.dump();
+  res.body() = json{{"error", {{"code", std::string(code)}, {"message", message}, {"details", details}}}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   res.prepare_payload();
   return res;
 }

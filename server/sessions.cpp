@@ -175,7 +175,7 @@ void WebsocketSession::on_accept(beast::error_code ec) {
   if (!app_.jobs.subscribe(job_id_, shared_from_this())) {
     send_text(nlohmann::json{{"type", "failed"},
                              {"error", {{"code", "not_found"}, {"message", "job " + job_id_ + " not found"}, {"details", nlohmann::json::object()}}}}
-                  .dump());
+                  .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     finish();
   }
   do_read();
@@ -198,7 +198,22 @@ void WebsocketSession::finish() {
 }
 
 void WebsocketSession::enqueue(Message m) {
-  if (closed_) return;
+  if (closed_ || overflowed_) return;
+  if (queued_bytes_ + m.data->size() > app_.cfg.ws_queue_limit) {
+    // The client reads slower than the job produces: drop what waits and close with 1008
+    // (proto/stream-frames.md) once the write in flight, if any, is done.
+    overflowed_ = true;
+    finishing_ = true;
+    close_reason_ = websocket::close_reason(websocket::close_code::policy_error, "send queue over " +
+                                            std::to_string(app_.cfg.ws_queue_limit) + " bytes: client too slow");
+    while (queue_.size() > (writing_ ? 1u : 0u)) {
+      queued_bytes_ -= queue_.back().data->size();
+      queue_.pop_back();
+    }
+    if (!writing_) do_close();
+    return;
+  }
+  queued_bytes_ += m.data->size();
   queue_.push_back(std::move(m));
   if (!writing_) do_write();
 }
@@ -215,8 +230,10 @@ void WebsocketSession::on_write(beast::error_code ec, std::size_t) {
   if (ec || (closed_ && !finishing_)) {
     closed_ = true;
     queue_.clear();
+    queued_bytes_ = 0;
     return;
   }
+  queued_bytes_ -= queue_.front().data->size();
   queue_.pop_front();
   if (!queue_.empty()) return do_write();
   if (finishing_) do_close();
@@ -232,7 +249,10 @@ void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
     // refers to the front message, so the queue is dropped when it completes.
     closed_ = true;
     finishing_ = false;
-    if (!writing_) queue_.clear();
+    if (!writing_) {
+      queue_.clear();
+      queued_bytes_ = 0;
+    }
     return;
   }
   buffer_.consume(buffer_.size());  // clients have nothing to say; pings are handled by Beast
@@ -242,7 +262,7 @@ void WebsocketSession::on_read(beast::error_code ec, std::size_t) {
 void WebsocketSession::do_close() {
   if (closed_) return;
   closed_ = true;
-  ws_.async_close(websocket::close_code::normal, [self = shared_from_this()](beast::error_code) {});
+  ws_.async_close(close_reason_, [self = shared_from_this()](beast::error_code) {});
 }
 
 }  // namespace polymorph::server

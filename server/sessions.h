@@ -92,7 +92,9 @@ class WebsocketSession : public StreamSink, public std::enable_shared_from_this<
   std::string job_id_;
   HttpRequest req_;
   std::deque<Message> queue_;
-  bool writing_ = false, finishing_ = false, closed_ = false, accepted_ = false;
+  size_t queued_bytes_ = 0;  ///< bytes in queue_ (capped by cfg.ws_queue_limit)
+  websocket::close_reason close_reason_{websocket::close_code::normal};
+  bool writing_ = false, finishing_ = false, closed_ = false, accepted_ = false, overflowed_ = false;
 };
 
 }  // namespace polymorph::server

@@ -211,7 +211,7 @@ class SqliteStore final : public Store {
     std::lock_guard<std::mutex> lock(mu_);
     Stmt s(db_, "INSERT OR REPLACE INTO meshes(id,name,format,sha256,bytes,created_at,info,seq) VALUES(?,?,?,?,?,?,?,?)");
     s.bind(1, m.id).bind(2, m.name).bind(3, m.format).bind(4, m.sha256).bind(5, m.bytes).bind(6, m.created_at)
-        .bind(7, m.info.dump()).bind(8, ++seq_);
+        .bind(7, m.info.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)).bind(8, ++seq_);
     s.step();
   }
 
@@ -242,10 +242,10 @@ class SqliteStore final : public Store {
     }
     Stmt s(db_, R"(INSERT OR REPLACE INTO jobs(id,mesh_a,mesh_b,features,client,state,stage,progress,attempts,
       revision,patches_total,patches_done,stats,error,created_at,updated_at,seq) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?))");
-    s.bind(1, j.id).bind(2, j.mesh_a).bind(3, j.mesh_b).bind(4, j.features.dump()).bind(5, j.client)
+    s.bind(1, j.id).bind(2, j.mesh_a).bind(3, j.mesh_b).bind(4, j.features.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)).bind(5, j.client)
         .bind(6, std::string(job_state_name(j.state))).bind(7, j.stage).bind(8, j.progress).bind(9, j.attempts)
-        .bind(10, j.revision).bind(11, j.patches_total).bind(12, j.patches_done).bind(13, j.stats.dump())
-        .bind(14, j.error.dump()).bind(15, j.created_at).bind(16, j.updated_at).bind(17, seq);
+        .bind(10, j.revision).bind(11, j.patches_total).bind(12, j.patches_done).bind(13, j.stats.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace))
+        .bind(14, j.error.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)).bind(15, j.created_at).bind(16, j.updated_at).bind(17, seq);
     s.step();
   }
 
@@ -278,7 +278,7 @@ class SqliteStore final : public Store {
     std::lock_guard<std::mutex> lock(mu_);
     Stmt s(db_, "INSERT OR REPLACE INTO revisions(job_id,revision,glb_sha256,drc_sha256,trajectories,created_at) VALUES(?,?,?,?,?,?)");
     s.bind(1, r.job_id).bind(2, r.revision).bind(3, r.glb_sha256).bind(4, r.drc_sha256)
-        .bind(5, r.trajectories.dump()).bind(6, r.created_at);
+        .bind(5, r.trajectories.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)).bind(6, r.created_at);
     s.step();
   }
 

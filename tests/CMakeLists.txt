@@ -22,6 +22,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/bench/peer.cmake)
 # tests/cli/*.sh style checks and server tests add themselves here.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/server/CMakeLists.txt AND TARGET polymorphd)
   add_subdirectory(server)
+  add_subdirectory(load)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/CMakeLists.txt AND TARGET polymorphd)
   add_subdirectory(e2e)

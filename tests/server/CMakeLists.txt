@@ -1,6 +1,7 @@
 # polymorphd tests: the handler without sockets (server_unit_test) and the daemon over real
-# sockets on 127.0.0.1 (server_e2e_test).
-foreach(name server_unit_test server_e2e_test)
+# sockets on 127.0.0.1 (server_e2e_test), the bad-input corpus (server_bad_input_test) and the
+# HTTP handler fuzzer's regression inputs (server_fuzz_regressions_test).
+foreach(name server_unit_test server_e2e_test server_bad_input_test server_fuzz_regressions_test)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../support)
   target_link_libraries(${name} PRIVATE polymorph_server draco::draco GTest::gtest GTest::gtest_main)
