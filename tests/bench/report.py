@@ -12,7 +12,10 @@ import re
 
 STAGES = ["load", "decompose", "map", "overlay", "trajectories", "glb", "draco", "e2e"]
 COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#111111"]
-PEER_LINES = {"map_mvc_cgal": ("CGAL MVC map", "#2ca02c"), "overlay_cgal": ("CGAL overlay", "#d62728")}
+# Lines of the peer binary in the plot: CGAL dashed; our mean-value map (the stage "map" is the
+# default area map after prepare_for_mapping) dotted.
+PEER_LINES = {"map_mvc_ours": ("ours mean-value map", "#2ca02c"), "map_mvc_cgal": ("CGAL MVC map", "#2ca02c"),
+              "overlay_cgal": ("CGAL overlay", "#d62728")}
 TO_MS = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}
 
 
@@ -73,13 +76,15 @@ def slope(points):
     return sum((p[0] - mx) * (p[1] - my) for p in pts) / sxx if sxx else float("nan")
 
 
-def series(runs, prefix):
-    """stage -> sorted [(faces, ms)] over cases whose name starts with prefix."""
+def series(runs, prefix, key="ms", group="pipeline", stages=None):
+    """stage -> sorted [(faces, time)] over cases whose name starts with prefix; key is "ms"
+    (wall) or "cpu_ms" (CPU of the benchmark thread)."""
     out = {}
     for name, b in runs.items():
         parts = name.split("/")
-        if len(parts) == 3 and parts[0] == "pipeline" and parts[1].startswith(prefix) and "faces" in b:
-            out.setdefault(parts[2], []).append((b["faces"], b["ms"]))
+        if (len(parts) == 3 and parts[0] == group and parts[1].startswith(prefix) and "faces" in b and b.get(key)
+                and (stages is None or parts[2] in stages)):
+            out.setdefault(parts[2], []).append((b["faces"], b[key]))
     return {k: sorted(v) for k, v in out.items()}
 
 
@@ -118,12 +123,22 @@ def markdown(doc, runs, memory):
         lines.append("| %s | %d | %d | %s | " % (c, any_run.get("faces_a", 0), any_run.get("faces_b", 0),
                                                   "%d" % patches if patches else "-")
                      + " | ".join(("%s (%s)" % (fmt(b["ms"]), fmt(b["cpu_ms"])) if b else "-") for b in row) + " |")
-    blob = series(runs, "blob_")
+    blob, blob_cpu = series(runs, "blob_"), series(runs, "blob_", "cpu_ms")
+    peer_w = series(runs, "blob_", "ms", "peer", PEER_LINES)
+    peer_c = series(runs, "blob_", "cpu_ms", "peer", PEER_LINES)
     lines += ["", "## Growth (procedural blob pairs, log-log slope of time vs A+B faces)", "",
-              "| stage | slope | sizes (A+B faces) |", "|---|---:|---|"]
+              "Least-squares slope of log(time) against log(faces A + B). The CPU column is the benchmark thread "
+              "(e2e runs on 2 threads, so its CPU slope covers the main thread only); on a shared machine the CPU "
+              "slope is the steadier one.", "",
+              "| stage | slope (wall) | slope (cpu) | sizes (A+B faces) |", "|---|---:|---:|---|"]
     for s in STAGES:
         if s in blob:
-            lines.append("| %s | %.2f | %s |" % (s, slope(blob[s]), ", ".join("%d" % x for x, _ in blob[s])))
+            lines.append("| %s | %.2f | %.2f | %s |" % (s, slope(blob[s]), slope(blob_cpu.get(s, [])),
+                                                       ", ".join("%d" % x for x, _ in blob[s])))
+    for k, (label, _) in PEER_LINES.items():
+        if k in peer_w:
+            lines.append("| peer: %s | %.2f | %.2f | %s |" % (label, slope(peer_w[k]), slope(peer_c.get(k, [])),
+                                                              ", ".join("%d" % x for x, _ in peer_w[k])))
     lines += ["", "## Bars (DESIGN.md section 6)", "", "| what | measured | bar | ok |", "|---|---:|---:|---|"]
     paper = runs.get("pipeline/paper_86/e2e")
     if paper:
@@ -234,60 +249,51 @@ def peer_section(runs):
 
 
 def svg(runs):
-    blob = series(runs, "blob_")
-    # CGAL peers on the same blob patches (dashed).
-    peers = {}
-    for name, b in runs.items():
-        parts = name.split("/")
-        if len(parts) == 3 and parts[0] == "peer" and parts[1].startswith("blob_") and parts[2] in PEER_LINES and "faces" in b:
-            peers.setdefault(parts[2], []).append((b["faces"], b["ms"]))
-    peers = {k: sorted(v) for k, v in peers.items()}
-    W, H, L, R, T, B = 760, 480, 70, 200, 30, 50
-    pts = [p for s in list(blob.values()) + list(peers.values()) for p in s]
+    """Two log-log panels, wall time and CPU time of the benchmark thread, per stage over the
+    procedural blob pairs, with the CGAL peers dashed; slopes in the legends."""
+    panels = [("wall time", series(runs, "blob_", "ms"), series(runs, "blob_", "ms", "peer", PEER_LINES)),
+              ("CPU time of the benchmark thread", series(runs, "blob_", "cpu_ms"),
+               series(runs, "blob_", "cpu_ms", "peer", PEER_LINES))]
+    pts = [p for _, a, b in panels for s in list(a.values()) + list(b.values()) for p in s]
     if not pts:
         return '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"/>'
+    PW, H, L, R, T, B = 660, 500, 75, 270, 50, 50
     x0, x1 = math.floor(math.log10(min(p[0] for p in pts))), math.ceil(math.log10(max(p[0] for p in pts)))
     y0, y1 = math.floor(math.log10(min(p[1] for p in pts))), math.ceil(math.log10(max(p[1] for p in pts)))
     x1, y1 = max(x1, x0 + 1), max(y1, y0 + 1)
-    X = lambda v: L + (math.log10(v) - x0) / (x1 - x0) * (W - L - R)
-    Y = lambda v: H - B - (math.log10(v) - y0) / (y1 - y0) * (H - T - B)
-    o = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" font-size="12">' % (W, H),
+    o = ['<svg xmlns="http://www.w3.org/2000/svg" width="%d" height="%d" font-family="sans-serif" font-size="12">' % (2 * PW, H),
          '<rect width="100%" height="100%" fill="white"/>',
-         '<text x="%d" y="18" font-size="14">Wall time per stage vs input size (procedural blob pairs, log-log; dashed: CGAL peers)</text>' % L]
-    for e in range(x0, x1 + 1):
-        x = X(10 ** e)
-        o.append('<line x1="%.1f" y1="%d" x2="%.1f" y2="%d" stroke="#ddd"/>' % (x, T, x, H - B))
-        o.append('<text x="%.1f" y="%d" text-anchor="middle">1e%d</text>' % (x, H - B + 16, e))
-    for e in range(y0, y1 + 1):
-        y = Y(10 ** e)
-        o.append('<line x1="%d" y1="%.1f" x2="%d" y2="%.1f" stroke="#ddd"/>' % (L, y, W - R, y))
-        o.append('<text x="%d" y="%.1f" text-anchor="end">%g ms</text>' % (L - 6, y + 4, 10.0 ** e))
-    o.append('<rect x="%d" y="%d" width="%d" height="%d" fill="none" stroke="#333"/>' % (L, T, W - L - R, H - T - B))
-    o.append('<text x="%d" y="%d" text-anchor="middle">faces (A + B)</text>' % ((L + W - R) // 2, H - 12))
-    k = 0
-    for i, s in enumerate(STAGES):
-        if s not in blob:
-            continue
-        c = COLORS[i % len(COLORS)]
-        path = " ".join("%.1f,%.1f" % (X(x), Y(y)) for x, y in blob[s])
-        o.append('<polyline points="%s" fill="none" stroke="%s" stroke-width="2"/>' % (path, c))
-        for x, y in blob[s]:
-            o.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (X(x), Y(y), c))
-        ly = T + 14 + 18 * k
-        o.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" stroke-width="2"/>' % (W - R + 12, ly - 4, W - R + 32, ly - 4, c))
-        o.append('<text x="%d" y="%d">%s (slope %.2f)</text>' % (W - R + 38, ly, s, slope(blob[s])))
-        k += 1
-    for key, (label, c) in PEER_LINES.items():
-        if key not in peers:
-            continue
-        path = " ".join("%.1f,%.1f" % (X(x), Y(y)) for x, y in peers[key])
-        o.append('<polyline points="%s" fill="none" stroke="%s" stroke-width="2" stroke-dasharray="6,4"/>' % (path, c))
-        for x, y in peers[key]:
-            o.append('<rect x="%.1f" y="%.1f" width="6" height="6" fill="%s"/>' % (X(x) - 3, Y(y) - 3, c))
-        ly = T + 14 + 18 * k
-        o.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" stroke-width="2" stroke-dasharray="6,4"/>' % (W - R + 12, ly - 4, W - R + 32, ly - 4, c))
-        o.append('<text x="%d" y="%d">%s (slope %.2f)</text>' % (W - R + 38, ly, label, slope(peers[key])))
-        k += 1
+         '<text x="%d" y="20" font-size="15">Time per stage vs input size, procedural blob pairs (log-log; dashed: CGAL peers on the same patches, dotted: our mean-value map there)</text>' % L]
+    for n, (title, blob, peers) in enumerate(panels):
+        ox = n * PW
+        X = lambda v, ox=ox: ox + L + (math.log10(v) - x0) / (x1 - x0) * (PW - L - R)
+        Y = lambda v: H - B - (math.log10(v) - y0) / (y1 - y0) * (H - T - B)
+        o.append('<text x="%d" y="%d" font-size="13">%s</text>' % (ox + L, T - 8, title))
+        for e in range(x0, x1 + 1):
+            x = X(10 ** e)
+            o.append('<line x1="%.1f" y1="%d" x2="%.1f" y2="%d" stroke="#ddd"/>' % (x, T, x, H - B))
+            o.append('<text x="%.1f" y="%d" text-anchor="middle">1e%d</text>' % (x, H - B + 16, e))
+        for e in range(y0, y1 + 1):
+            y = Y(10 ** e)
+            o.append('<line x1="%d" y1="%.1f" x2="%d" y2="%.1f" stroke="#ddd"/>' % (ox + L, y, ox + PW - R, y))
+            o.append('<text x="%d" y="%.1f" text-anchor="end">%g ms</text>' % (ox + L - 6, y + 4, 10.0 ** e))
+        o.append('<rect x="%d" y="%d" width="%d" height="%d" fill="none" stroke="#333"/>' % (ox + L, T, PW - L - R, H - T - B))
+        o.append('<text x="%d" y="%d" text-anchor="middle">faces (A + B)</text>' % (ox + (L + PW - R) // 2, H - 12))
+        items = [(s, s, COLORS[i % len(COLORS)], blob[s], False) for i, s in enumerate(STAGES) if s in blob]
+        items += [(k, label, c, peers[k], True) for k, (label, c) in PEER_LINES.items() if k in peers]
+        for k, (_, label, c, data, dashed) in enumerate(items):
+            dash = (' stroke-dasharray="2,3"' if "ours" in label else ' stroke-dasharray="6,4"') if dashed else ""
+            path = " ".join("%.1f,%.1f" % (X(x), Y(y)) for x, y in data)
+            o.append('<polyline points="%s" fill="none" stroke="%s" stroke-width="2"%s/>' % (path, c, dash))
+            for x, y in data:
+                if dashed:
+                    o.append('<rect x="%.1f" y="%.1f" width="6" height="6" fill="%s"/>' % (X(x) - 3, Y(y) - 3, c))
+                else:
+                    o.append('<circle cx="%.1f" cy="%.1f" r="3" fill="%s"/>' % (X(x), Y(y), c))
+            ly = T + 14 + 18 * k
+            lx = ox + PW - R + 10
+            o.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" stroke-width="2"%s/>' % (lx, ly - 4, lx + 20, ly - 4, c, dash))
+            o.append('<text x="%d" y="%d">%s (slope %.2f)</text>' % (lx + 26, ly, label, slope(data)))
     o.append("</svg>")
     return "\n".join(o)
 
