@@ -7,6 +7,11 @@ target_include_directories(polymorph_cgal_peer PUBLIC ${CMAKE_CURRENT_LIST_DIR})
 target_link_libraries(polymorph_cgal_peer PUBLIC polymorph::engine PRIVATE CGAL::CGAL)
 # Surface_mesh_parameterization's default solver is Eigen's (Eigen3 comes with the engine).
 target_compile_definitions(polymorph_cgal_peer PRIVATE CGAL_EIGEN3_ENABLED)
+if(POLYMORPH_SANITIZE)
+  # CGAL's Arrangement_2 iterators downcast Arr_face* to the arrangement's Face*, which UBSan's
+  # vptr check reports (CGAL/cgal issues 5241 and 9140); everything else stays checked.
+  set_source_files_properties(${CMAKE_CURRENT_LIST_DIR}/cgal_peer.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=vptr)
+endif()
 
 add_executable(overlay_oracle_test ${CMAKE_CURRENT_LIST_DIR}/overlay_oracle_test.cpp)
 target_include_directories(overlay_oracle_test PRIVATE ${CMAKE_CURRENT_LIST_DIR}/../support)
