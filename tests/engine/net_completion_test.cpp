@@ -358,11 +358,6 @@ TEST_P(CompletedTorusMorph, CutsTheHandleAlikeAndMergesCleanly) {
   EXPECT_EQ(static_cast<int>(d.chains.size()), 3 * c.features);
   for (const Chain& ch : d.chains) EXPECT_TRUE(ch.added);
   expect_merged_invariants(r, 1);
-  if (std::getenv("POLYMORPH_PRINT_STATS")) std::printf("%s\n", r.stats["timings_ms"].dump().c_str()), std::printf("%s\n", r.stats["merged"].dump().c_str()), std::printf("%zu %zu\n", r.decomposition.mesh_a.n_faces(), r.decomposition.mesh_b.n_faces());
-  if (std::getenv("POLYMORPH_PRINT_STATS")) {
-    for (const auto& pp : r.stats["per_patch"]) std::printf("%s\n", pp.dump().c_str());
-    for (const Patch& p : d.patches) { std::printf("patch sides"); for (auto& sd : p.sides) std::printf(" %d(%d-%d)", sd.chain, d.chains[sd.chain].from, d.chains[sd.chain].to); std::printf(" faces %zu %zu\n", p.faces_a.size(), p.faces_b.size()); }
-  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Genus1, CompletedTorusMorph,

@@ -1,5 +1,7 @@
 #include "polymorph/features/net_completion.h"
 
+#include "polymorph/features/path_finder.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -861,21 +863,42 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
   const auto pa = dual_paths(a, fa, wa), pb = dual_paths(b, fb, wb);
   // Feature graph: pairs that are Voronoi neighbours on both meshes, each way they touch.
   std::vector<std::vector<HEdge>> adj(static_cast<size_t>(n));
-  for (const auto& [pr, ca] : pa) {
+  // Pairs that touch on one mesh only join with the class and length of their shortest path on
+  // the other, at a higher price.
+  const PathFinder finder_a(a), finder_b(b);
+  auto shortest = [](const SurfaceMesh& m, const PathFinder& pf, const std::vector<Cls>& w, Vertex s, Vertex t) {
+    const PathResult r = pf.shortest_path(s.idx(), t.idx());
+    std::map<Cls, double> out;
+    if (!r.found()) return out;
+    Cls c{0, 0};
+    for (size_t k = 0; k + 1 < r.vertices.size(); ++k) c = c + cls_of(w, m.find_halfedge(r.vertices[k], r.vertices[k + 1]));
+    out[c] = r.length;
+    return out;
+  };
+  std::set<Pair> pairs;
+  for (const auto& [pr, c] : pa) pairs.insert(pr);
+  for (const auto& [pr, c] : pb) pairs.insert(pr);
+  for (const Pair& pr : pairs) {
     if (forbidden.count(pr)) continue;
-    auto it = pb.find(pr);
-    if (it == pb.end()) continue;
+    auto ia = pa.find(pr);
+    auto ib = pb.find(pr);
+    const bool both = ia != pa.end() && ib != pb.end();
+    const std::map<Cls, double> ca = ia != pa.end() ? ia->second : shortest(a, finder_a, wa, fa[static_cast<size_t>(pr[0])], fa[static_cast<size_t>(pr[1])]);
+    const std::map<Cls, double> cb = ib != pb.end() ? ib->second : shortest(b, finder_b, wb, fb[static_cast<size_t>(pr[0])], fb[static_cast<size_t>(pr[1])]);
     for (const auto& [cla, la] : ca)
-      for (const auto& [clb, lb] : it->second) {
-        adj[static_cast<size_t>(pr[0])].push_back({pr[1], cla, clb, la + lb});
-        adj[static_cast<size_t>(pr[1])].push_back({pr[0], -cla, -clb, la + lb});
+      for (const auto& [clb, lb] : cb) {
+        const double len = (la + lb) * (both ? 1.0 : 1.5);
+        adj[static_cast<size_t>(pr[0])].push_back({pr[1], cla, clb, len});
+        adj[static_cast<size_t>(pr[1])].push_back({pr[0], -cla, -clb, len});
       }
   }
-  auto euclid = [](const SurfaceMesh& m, const std::vector<Vertex>& f, int i, int j) {
-    return (m.position(f[static_cast<size_t>(i)]) - m.position(f[static_cast<size_t>(j)])).norm();
-  };
+  // The reason from the attempt that got furthest (stage: 1 no second loop, 2 loops not
+  // embeddable alike, 3 cut disk not triangulable, 4 triangulation against the loops).
   std::string why = "no feature has a loop of chains around the handle on both meshes";
-  std::string last_loops;
+  int why_stage = 0;
+  auto note = [&](int stage, std::string text) {
+    if (stage > why_stage) why_stage = stage, why = std::move(text);
+  };
   for (int base = 0; base < n; ++base) {
     std::vector<char> avoid(static_cast<size_t>(n), 0);
     const std::vector<Step> alpha_steps = shortest_cycle(adj, base, avoid, [](Cls x, Cls y) {
@@ -884,22 +907,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     if (alpha_steps.empty()) continue;
     std::vector<int> alpha;
     for (const Step& st : alpha_steps) alpha.push_back(st.node);
-    // classes of alpha on A and B
-    auto loop_class = [&](const std::vector<int>& loop, bool on_a) {
-      Cls c{0, 0};
-      for (size_t k = 0; k < loop.size(); ++k) {
-        const int i = loop[k], j = loop[(k + 1) % loop.size()];
-        double best = std::numeric_limits<double>::infinity();
-        Cls bc{0, 0};
-        for (const HEdge& e : adj[static_cast<size_t>(i)])
-          if (e.to == j && e.len < best) best = e.len, bc = on_a ? e.ca : e.cb;
-        c = c + bc;
-      }
-      return c;
-    };
     Cls alpha_a{0, 0}, alpha_b{0, 0};
     for (const Step& st : alpha_steps) alpha_a = alpha_a + st.ca, alpha_b = alpha_b + st.cb;
-    (void)loop_class;
     for (int f : alpha) avoid[static_cast<size_t>(f)] = 1;
     const std::vector<Step> beta_steps = shortest_cycle(adj, base, avoid, [&](Cls x, Cls y) {
       return std::abs(det(x, alpha_a)) == 1 && std::abs(det(y, alpha_b)) == 1;
@@ -915,8 +924,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
         want[1].push_back(next.cb);
       }
     if (beta.empty()) {
-      why = "the features on the loop round the handle through feature " + std::to_string(base) +
-            " leave no second loop that crosses it once on both meshes";
+      note(1, "the features on the loop round the handle through feature " + std::to_string(base) +
+                  " leave no second loop that crosses it once on both meshes");
       continue;
     }
     // Embed both loops on scratch nets.
@@ -932,7 +941,6 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     for (int f : alpha) loop_text += (loop_text.empty() ? "" : "-") + std::to_string(f);
     loop_text += " and ";
     for (size_t k = 0; k < beta.size(); ++k) loop_text += (k ? "-" : "") + std::to_string(beta[k]);
-    last_loops = loop_text;
     for (int choice = 0; choice < 2 && !placed; ++choice) {
       nets[0] = std::make_unique<MeshNet>(a, fa, ends, "A", wa);
       nets[1] = std::make_unique<MeshNet>(b, fb, ends, "B", wb);
@@ -954,7 +962,8 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
       placed = same;
     }
     if (!placed) {
-      why = "the loops " + loop_text + " cannot be embedded crossing once on both meshes";
+      note(2, "the loops " + loop_text + " (through feature " + std::to_string(base) +
+                  ") cannot be embedded crossing once, each chain round the handle the way its Voronoi neighbours touch, on both meshes");
       continue;
     }
     // Nodes: the disk's corners, then the features inside it.
@@ -1017,7 +1026,7 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
       added.push_back(e);
     }
     if (edges.size() != total) {
-      why = "the disk cut by the loops " + loop_text + " cannot be triangulated without joining two features twice";
+      note(3, "the disk cut by the loops " + loop_text + " cannot be triangulated without joining two features twice");
       continue;
     }
     auto faces = planar_faces(nodes, edges);
@@ -1039,7 +1048,7 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     }
     std::string bad;
     if (!is_closed_triangulation(tris, n, 1, &bad)) {
-      why = "the triangulation of the disk cut by the loops " + loop_text + " does not close: " + bad;
+      note(3, "the triangulation of the disk cut by the loops " + loop_text + " does not close: " + bad);
       continue;
     }
     TorusNet out;
@@ -1083,7 +1092,7 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
         agrees = same_cyclic_order(sub, emb);
       }
     if (!agrees) {
-      why = "the triangulation of the disk cut by the loops " + loop_text + " disagrees with their embedding";
+      note(4, "the triangulation of the disk cut by the loops " + loop_text + " disagrees with their embedding");
       continue;
     }
     for (size_t c = 0; c < ends.size(); ++c) {
@@ -1095,13 +1104,11 @@ TorusNet complete_torus_net(const SurfaceMesh& a, const std::vector<Vertex>& fa,
     out.fb = nets[1]->features();
     out.mesh_a = nets[0]->release_mesh();
     out.mesh_b = nets[1]->release_mesh();
-    (void)euclid;
     return out;
   }
   throw Error(ErrorCode::kInvalidFeatures,
               "cannot cut the handle through the " + std::to_string(n) + " features: " + why +
-                  (last_loops.empty() ? "" : " (last loops tried: " + last_loops + ")") +
-                  "; spread the features around the handle in both directions",
+                  "; spread the features around the handle in both directions, or add features",
               {{"features", n}, {"reason", why}});
 }
 
