@@ -232,7 +232,10 @@ int run_morph(const std::vector<std::string>& argv) {
                          {"targets", glb_info.targets}, {"vertices", glb_info.vertices},
                          {"primitives", glb_info.primitives}, {"textures", textures}};
   if (args.has("--draco")) {
-    const auto patches = exporter::encode_draco_patches(res.merged, traj, {}, glb.attributes);
+    // Small patches share a payload (Draco's per-mesh overhead dominates below a few thousand points).
+    exporter::DracoPatchOptions dopt;
+    dopt.batch_points = 4096;
+    const auto patches = exporter::encode_draco_patches(res.merged, traj, dopt, glb.attributes);
     size_t raw = 0, packed = 0;
     for (const auto& p : patches) {
       raw += p.raw_bytes;
@@ -242,7 +245,7 @@ int run_morph(const std::vector<std::string>& argv) {
     io::write_file(args.get("--draco"), frames_bytes);
     res.stats["output"]["draco"] = {{"path", args.get("--draco")}, {"bytes", frames_bytes.size()}, {"payload_bytes", packed},
                                     {"raw_float32_bytes", raw}, {"ratio", raw ? static_cast<double>(packed) / static_cast<double>(raw) : 0.0},
-                                    {"patches", patches.size()}};
+                                    {"frames", patches.size()}, {"patches", res.stats["patches"]}};
   }
   if (frames) {
     const std::filesystem::path dir = args.get("--frames-dir");
@@ -284,8 +287,8 @@ POLYMORPH_REGISTER_COMMAND(
     "Trajectories: the feature file's \"trajectories\" ([{feature, tangent_a, tangent_b, start, end}])\n"
     "and options.easing / tangent_blend / falloff give every merged vertex a cubic Bezier; the glTF\n"
     "plays it with three exact Bezier morph targets, or K key shapes (--keyframes K, default 16 when\n"
-    "timing differs per feature). --draco writes the Draco stream (PMPF frames, one per patch,\n"
-    "proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
+    "timing differs per feature). --draco writes the Draco stream (PMPF frames; patches under\n"
+    "4096 points together share a frame; proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
     "reports in the stats whether the surface crosses itself at K sampled times (and where).\n"
     "Textures: a glTF input's base color texture (embedded, or a file beside the .gltf) is kept;\n"
     "--texture-a/-b IMAGE (PNG or JPEG) give or replace one (e.g. for OBJ inputs with UVs). One\n"

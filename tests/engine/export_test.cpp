@@ -190,17 +190,26 @@ TEST(ExportDraco, RoundTripWithinQuantizationAndSameConnectivity) {
     EXPECT_EQ(d.points, p.vertices);
     ASSERT_EQ(d.faces.size(), p.faces);
     faces_total += d.faces.size();
-    for (const char* name : {"position_a", "position_b", "control_1", "control_2", "timing", "vertex_id"}) {
+    for (const char* name : {"position_a", "position_b", "control_1_offset", "control_2_offset", "timing", "vertex_id"}) {
       ASSERT_TRUE(d.attributes.count(name)) << name;
       EXPECT_EQ(p.header["attributes"][name], d.unique_ids.at(name)) << name;
     }
+    // The decoder rebuilds the absolute control points from their offsets.
+    ASSERT_TRUE(d.attributes.count("control_1") && d.attributes.count("control_2"));
+    EXPECT_EQ(d.patches, std::vector<int>{p.patch});
+    EXPECT_FALSE(d.attributes.count("patch_id"));
     // Map decoded points back to merged vertices and compare.
     std::vector<size_t> ids;
     for (const auto& row : d.attributes.at("vertex_id")) ids.push_back(static_cast<size_t>(row[0]));
     const std::pair<const char*, const std::vector<Vec3>*> checks[] = {
         {"position_a", &tr.p0}, {"position_b", &tr.p3}, {"control_1", &tr.p1}, {"control_2", &tr.p2}};
+    // One absolute step for the whole morph: position_bits over the merged mesh's larger box;
+    // positions come back within half a step, control points within one.
+    std::vector<size_t> all(m.n_vertices());
+    for (size_t v = 0; v < all.size(); ++v) all[v] = v;
+    const double step = std::max(range_of(tr.p0, all), range_of(tr.p3, all)) / ((1 << opt.position_bits) - 1);
     for (const auto& [name, ref] : checks) {
-      const double tol = range_of(*ref, ids) / ((1 << opt.position_bits) - 1) + 1e-6;
+      const double tol = (name[0] == 'c' ? 1.0 : 0.5) * step + 1e-6;
       const auto& rows = d.attributes.at(name);
       double err = 0;
       for (size_t i = 0; i < ids.size(); ++i)
@@ -225,6 +234,47 @@ TEST(ExportDraco, RoundTripWithinQuantizationAndSameConnectivity) {
   const std::string frames = exporter::stream_frames(patches);
   EXPECT_EQ(frames.size(), bytes + 24 * patches.size());
   EXPECT_EQ(frames.substr(0, 4), "PMPF");
+}
+
+// Small patches batched into one payload: every patch's faces are there, each point tagged with
+// its patch, and the bytes drop.
+TEST(ExportDraco, BatchedPatchesKeepTheirFacesApart) {
+  const auto s = test::sphere_morph(4);
+  const auto& m = s.merged;
+  morph::TrajectorySettings set;
+  set.features.push_back({.feature = 4, .tangent_a = Vec3(0, 0, 2), .tangent_b = Vec3(1, 1, 0), .start = 0.0, .end = 1.0});
+  const auto tr = morph::compute_trajectories(m, set);
+  const auto single = exporter::encode_draco_patches(m, tr);
+  const auto batched = exporter::encode_draco_patches(m, tr, {.batch_points = 1000000});
+  ASSERT_EQ(single.size(), 8u);
+  ASSERT_EQ(batched.size(), 1u);
+  EXPECT_EQ(batched[0].patches, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
+  size_t bytes_single = 0, raw_single = 0;
+  for (const auto& p : single) bytes_single += p.bytes.size(), raw_single += p.raw_bytes;
+  EXPECT_EQ(batched[0].raw_bytes, raw_single);  // the same points (chain vertices once per patch)
+  EXPECT_LT(batched[0].bytes.size(), bytes_single);
+  const auto d = exporter::decode_draco_patch(batched[0].bytes);
+  EXPECT_EQ(d.patches, batched[0].patches);
+  ASSERT_TRUE(d.attributes.count("patch_id") && d.attributes.count("vertex_id"));
+  std::multiset<std::array<int, 3>> want, got;
+  for (size_t f = 0; f < m.n_faces(); ++f) {
+    auto c = canonical(m.faces[f]);
+    want.insert({c[0] * 8 + m.face_patch[f], c[1], c[2]});
+  }
+  for (const auto& f : d.faces) {
+    const int patch = static_cast<int>(d.attributes.at("patch_id")[static_cast<size_t>(f[0])][0]);
+    for (int k : f) ASSERT_EQ(static_cast<int>(d.attributes.at("patch_id")[static_cast<size_t>(k)][0]), patch);
+    auto c = canonical({static_cast<int>(d.attributes.at("vertex_id")[static_cast<size_t>(f[0])][0]),
+                        static_cast<int>(d.attributes.at("vertex_id")[static_cast<size_t>(f[1])][0]),
+                        static_cast<int>(d.attributes.at("vertex_id")[static_cast<size_t>(f[2])][0])});
+    got.insert({c[0] * 8 + patch, c[1], c[2]});
+  }
+  EXPECT_EQ(got, want);
+  // The envelope counts patches, not frames.
+  const std::string frames = exporter::stream_frames(batched);
+  std::uint32_t total = 0;
+  std::memcpy(&total, frames.data() + 12, 4);
+  EXPECT_EQ(total, 8u);
 }
 
 TEST(ExportDraco, StreamIsAtMostFifteenPercentOfRawFloat32) {
@@ -330,8 +380,11 @@ TEST(MorphCli, TrajectoryAndOutputFlags) {
     at += 24 + len;
     ++frames;
   }
-  EXPECT_EQ(frames, stats["patches"].get<size_t>());
+  EXPECT_EQ(frames, stats["output"]["draco"]["frames"].get<size_t>());
   EXPECT_EQ(faces, stats["merged"]["faces"].get<size_t>());
+  // The paper's small example: its ten small patches share a frame, within the size bar.
+  std::printf("igloo-house draco: %s\n", stats["output"]["draco"].dump().c_str());
+  EXPECT_LE(stats["output"]["draco"]["ratio"].get<double>(), 0.15);
   // Frames: first is A (the igloo's area), last is B.
   const auto f0 = io::load_mesh_file((dir / "frames" / "frame_0000.obj").string());
   const auto f2 = io::load_mesh_file((dir / "frames" / "frame_0002.obj").string());

@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { FRAME_HEADER_BYTES, PatchSet, StreamFrameParser } from '../src/stream/StreamFrameParser.js';
 import { JobStream } from '../src/stream/JobStream.js';
 import { decodeDraco } from '../src/draco/dracoDecode.js';
-import { PAYLOAD_DECODE_REQUEST, mapPayloadAttributes } from '../src/morph/MorphPatches.js';
+import { PAYLOAD_DECODE_REQUEST, mapPayloadAttributes, splitPayloadByPatch } from '../src/morph/MorphPatches.js';
 import { bezier3 } from '../src/morph/bezier.js';
 import { decoderModule, encodeMesh } from './support/draco.js';
 
@@ -172,6 +172,61 @@ describe( 'Draco patch payloads', () => {
 			for ( let k = 0; k < 3; k ++ ) expect( end[ k ] ).toBeCloseTo( pb[ 3 * v + k ], 6 );
 
 		}
+
+	} );
+
+	it( 'rebuilds the control points from their offsets to the straight line (format 2)', async () => {
+
+		const o1 = c1.map( ( v, i ) => v - ( 2 * pa[ i ] + pb[ i ] ) / 3 );
+		const o2 = c2.map( ( v, i ) => v - ( pa[ i ] + 2 * pb[ i ] ) / 3 );
+		const payload = await encodeMesh( faces, {
+			position_a: { array: pa, itemSize: 3 },
+			control_1_offset: { array: o1, itemSize: 3 },
+			control_2_offset: { array: o2, itemSize: 3 },
+			position_b: { array: pb, itemSize: 3 },
+		} );
+		const draco = await decoderModule();
+		const mapped = mapPayloadAttributes( decodeDraco( draco, payload, PAYLOAD_DECODE_REQUEST ), 3 );
+		for ( let i = 0; i < c1.length; i ++ ) {
+
+			expect( mapped.attributes.control1.array[ i ] ).toBeCloseTo( c1[ i ], 6 );
+			expect( mapped.attributes.control2.array[ i ] ).toBeCloseTo( c2[ i ], 6 );
+
+		}
+
+	} );
+
+	it( 'splits a payload of several patches by patch_id', async () => {
+
+		// Two patches of two triangles each: points 0-3 belong to patch 5, points 4-7 to patch 2.
+		const f2 = new Uint32Array( [ 0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7 ] );
+		const p8 = new Float32Array( [ ...pa, ...pa.map( ( v ) => v + 3 ) ] );
+		const q8 = new Float32Array( [ ...pb, ...pb.map( ( v ) => v + 3 ) ] );
+		const payload = await encodeMesh( f2, {
+			position_a: { array: p8, itemSize: 3 },
+			control_1_offset: { array: new Float32Array( 24 ), itemSize: 3 },
+			control_2_offset: { array: new Float32Array( 24 ), itemSize: 3 },
+			position_b: { array: q8, itemSize: 3 },
+			vertex_id: { array: new Uint32Array( [ 10, 11, 12, 13, 20, 21, 22, 23 ] ), itemSize: 1 },
+			patch_id: { array: new Uint32Array( [ 5, 5, 5, 5, 2, 2, 2, 2 ] ), itemSize: 1 },
+		} );
+		const draco = await decoderModule();
+		const parts = splitPayloadByPatch( decodeDraco( draco, payload, PAYLOAD_DECODE_REQUEST ), 5 );
+		expect( parts.map( ( p ) => p.patch ) ).toEqual( [ 2, 5 ] );
+		for ( const { patch, decoded } of parts ) {
+
+			expect( decoded.faceCount ).toBe( 2 );
+			const m = mapPayloadAttributes( decoded, patch );
+			expect( Array.from( m.attributes.vertexId.array ).sort() ).toEqual( patch === 5 ? [ 10, 11, 12, 13 ] : [ 20, 21, 22, 23 ] );
+			for ( const v of decoded.index ) expect( v ).toBeLessThan( 4 );
+			// straight-line controls: P1 = (2 P0 + P3) / 3
+			for ( let i = 0; i < 12; i ++ ) expect( m.attributes.control1.array[ i ] ).toBeCloseTo( ( 2 * m.attributes.position.array[ i ] + m.attributes.positionB.array[ i ] ) / 3, 5 );
+
+		}
+
+		// Without patch_id the payload is the frame's one patch.
+		const one = { index: new Uint32Array( 3 ), attributes: [], vertexCount: 3, faceCount: 1 };
+		expect( splitPayloadByPatch( one, 7 ) ).toEqual( [ { patch: 7, decoded: one } ] );
 
 	} );
 

@@ -1,5 +1,7 @@
 #include "polymorph/export/draco.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 
@@ -14,7 +16,8 @@
 namespace polymorph::exporter {
 namespace {
 
-constexpr int kFormatVersion = 1;
+// 1: control_1/control_2 absolute. 2: control_1_offset/control_2_offset from the straight line.
+constexpr int kFormatVersion = 2;
 
 struct AttrSpec {
   std::string name;
@@ -25,13 +28,35 @@ struct AttrSpec {
   std::vector<std::uint32_t> ints;
 };
 
+// Largest side of the box of a list of points.
+double box_range(const std::vector<Vec3>& pts) {
+  if (pts.empty()) return 0.0;
+  Vec3 lo = pts[0], hi = pts[0];
+  for (const Vec3& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return (hi - lo).maxCoeff();
+}
+
+// Fewest bits (1..30) whose quantization step over `range` is at most `step`.
+int bits_for_step(double range, double step) {
+  if (!(range > 0.0) || !(step > 0.0)) return 1;
+  const double levels = std::ceil(range / step);  // needs 2^bits - 1 >= levels
+  int bits = 1;
+  while (bits < 30 && std::ldexp(1.0, bits) - 1.0 < levels) ++bits;
+  return bits;
+}
+
 void put_u16(std::string& s, std::uint16_t v) { s.append(reinterpret_cast<const char*>(&v), 2); }
 void put_u32(std::string& s, std::uint32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); }
 
 }  // namespace
 
-DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr, int patch, const DracoPatchOptions& opt,
-                              const morph::MorphAttributes* at) {
+namespace {
+
+// One payload holding the faces of `patches` (their points kept apart: a chain vertex appears once
+// per patch), with a "patch_id" attribute when there are several.
+DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, const std::vector<int>& patches,
+                          const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
+  const int patch = patches.front();
   const size_t n = m.n_vertices();
   if (tr.size() != n || tr.start.size() != n)
     throw Error(ErrorCode::kInvalidArgument, "Draco export: trajectories for " + std::to_string(tr.size()) +
@@ -49,9 +74,13 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
 
   std::vector<int> local(n_out, -1);
   std::vector<size_t> verts;  // output vertex of each local vertex
+  std::vector<std::uint32_t> vert_patch;  // patch of each local vertex
   std::vector<std::array<int, 3>> faces;
-  for (size_t f = 0; f < m.faces.size(); ++f) {
-    if (m.face_patch[f] != patch) continue;
+  for (int pp : patches) {
+   if (pp != patch) std::fill(local.begin(), local.end(), -1);
+   const size_t faces_before = faces.size();
+   for (size_t f = 0; f < m.faces.size(); ++f) {
+    if (m.face_patch[f] != pp) continue;
     std::array<int, 3> lf{};
     for (int k = 0; k < 3; ++k) {
       const auto o = static_cast<size_t>(faces_out[f][static_cast<size_t>(k)]);
@@ -59,15 +88,33 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
       if (local[o] < 0) {
         local[o] = static_cast<int>(verts.size());
         verts.push_back(o);
+        vert_patch.push_back(static_cast<std::uint32_t>(pp));
       }
       lf[static_cast<size_t>(k)] = local[o];
     }
     faces.push_back(lf);
+   }
+   if (faces.size() == faces_before)
+     throw Error(ErrorCode::kInvalidArgument, "Draco export: patch " + std::to_string(pp) + " has no faces");
   }
-  if (faces.empty()) throw Error(ErrorCode::kInvalidArgument, "Draco export: patch " + std::to_string(patch) + " has no faces");
   const size_t nl = verts.size();
 
   std::vector<AttrSpec> specs;
+  // Control points as offsets from the straight line (zero for the default trajectories, smooth
+  // blends of tangents otherwise): far fewer bytes than absolute positions. Their quantization
+  // step is at most position_a's, so a reader gets P1, P2 back within about one position step.
+  std::vector<Vec3> p0(nl), p3(nl), off1(nl), off2(nl);
+  for (size_t i = 0; i < nl; ++i) {
+    const size_t v = merged_of(verts[i]);
+    p0[i] = tr.p0[v];
+    p3[i] = tr.p3[v];
+    off1[i] = tr.p1[v] - (2.0 * p0[i] + p3[i]) / 3.0;
+    off2[i] = tr.p2[v] - (p0[i] + 2.0 * p3[i]) / 3.0;
+  }
+  // One absolute step for the whole morph: position_bits over the merged mesh's box (A and B),
+  // so a small patch needs fewer bits than a big one for the same precision.
+  const double step = std::max(box_range(tr.p0), box_range(tr.p3)) / (std::ldexp(1.0, opt.position_bits) - 1.0);
+  const int bits_a = bits_for_step(box_range(p0), step), bits_b = bits_for_step(box_range(p3), step);
   auto vec3_attr = [&](const std::string& name, draco::GeometryAttribute::Type type, int bits, auto&& get) {
     AttrSpec s{name, type, 3, bits, {}, {}};
     s.values.reserve(nl * 3);
@@ -77,10 +124,19 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
     }
     specs.push_back(std::move(s));
   };
-  vec3_attr("position_a", draco::GeometryAttribute::POSITION, opt.position_bits, [&](size_t o) { return tr.p0[merged_of(o)]; });
-  vec3_attr("control_1", draco::GeometryAttribute::GENERIC, opt.position_bits, [&](size_t o) { return tr.p1[merged_of(o)]; });
-  vec3_attr("control_2", draco::GeometryAttribute::GENERIC, opt.position_bits, [&](size_t o) { return tr.p2[merged_of(o)]; });
-  vec3_attr("position_b", draco::GeometryAttribute::GENERIC, opt.position_bits, [&](size_t o) { return tr.p3[merged_of(o)]; });
+  vec3_attr("position_a", draco::GeometryAttribute::POSITION, bits_a, [&](size_t o) { return tr.p0[merged_of(o)]; });
+  {
+    AttrSpec s1{"control_1_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off1), step), {}, {}};
+    AttrSpec s2{"control_2_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off2), step), {}, {}};
+    for (size_t i = 0; i < nl; ++i)
+      for (int c = 0; c < 3; ++c) {
+        s1.values.push_back(static_cast<float>(off1[i][c]));
+        s2.values.push_back(static_cast<float>(off2[i][c]));
+      }
+    specs.push_back(std::move(s1));
+    specs.push_back(std::move(s2));
+  }
+  vec3_attr("position_b", draco::GeometryAttribute::GENERIC, bits_b, [&](size_t o) { return tr.p3[merged_of(o)]; });
   {
     AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, opt.timing_bits, {}, {}};
     for (size_t o : verts) {
@@ -119,6 +175,7 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
     for (size_t o : verts) s.ints.push_back(static_cast<std::uint32_t>(merged_of(o)));
     specs.push_back(std::move(s));
   }
+  if (patches.size() > 1) specs.push_back({"patch_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, vert_patch});
 
   draco::Mesh dm;
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(nl));
@@ -127,6 +184,7 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
                 draco::PointIndex(static_cast<std::uint32_t>(f[2]))});
   DracoPatch out;
   out.patch = patch;
+  out.patches = patches;
   out.vertices = nl;
   out.faces = faces.size();
   out.raw_bytes = faces.size() * 3 * sizeof(std::uint32_t);
@@ -153,7 +211,7 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
       quantize.emplace_back(id, s.bits);
       quant[s.name] = s.bits;
     }
-    out.raw_bytes += nl * static_cast<size_t>(s.comps) * 4;
+    if (s.name != "patch_id") out.raw_bytes += nl * static_cast<size_t>(s.comps) * 4;  // batching's own data
   }
   {
     auto* gm = dm.metadata();
@@ -161,6 +219,7 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
     gm->AddEntryString("generator", "polymorph");
     gm->AddEntryInt("polymorph_format", kFormatVersion);
     gm->AddEntryInt("patch", patch);
+    if (patches.size() > 1) gm->AddEntryInt("patch_count", static_cast<int>(patches.size()));
   }
   draco::ExpertEncoder enc(dm);
   for (auto [id, bits] : quantize) enc.SetAttributeQuantization(id, bits);
@@ -171,6 +230,7 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
   if (!st.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: patch " + std::to_string(patch) + ": " + st.error_msg_string());
   out.bytes.assign(buf.data(), buf.size());
   out.header = {{"patch", patch},
+                {"patches", patches},
                 {"format", kFormatVersion},
                 {"vertices", nl},
                 {"faces", faces.size()},
@@ -179,16 +239,45 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
   return out;
 }
 
+}  // namespace
+
+DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr, int patch, const DracoPatchOptions& opt,
+                              const morph::MorphAttributes* at) {
+  return encode_payload(m, tr, {patch}, opt, at);
+}
+
 std::vector<DracoPatch> encode_draco_patches(const MergedMesh& m, const morph::Trajectories& tr,
                                              const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
   int n_patches = 0;
   for (int p : m.face_patch) n_patches = std::max(n_patches, p + 1);
-  std::vector<char> has(static_cast<size_t>(n_patches), 0);
-  for (int p : m.face_patch)
-    if (p >= 0) has[static_cast<size_t>(p)] = 1;
+  // Points per patch (output vertices of its faces), to batch small patches.
+  std::vector<std::vector<size_t>> faces_of(static_cast<size_t>(n_patches));
+  for (size_t f = 0; f < m.face_patch.size(); ++f)
+    if (m.face_patch[f] >= 0) faces_of[static_cast<size_t>(m.face_patch[f])].push_back(f);
+  const auto& faces_out = at && at->faces.size() == m.faces.size() ? at->faces : m.faces;
+  std::vector<int> stamp(at ? at->size() : m.n_vertices(), -1);
   std::vector<DracoPatch> out;
-  for (int p = 0; p < n_patches; ++p)
-    if (has[static_cast<size_t>(p)]) out.push_back(encode_draco_patch(m, tr, p, opt, at));
+  std::vector<int> batch;
+  size_t batch_points = 0;
+  auto flush = [&] {
+    if (!batch.empty()) out.push_back(encode_payload(m, tr, batch, opt, at));
+    batch.clear();
+    batch_points = 0;
+  };
+  for (int p = 0; p < n_patches; ++p) {
+    if (faces_of[static_cast<size_t>(p)].empty()) continue;
+    size_t points = 0;
+    for (size_t f : faces_of[static_cast<size_t>(p)])
+      for (int o : faces_out[f])
+        if (o >= 0 && static_cast<size_t>(o) < stamp.size() && stamp[static_cast<size_t>(o)] != p) {
+          stamp[static_cast<size_t>(o)] = p;
+          ++points;
+        }
+    if (opt.batch_points == 0 || (!batch.empty() && batch_points + points > opt.batch_points)) flush();
+    batch.push_back(p);
+    batch_points += points;
+  }
+  flush();
   return out;
 }
 
@@ -207,8 +296,10 @@ std::string stream_frame(const DracoPatch& p, std::uint32_t patches_total, std::
 }
 
 std::string stream_frames(const std::vector<DracoPatch>& patches, std::uint32_t revision) {
+  std::uint32_t total = 0;
+  for (const auto& p : patches) total += static_cast<std::uint32_t>(std::max<size_t>(1, p.patches.size()));
   std::string s;
-  for (const auto& p : patches) s += stream_frame(p, static_cast<std::uint32_t>(patches.size()), revision);
+  for (const auto& p : patches) s += stream_frame(p, total, revision);
   return s;
 }
 
@@ -225,8 +316,10 @@ DecodedDracoPatch decode_draco_patch(std::string_view bytes) {
   int format = 0;
   if (!gm || !gm->GetEntryInt("polymorph_format", &format) || !gm->GetEntryInt("patch", &out.patch))
     throw Error(ErrorCode::kParseError, "Draco patch: no polymorph metadata (format, patch)");
-  if (format != kFormatVersion)
-    throw Error(ErrorCode::kParseError, "Draco patch: format " + std::to_string(format) + " (this build reads " +
+  int count = 1;
+  gm->GetEntryInt("patch_count", &count);
+  if (format < 1 || format > kFormatVersion)
+    throw Error(ErrorCode::kParseError, "Draco patch: format " + std::to_string(format) + " (this build reads 1.." +
                                             std::to_string(kFormatVersion) + ")");
   for (draco::FaceIndex f(0); f < dm->num_faces(); ++f) {
     const auto& face = dm->face(f);
@@ -251,6 +344,30 @@ DecodedDracoPatch decode_draco_patch(std::string_view bytes) {
     out.attributes[name] = std::move(rows);
     out.unique_ids[name] = static_cast<int>(pa->unique_id());
   }
+  if (count > 1) {
+    if (!out.attributes.count("patch_id"))
+      throw Error(ErrorCode::kParseError, "Draco patch: patch_count " + std::to_string(count) + " without patch_id");
+    for (const auto& row : out.attributes.at("patch_id")) {
+      const int p = static_cast<int>(row[0]);
+      if (std::find(out.patches.begin(), out.patches.end(), p) == out.patches.end()) out.patches.push_back(p);
+    }
+    std::sort(out.patches.begin(), out.patches.end());
+  } else {
+    out.patches = {out.patch};
+  }
+  // Format 2: absolute control points from their offsets to the straight line.
+  const auto& at = out.attributes;
+  if (at.count("position_a") && at.count("position_b"))
+    for (const auto& [name, offset, wa] : {std::tuple{"control_1", "control_1_offset", 2.0 / 3.0},
+                                           std::tuple{"control_2", "control_2_offset", 1.0 / 3.0}}) {
+      if (at.count(name) || !at.count(offset)) continue;
+      const auto &pa = at.at("position_a"), &pb = at.at("position_b"), &o = at.at(offset);
+      std::vector<std::vector<float>> rows(out.points, std::vector<float>(3));
+      for (size_t i = 0; i < out.points; ++i)
+        for (size_t c = 0; c < 3; ++c)
+          rows[i][c] = static_cast<float>(o[i][c] + wa * pa[i][c] + (1.0 - wa) * pb[i][c]);
+      out.attributes[name] = std::move(rows);
+    }
   return out;
 }
 

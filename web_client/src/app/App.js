@@ -9,7 +9,7 @@ import { DracoWorkerDecoder } from '../draco/DracoWorkerDecoder.js';
 import { FeatureFileBuilder } from '../features/FeatureFileBuilder.js';
 import { PickSession } from '../features/PickSession.js';
 import { parseEasing } from '../morph/bezier.js';
-import { MorphPatches, PAYLOAD_DECODE_REQUEST } from '../morph/MorphPatches.js';
+import { MorphPatches, PAYLOAD_DECODE_REQUEST, splitPayloadByPatch } from '../morph/MorphPatches.js';
 import { Playback } from '../morph/Playback.js';
 import { TangentHandles } from '../morph/TangentHandles.js';
 import { GeometryLoader } from '../view/GeometryLoader.js';
@@ -460,7 +460,7 @@ export class App {
 			try {
 
 				const decoded = await this.decoder.decodeAsync( payload, PAYLOAD_DECODE_REQUEST );
-				this.morph.setPatch( frame.patch, frame.revision, decoded );
+				for ( const part of splitPayloadByPatch( decoded, frame.patch ) ) this.morph.setPatch( part.patch, frame.revision, part.decoded );
 				$( 'info-morph' ).textContent = this.morph.patches.size + ' / ' + frame.patchesTotal + ' patches · ' + this.morph.vertexCount + ' vertices · ' + this.morph.faceCount + ' triangles' + ( frame.revision ? ' · revision ' + frame.revision : '' );
 				this.viewMorph.requestRender();
 

@@ -10,8 +10,12 @@ const PREFIX = 'MorphPatches: ';
 
 // Attribute names of the Draco patch payload (proto/stream-frames.md, "Draco patch payload"),
 // read through Draco attribute metadata `name`, -> the shader's attribute names.
+// Format 2 payloads carry the control points as offsets from the straight line
+// (control_1_offset = P1 - (2 P0 + P3) / 3, control_2_offset = P2 - (P0 + 2 P3) / 3).
 export const PAYLOAD_ATTRIBUTES = {
 	position: [ 'position_a' ],
+	control1Offset: [ 'control_1_offset' ],
+	control2Offset: [ 'control_2_offset' ],
 	control1: [ 'control_1' ],
 	control2: [ 'control_2' ],
 	positionB: [ 'position_b' ],
@@ -20,7 +24,65 @@ export const PAYLOAD_ATTRIBUTES = {
 };
 
 /** The decode request for a payload: every named attribute, vertex_id as uint32. */
-export const PAYLOAD_DECODE_REQUEST = { byMetadata: true, attributeTypes: { vertex_id: 'Uint32Array' } };
+export const PAYLOAD_DECODE_REQUEST = { byMetadata: true, attributeTypes: { vertex_id: 'Uint32Array', patch_id: 'Uint32Array' } };
+
+/**
+ * A payload may hold several small patches (proto/stream-frames.md: a `patch_id` attribute per
+ * point; the points of different patches are apart). Returns [ { patch, decoded } ], one per
+ * patch, each shaped like a decode result; a payload without `patch_id` is one patch `patch`.
+ */
+export function splitPayloadByPatch( decoded, patch ) {
+
+	const tag = decoded.attributes.find( ( a ) => a.name === 'patch_id' );
+	if ( ! tag ) return [ { patch, decoded } ];
+	const ids = tag.array;
+	const n = ids.length;
+	const local = new Int32Array( n );
+	const groups = new Map(); // patch -> { points: [], faces: [] }
+	for ( let v = 0; v < n; v ++ ) {
+
+		let g = groups.get( ids[ v ] );
+		if ( ! g ) groups.set( ids[ v ], g = { points: [], faces: [] } );
+		local[ v ] = g.points.length;
+		g.points.push( v );
+
+	}
+
+	const index = decoded.index;
+	for ( let f = 0; f < index.length; f += 3 ) {
+
+		const g = groups.get( ids[ index[ f ] ] );
+		if ( ids[ index[ f + 1 ] ] !== ids[ index[ f ] ] || ids[ index[ f + 2 ] ] !== ids[ index[ f ] ] ) {
+
+			throw new Error( PREFIX + 'face ' + ( f / 3 ) + ' of a batched payload joins points of different patches' );
+
+		}
+
+		g.faces.push( local[ index[ f ] ], local[ index[ f + 1 ] ], local[ index[ f + 2 ] ] );
+
+	}
+
+	return [ ...groups.entries() ].sort( ( a, b ) => a[ 0 ] - b[ 0 ] ).map( ( [ p, g ] ) => ( {
+		patch: p,
+		decoded: {
+			index: new Uint32Array( g.faces ),
+			vertexCount: g.points.length,
+			faceCount: g.faces.length / 3,
+			attributes: decoded.attributes.filter( ( a ) => a !== tag ).map( ( a ) => {
+
+				const out = new a.array.constructor( g.points.length * a.itemSize );
+				g.points.forEach( ( v, i ) => {
+
+					for ( let c = 0; c < a.itemSize; c ++ ) out[ i * a.itemSize + c ] = a.array[ v * a.itemSize + c ];
+
+				} );
+				return { ...a, array: out };
+
+			} ),
+		},
+	} ) );
+
+}
 
 /**
  * Maps a decode result's attributes to the shader's names. Returns
@@ -35,6 +97,17 @@ export function mapPayloadAttributes( decoded, patch = '?' ) {
 
 		const found = names.map( ( n ) => byName.get( n ) ).find( Boolean );
 		if ( found ) out[ target ] = found;
+
+	}
+
+	// Absolute control points from their offsets (format 2) once both ends are known.
+	for ( const [ key, offset, wa ] of [ [ 'control1', 'control1Offset', 2 / 3 ], [ 'control2', 'control2Offset', 1 / 3 ] ] ) {
+
+		if ( out[ key ] || ! out[ offset ] || ! out.position || ! out.positionB ) continue;
+		const o = out[ offset ].array, a = out.position.array, b = out.positionB.array;
+		const c = new Float32Array( o.length );
+		for ( let i = 0; i < c.length; i ++ ) c[ i ] = o[ i ] + wa * a[ i ] + ( 1 - wa ) * b[ i ];
+		out[ key ] = { name: PAYLOAD_ATTRIBUTES[ key ][ 0 ], array: c, itemSize: 3 };
 
 	}
 

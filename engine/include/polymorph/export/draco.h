@@ -22,7 +22,11 @@
 namespace polymorph::exporter {
 
 struct DracoPatchOptions {
-  int position_bits = 14;   ///< position_a, position_b, control_1, control_2 (each over its own box)
+  /// One absolute quantization step for the whole morph: position_bits over the largest side of
+  /// the merged mesh's box (at A or at B, whichever is larger). Each patch's position_a and
+  /// position_b get the fewest bits whose step over the patch's own box is at most that; the control
+  /// point offsets likewise.
+  int position_bits = 12;   ///< 1/4095 of the morph's size (Draco's and gltf-pipeline's own default is 11)
   int timing_bits = 10;     ///< timing (start, end)
   int normal_bits = 10;     ///< normal_a, normal_b (octahedral)
   int uv_bits = 12;         ///< uv_a, uv_b
@@ -30,36 +34,43 @@ struct DracoPatchOptions {
   bool vertex_ids = true;   ///< add "vertex_id" (merged vertex index, exact) for edits and seams
   int encoding_speed = 0;   ///< Draco speed 0 (smallest) .. 10 (fastest)
   int decoding_speed = 0;
+  /// encode_draco_patches: > 0 joins consecutive patches into one payload while it holds at most
+  /// this many points (a patch bigger than that stays alone), saving Draco's per-mesh overhead
+  /// on small patches; 0: one payload per patch.
+  size_t batch_points = 0;
 };
 
 /// One encoded patch.
 struct DracoPatch {
-  int patch = -1;
+  int patch = -1;             ///< the (first) patch
+  std::vector<int> patches;   ///< every patch in the payload (batched: several, with "patch_id")
   std::string bytes;          ///< the Draco buffer (the frame payload)
   size_t vertices = 0, faces = 0;
   size_t raw_bytes = 0;       ///< the same data as float32 attributes + uint32 indices
-  nlohmann::json header;      ///< {"patch", "format", "vertices", "faces", "attributes": {name: unique id}, "quantization": {name: bits}}
+  nlohmann::json header;      ///< {"patch", "patches", "format", "vertices", "faces", "attributes": {name: unique id}, "quantization": {name: bits}}
 };
 
 /// Encodes the faces with face_patch == patch. \throw Error kInvalidArgument (no such patch,
 /// inconsistent sizes), kExportFailed (Draco refused).
 DracoPatch encode_draco_patch(const MergedMesh& mesh, const morph::Trajectories& trajectories, int patch,
                               const DracoPatchOptions& opt = {}, const morph::MorphAttributes* attributes = nullptr);
-/// Every patch, in patch order (patches without faces are skipped).
+/// Every patch, in patch order (patches without faces are skipped), batched by opt.batch_points.
 std::vector<DracoPatch> encode_draco_patches(const MergedMesh& mesh, const morph::Trajectories& trajectories,
                                              const DracoPatchOptions& opt = {},
                                              const morph::MorphAttributes* attributes = nullptr);
 
 /// The WebSocket binary frame of one patch (24-byte "PMPF" envelope of proto/stream-frames.md).
 std::string stream_frame(const DracoPatch& patch, std::uint32_t patches_total, std::uint32_t revision = 0);
-/// result.drc: every patch's frame back to back.
+/// result.drc: every payload's frame back to back (patches_total counts patches, not frames).
 std::string stream_frames(const std::vector<DracoPatch>& patches, std::uint32_t revision = 0);
 
 /// A decoded payload (for tests and tools): faces, and every named attribute as float rows.
 struct DecodedDracoPatch {
   int patch = -1;
+  std::vector<int> patches;  ///< the payload's patches (one unless batched; from "patch_id")
   std::vector<std::array<int, 3>> faces;
-  std::map<std::string, std::vector<std::vector<float>>> attributes;  ///< name -> per point values
+  /// name -> per point values; format 2's control_1/control_2 are rebuilt from their offsets
+  std::map<std::string, std::vector<std::vector<float>>> attributes;
   std::map<std::string, int> unique_ids;
   size_t points = 0;
 };
