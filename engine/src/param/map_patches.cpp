@@ -8,7 +8,6 @@
 #include <string>
 #include <tuple>
 
-#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
@@ -63,148 +62,155 @@ double cot(const Vec3& a, const Vec3& b) {
 
 using SparseLu = Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>;
 
-/// Preconditions an iterative solve with the LU factors of a nearby matrix (the previous
-/// reweighting iterate), so most iterations of the area mapping need no new factorization.
-class FactorPreconditioner {
- public:
-  using StorageIndex = int;
-  enum { ColsAtCompileTime = Eigen::Dynamic, MaxColsAtCompileTime = Eigen::Dynamic };
-  FactorPreconditioner() = default;
-  template <class M> explicit FactorPreconditioner(const M&) {}
-  void set(const SparseLu* lu) { lu_ = lu; }
-  template <class M> FactorPreconditioner& analyzePattern(const M&) { return *this; }
-  template <class M> FactorPreconditioner& factorize(const M&) { return *this; }
-  template <class M> FactorPreconditioner& compute(const M&) { return *this; }
-  template <class R> Eigen::VectorXd solve(const R& b) const { return lu_->solve(Eigen::VectorXd(b)); }
-  Eigen::ComputationInfo info() const { return lu_ ? Eigen::Success : Eigen::InvalidInput; }
-
- private:
-  const SparseLu* lu_ = nullptr;
-};
-
-/// The linear system of one mesh side of a patch: unknowns are the interior vertices.
+/// The undirected edges of a mapped patch side with at least one interior end, the triangles
+/// beside each, and the linear system over the interior vertices that a convex-combination map
+/// with these edge weights solves.
+///
+/// Symmetric weights (uniform, harmonic, and the reweighted area map) give the Laplacian system
+/// L_II x_I = -L_IB x_B, solved with a sparse LDL^T whose symbolic analysis is done once and
+/// reused by every reweighting iteration (the pattern never changes). Directed weights (Floater's
+/// mean-value coordinates) give a non-symmetric row-normalized system, solved with sparse LU.
 class InteriorSystem {
  public:
   InteriorSystem(const MappedPatchSide& side, const SurfaceMesh& mesh, int n_boundary)
-      : side_(side), mesh_(mesh), nb_(n_boundary), n_(static_cast<int>(side.vertices.size()) - n_boundary) {}
+      : side_(side), mesh_(mesh), nb_(n_boundary), n_(static_cast<int>(side.vertices.size()) - n_boundary) {
+    build_edges();
+  }
 
   int unknowns() const { return n_; }
+  size_t edges() const { return eu_.size(); }
+  /// Triangles beside edge e (-1 for none).
+  const std::array<int, 2>& edge_triangles(size_t e) const { return etri_[e]; }
 
-  /// Directed weights (i -> j, i interior) of a method, summed over the faces beside each edge.
-  /// force_general: treat the system as non-symmetric (weights will be reweighted per edge).
-  void build_weights(MappingMethod method, bool force_general = false) {
-    std::vector<std::tuple<int, int, double>> contrib;
-    auto p3 = [&](int l) { return mesh_.position(side_.vertices[static_cast<size_t>(l)]); };
-    for (const auto& t : side_.triangles)
-      for (int c = 0; c < 3; ++c) {
-        const int i = t[static_cast<size_t>(c)], j = t[static_cast<size_t>((c + 1) % 3)],
-                  k = t[static_cast<size_t>((c + 2) % 3)];
-        if (i < nb_) continue;
-        const Vec3 eij = p3(j) - p3(i), eik = p3(k) - p3(i);
-        double wj = 1.0, wk = 1.0;
-        switch (method) {
-          case MappingMethod::kUniform: break;
-          case MappingMethod::kMeanValue:
-          case MappingMethod::kArea: {
-            const double ht = half_tan(eij, eik);
-            wj = ht / std::max(eij.norm(), 1e-300);
-            wk = ht / std::max(eik.norm(), 1e-300);
-            break;
-          }
-          case MappingMethod::kHarmonic: {
-            // Edge ij is opposite the corner at k, edge ik opposite the corner at j.
-            wj = 0.5 * cot(p3(i) - p3(k), p3(j) - p3(k));
-            wk = 0.5 * cot(p3(i) - p3(j), p3(k) - p3(j));
-            break;
-          }
-        }
-        contrib.emplace_back(i, j, wj);
-        contrib.emplace_back(i, k, wk);
+  /// Weights of a method: per undirected edge the weight seen from its first end (wu) and from
+  /// its second end (wv). Symmetric methods give wu == wv.
+  void weights(MappingMethod method, std::vector<double>& wu, std::vector<double>& wv) const {
+    wu.assign(eu_.size(), 0.0);
+    wv.assign(eu_.size(), 0.0);
+    auto p3 = [&](int l) -> const Vec3& { return mesh_.position(side_.vertices[static_cast<size_t>(l)]); };
+    for (size_t e = 0; e < eu_.size(); ++e) {
+      const int u = eu_[e], v = ev_[e];
+      if (method == MappingMethod::kUniform) {
+        wu[e] = wv[e] = 1.0;
+        continue;
       }
-    std::sort(contrib.begin(), contrib.end(),
-              [](const auto& a, const auto& b) { return std::tie(std::get<0>(a), std::get<1>(a)) < std::tie(std::get<0>(b), std::get<1>(b)); });
-    from_.clear();
-    to_.clear();
-    base_.clear();
-    for (const auto& [i, j, w] : contrib) {
-      if (!from_.empty() && from_.back() == i && to_.back() == j) {
-        base_.back() += w;
-      } else {
-        from_.push_back(i);
-        to_.push_back(j);
-        base_.push_back(w);
+      const Vec3 d = p3(v) - p3(u);
+      const double len = std::max(d.norm(), 1e-300);
+      for (int t : etri_[e]) {
+        if (t < 0) continue;
+        const int k = third_[e][t == etri_[e][0] ? 0 : 1];
+        const Vec3 uk = p3(k) - p3(u), vk = p3(k) - p3(v);
+        if (method == MappingMethod::kHarmonic) {
+          const double c = 0.5 * cot(Vec3(p3(u) - p3(k)), Vec3(p3(v) - p3(k)));
+          wu[e] += c;
+          wv[e] += c;
+        } else {
+          wu[e] += half_tan(d, uk) / len;
+          wv[e] += half_tan(Vec3(-d), vk) / len;
+        }
       }
     }
     if (method == MappingMethod::kMeanValue || method == MappingMethod::kArea) {
-      // Keep every weight positive and finite: clamp to a tiny fraction of the row's largest.
-      size_t r0 = 0;
-      while (r0 < from_.size()) {
-        size_t r1 = r0;
-        double mx = 0;
-        while (r1 < from_.size() && from_[r1] == from_[r0]) {
-          if (std::isfinite(base_[r1])) mx = std::max(mx, base_[r1]);
-          ++r1;
-        }
-        if (!(mx > 0)) mx = 1.0;
-        for (size_t e = r0; e < r1; ++e)
-          base_[e] = std::isfinite(base_[e]) ? std::clamp(base_[e], 1e-12 * mx, mx) : mx;
-        r0 = r1;
+      // Keep every weight positive and finite: at least a tiny fraction of the largest weight
+      // at the same vertex.
+      std::vector<double> mx(side_.vertices.size(), 0.0);
+      for (size_t e = 0; e < eu_.size(); ++e) {
+        if (std::isfinite(wu[e])) mx[static_cast<size_t>(eu_[e])] = std::max(mx[static_cast<size_t>(eu_[e])], wu[e]);
+        if (std::isfinite(wv[e])) mx[static_cast<size_t>(ev_[e])] = std::max(mx[static_cast<size_t>(ev_[e])], wv[e]);
+      }
+      for (double& m : mx)
+        if (!(m > 0)) m = 1.0;
+      for (size_t e = 0; e < eu_.size(); ++e) {
+        const double mu = mx[static_cast<size_t>(eu_[e])], mv = mx[static_cast<size_t>(ev_[e])];
+        wu[e] = std::isfinite(wu[e]) ? std::clamp(wu[e], 1e-12 * mu, mu) : mu;
+        wv[e] = std::isfinite(wv[e]) ? std::clamp(wv[e], 1e-12 * mv, mv) : mv;
       }
     }
-    symmetric_ = !force_general && (method == MappingMethod::kUniform || method == MappingMethod::kHarmonic);
-    build_pattern();
   }
 
-  const std::vector<int>& from() const { return from_; }
-  const std::vector<int>& to() const { return to_; }
-  const std::vector<double>& base() const { return base_; }
-
-  /// Solves for the interior positions with weights w (one per directed edge) and writes them
-  /// into uv. Reuses the symbolic factorization between calls. With `iterative`, first tries
-  /// BiCGSTAB preconditioned by the last factorization, started at the current uv; when that
-  /// does not converge tightly it factorizes anew. Callers verify every result exactly.
-  void solve(const std::vector<double>& w, std::vector<Vec2>& uv, const std::string& where,
-             bool iterative = false) {
-    std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
+  /// Solves the symmetric system with edge weights w (all positive for a bijection) and writes
+  /// the interior positions into uv. The first call analyzes the pattern; later calls only
+  /// factorize numerically.
+  /// \return false (uv unchanged) when the factorization fails or a position is not finite.
+  bool try_solve_symmetric(const std::vector<double>& w, std::vector<Vec2>& uv) {
+    if (!sym_built_) build_matrix(true);
+    double* val = A_.valuePtr();
+    std::fill(val, val + A_.nonZeros(), 0.0);
     Mat2 rhs = Mat2::Zero(n_, 2);
+    for (size_t e = 0; e < eu_.size(); ++e) {
+      const int u = eu_[e], v = ev_[e];
+      const double we = w[e];
+      if (u >= nb_) val[diag_[static_cast<size_t>(u - nb_)]] += we;
+      if (v >= nb_) val[diag_[static_cast<size_t>(v - nb_)]] += we;
+      if (u >= nb_ && v >= nb_) {
+        val[slot_uv_[e]] -= we;
+        val[slot_vu_[e]] -= we;
+      } else if (u >= nb_) {
+        rhs.row(u - nb_) += we * uv[static_cast<size_t>(v)].transpose();
+      } else {
+        rhs.row(v - nb_) += we * uv[static_cast<size_t>(u)].transpose();
+      }
+    }
+    if (!ldlt_analyzed_) {
+      ldlt_.analyzePattern(A_);
+      ldlt_analyzed_ = true;
+    }
+    ldlt_.factorize(A_);
+    if (ldlt_.info() != Eigen::Success) return false;
+    Mat2 x = ldlt_.solve(rhs);
+    x += ldlt_.solve(Mat2(rhs - A_ * x));  // one step of iterative refinement
+    if (!x.allFinite()) return false;
+    for (int i = 0; i < n_; ++i) uv[static_cast<size_t>(nb_ + i)] = Vec2(x(i, 0), x(i, 1));
+    return true;
+  }
+
+  void solve_symmetric(const std::vector<double>& w, std::vector<Vec2>& uv, const std::string& where) {
+    if (!try_solve_symmetric(w, uv))
+      throw Error(ErrorCode::kMappingFailed, where + ": the linear system could not be solved");
+  }
+
+  /// Solves the row-normalized system of directed weights (wu seen from eu, wv from ev).
+  void solve_general(const std::vector<double>& wu, const std::vector<double>& wv, std::vector<Vec2>& uv,
+                     const std::string& where) {
+    if (!gen_built_) build_matrix(false);
     std::vector<double> rowsum(static_cast<size_t>(n_), 0.0);
-    for (size_t e = 0; e < w.size(); ++e) rowsum[static_cast<size_t>(from_[e] - nb_)] += w[e];
-    for (size_t e = 0; e < w.size(); ++e) {
-      const int r = from_[e] - nb_;
-      // Non-symmetric systems are row-normalized (barycentric coordinates).
-      const double we = symmetric_ ? w[e] : w[e] / rowsum[static_cast<size_t>(r)];
-      A_.valuePtr()[diag_[static_cast<size_t>(r)]] += we;
-      if (to_[e] >= nb_)
-        A_.valuePtr()[slot_[e]] -= we;
-      else
-        rhs.row(r) += we * uv[static_cast<size_t>(to_[e])].transpose();
+    for (size_t e = 0; e < eu_.size(); ++e) {
+      if (eu_[e] >= nb_) rowsum[static_cast<size_t>(eu_[e] - nb_)] += wu[e];
+      if (ev_[e] >= nb_) rowsum[static_cast<size_t>(ev_[e] - nb_)] += wv[e];
     }
-    Mat2 x;
-    if (symmetric_) {
-      if (!ldlt_analyzed_) {
-        ldlt_.analyzePattern(A_);
-        ldlt_analyzed_ = true;
+    double* val = A_.valuePtr();
+    std::fill(val, val + A_.nonZeros(), 0.0);
+    for (int r = 0; r < n_; ++r) val[diag_[static_cast<size_t>(r)]] = 1.0;
+    Mat2 rhs = Mat2::Zero(n_, 2);
+    for (size_t e = 0; e < eu_.size(); ++e) {
+      const int u = eu_[e], v = ev_[e];
+      if (u >= nb_) {
+        const double a = wu[e] / rowsum[static_cast<size_t>(u - nb_)];
+        if (v >= nb_)
+          val[slot_uv_[e]] -= a;
+        else
+          rhs.row(u - nb_) += a * uv[static_cast<size_t>(v)].transpose();
       }
-      ldlt_.factorize(A_);
-      if (ldlt_.info() != Eigen::Success)
-        throw Error(ErrorCode::kMappingFailed, where + ": the linear system could not be factorized");
-      x = ldlt_.solve(rhs);
-      const Mat2 r = rhs - A_ * x;
-      x += ldlt_.solve(r);
-    } else {
-      if (iterative && lu_factored_ && try_iterative(rhs, uv)) return;
-      if (!lu_analyzed_) {
-        lu_.analyzePattern(A_);
-        lu_analyzed_ = true;
+      if (v >= nb_) {
+        const double a = wv[e] / rowsum[static_cast<size_t>(v - nb_)];
+        if (u >= nb_)
+          val[slot_vu_[e]] -= a;
+        else
+          rhs.row(v - nb_) += a * uv[static_cast<size_t>(u)].transpose();
       }
-      lu_.factorize(A_);
-      lu_factored_ = lu_.info() == Eigen::Success;
-      if (lu_.info() != Eigen::Success)
-        throw Error(ErrorCode::kMappingFailed, where + ": the linear system could not be factorized");
-      x = lu_.solve(rhs);
-      const Mat2 r = rhs - A_ * x;
-      x += lu_.solve(r);
     }
+    SparseLu lu;
+    lu.analyzePattern(A_);
+    lu.factorize(A_);
+    if (lu.info() != Eigen::Success)
+      throw Error(ErrorCode::kMappingFailed, where + ": the linear system could not be factorized");
+    Mat2 x = lu.solve(rhs);
+    x += lu.solve(Mat2(rhs - A_ * x));
+    store(x, uv, where);
+  }
+
+ private:
+  void store(const Mat2& x, std::vector<Vec2>& uv, const std::string& where) const {
     for (int i = 0; i < n_; ++i) {
       if (!std::isfinite(x(i, 0)) || !std::isfinite(x(i, 1)))
         throw Error(ErrorCode::kMappingFailed, where + ": the solve gave a non-finite position");
@@ -212,67 +218,98 @@ class InteriorSystem {
     }
   }
 
- private:
-  bool try_iterative(const Mat2& rhs, std::vector<Vec2>& uv) {
-    Eigen::BiCGSTAB<SpMat, FactorPreconditioner> it;
-    it.preconditioner().set(&lu_);
-    it.compute(A_);
-    it.setTolerance(1e-14);
-    it.setMaxIterations(12);
-    Mat2 x(n_, 2);
-    for (int c = 0; c < 2; ++c) {
-      Eigen::VectorXd guess(n_);
-      for (int i = 0; i < n_; ++i) guess[i] = uv[static_cast<size_t>(nb_ + i)][c];
-      x.col(c) = it.solveWithGuess(rhs.col(c), guess);
-      if (it.info() != Eigen::Success) return false;
+  void build_edges() {
+    // (min, max, triangle, third vertex) per triangle edge, grouped by the vertex pair.
+    struct Half {
+      int a, b, t, k;
+    };
+    std::vector<Half> hs;
+    hs.reserve(side_.triangles.size() * 3);
+    for (size_t t = 0; t < side_.triangles.size(); ++t) {
+      const auto& tr = side_.triangles[t];
+      for (int c = 0; c < 3; ++c) {
+        const int i = tr[static_cast<size_t>(c)], j = tr[static_cast<size_t>((c + 1) % 3)], k = tr[static_cast<size_t>((c + 2) % 3)];
+        if (i < nb_ && j < nb_) continue;
+        hs.push_back({std::min(i, j), std::max(i, j), static_cast<int>(t), k});
+      }
     }
-    for (int i = 0; i < n_; ++i) {
-      if (!std::isfinite(x(i, 0)) || !std::isfinite(x(i, 1))) return false;
+    std::sort(hs.begin(), hs.end(), [](const Half& x, const Half& y) { return std::tie(x.a, x.b, x.t) < std::tie(y.a, y.b, y.t); });
+    for (size_t i = 0; i < hs.size();) {
+      size_t j = i;
+      std::array<int, 2> tris{-1, -1}, third{-1, -1};
+      int n = 0;
+      while (j < hs.size() && hs[j].a == hs[i].a && hs[j].b == hs[i].b) {
+        if (n < 2) {
+          tris[static_cast<size_t>(n)] = hs[j].t;
+          third[static_cast<size_t>(n)] = hs[j].k;
+        }
+        ++n;
+        ++j;
+      }
+      eu_.push_back(hs[i].a);
+      ev_.push_back(hs[i].b);
+      etri_.push_back(tris);
+      third_.push_back(third);
+      i = j;
     }
-    for (int i = 0; i < n_; ++i) uv[static_cast<size_t>(nb_ + i)] = Vec2(x(i, 0), x(i, 1));
-    return true;
   }
 
-  void build_pattern() {
+  void build_matrix(bool symmetric) {
     std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<size_t>(n_) + 2 * eu_.size());
     for (int i = 0; i < n_; ++i) trip.emplace_back(i, i, 1.0);
-    for (size_t e = 0; e < from_.size(); ++e)
-      if (to_[e] >= nb_) trip.emplace_back(from_[e] - nb_, to_[e] - nb_, 1.0);
+    for (size_t e = 0; e < eu_.size(); ++e)
+      if (eu_[e] >= nb_ && ev_[e] >= nb_) {
+        trip.emplace_back(eu_[e] - nb_, ev_[e] - nb_, 1.0);
+        trip.emplace_back(ev_[e] - nb_, eu_[e] - nb_, 1.0);
+      }
     A_.resize(n_, n_);
     A_.setFromTriplets(trip.begin(), trip.end());
     A_.makeCompressed();
     auto find = [&](int r, int c) {
       const int* inner = A_.innerIndexPtr();
       const int b = A_.outerIndexPtr()[c], e = A_.outerIndexPtr()[c + 1];
-      const int* it = std::lower_bound(inner + b, inner + e, r);
-      return static_cast<int>(it - inner);
+      return static_cast<int>(std::lower_bound(inner + b, inner + e, r) - inner);
     };
     diag_.resize(static_cast<size_t>(n_));
     for (int i = 0; i < n_; ++i) diag_[static_cast<size_t>(i)] = find(i, i);
-    slot_.assign(from_.size(), -1);
-    for (size_t e = 0; e < from_.size(); ++e)
-      if (to_[e] >= nb_) slot_[e] = find(from_[e] - nb_, to_[e] - nb_);
-    lu_analyzed_ = lu_factored_ = ldlt_analyzed_ = false;
+    slot_uv_.assign(eu_.size(), -1);
+    slot_vu_.assign(eu_.size(), -1);
+    for (size_t e = 0; e < eu_.size(); ++e)
+      if (eu_[e] >= nb_ && ev_[e] >= nb_) {
+        slot_uv_[e] = find(eu_[e] - nb_, ev_[e] - nb_);
+        slot_vu_[e] = find(ev_[e] - nb_, eu_[e] - nb_);
+      }
+    sym_built_ = symmetric;
+    gen_built_ = !symmetric;
+    ldlt_analyzed_ = false;
   }
 
   const MappedPatchSide& side_;
   const SurfaceMesh& mesh_;
   int nb_, n_;
-  std::vector<int> from_, to_;
-  std::vector<double> base_;
-  bool symmetric_ = false;
+  std::vector<int> eu_, ev_;
+  std::vector<std::array<int, 2>> etri_, third_;
   SpMat A_;
-  std::vector<int> diag_, slot_;
-  SparseLu lu_;
+  std::vector<int> diag_, slot_uv_, slot_vu_;
   Eigen::SimplicialLDLT<SpMat> ldlt_;
-  bool lu_analyzed_ = false, lu_factored_ = false, ldlt_analyzed_ = false;
+  bool sym_built_ = false, gen_built_ = false, ldlt_analyzed_ = false;
 };
 
-int count_flips(const MappedPatchSide& s) {
+/// Orientation with a static floating-point filter (Shewchuk's error bound for orient2d);
+/// only uncertain signs go to the exact predicate.
+int orientation_filtered(const Vec2& p, const Vec2& q, const Vec2& r) {
+  const double l = (q.x() - p.x()) * (r.y() - p.y()), rr = (q.y() - p.y()) * (r.x() - p.x());
+  const double det = l - rr, bound = 3.3306690738754716e-16 * (std::abs(l) + std::abs(rr));
+  if (det > bound) return 1;
+  if (-det > bound) return -1;
+  return orientation_2d(p, q, r);
+}
+
+int count_flips(const std::vector<Vec2>& uv, const std::vector<std::array<int, 3>>& triangles) {
   int flips = 0;
-  for (const auto& t : s.triangles)
-    if (orientation_2d(s.uv[static_cast<size_t>(t[0])], s.uv[static_cast<size_t>(t[1])],
-                       s.uv[static_cast<size_t>(t[2])]) <= 0)
+  for (const auto& t : triangles)
+    if (orientation_filtered(uv[static_cast<size_t>(t[0])], uv[static_cast<size_t>(t[1])], uv[static_cast<size_t>(t[2])]) <= 0)
       ++flips;
   return flips;
 }
@@ -367,82 +404,105 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
 
   InteriorSystem sys(s, mesh, nb);
   if (sys.unknowns() > 0) {
-    MappingMethod base_method = opt.method;
-    sys.build_weights(base_method);
-    sys.solve(sys.base(), s.uv, at);
-    int flips = count_flips(s);
-    if (flips > 0 && base_method == MappingMethod::kArea) {
-      // Mean-value weights of a nearly degenerate patch can be too skewed for double
-      // precision; the area mapping then starts from Tutte's weights instead.
-      sys.build_weights(MappingMethod::kUniform, /*force_general=*/true);
-      sys.solve(sys.base(), s.uv, at);
-      flips = count_flips(s);
-      stats.started_from_uniform = true;
+    const MappingMethod method = opt.method;
+    std::vector<double> wu, wv, w;
+    bool solved = true;
+    if (method == MappingMethod::kMeanValue) {
+      sys.weights(method, wu, wv);
+      sys.solve_general(wu, wv, s.uv, at);
+    } else if (method == MappingMethod::kUniform || method == MappingMethod::kHarmonic) {
+      sys.weights(method, w, wv);
+      sys.solve_symmetric(w, s.uv, at);
+    } else {
+      // The area map starts from symmetrized mean-value weights: positive (a bijection) and,
+      // unlike Tutte's, aware of the triangles' shapes and sizes.
+      sys.weights(MappingMethod::kMeanValue, wu, wv);
+      w.resize(wu.size());
+      for (size_t e = 0; e < w.size(); ++e) w[e] = 0.5 * (wu[e] + wv[e]);
+      solved = sys.try_solve_symmetric(w, s.uv);
+      if (!solved || count_flips(s.uv, s.triangles) > 0) {
+        // Weights of a nearly degenerate patch can be too skewed for double precision; the
+        // reweighting then starts from Tutte's weights instead.
+        sys.weights(MappingMethod::kUniform, w, wv);
+        solved = sys.try_solve_symmetric(w, s.uv);
+        stats.started_from_uniform = true;
+      }
     }
+    int flips = solved ? count_flips(s.uv, s.triangles) : static_cast<int>(s.triangles.size());
     if (flips > 0) {
-      if (base_method == MappingMethod::kHarmonic)
+      if (method == MappingMethod::kHarmonic)
         throw Error(ErrorCode::kMappingFailed,
                     at + ": the harmonic map inverts " + std::to_string(flips) +
                         " triangles (negative cotangent weights); use mapping area or mean_value",
                     {{"patch", patch}, {"flips", flips}});
       throw Error(ErrorCode::kMappingFailed,
-                  at + ": the " + std::string(mapping_method_name(base_method)) + " map has " +
+                  at + ": the " + std::string(mapping_method_name(method)) + " map has " +
                       std::to_string(flips) + " inverted or zero-area triangles (numerical failure)",
                   {{"patch", patch}, {"flips", flips}});
     }
-    if (base_method == MappingMethod::kArea) {
-      // Iterative reweighting: a vertex whose surrounding triangles are too large in the plane
-      // (relative to their 3D share) attracts its neighbours more strongly. Every weight stays
-      // a positive multiple of its mean-value weight, so every iterate is a bijection in exact
-      // arithmetic; iterates that still flip numerically, or do not improve, are rejected and
-      // the step shrinks. The best iterate is kept.
-      const std::vector<double>& base = sys.base();
-      std::vector<double> factor(base.size(), 1.0), trial_factor(base.size()), w(base.size());
-      std::vector<Vec2> best_uv = s.uv, trial_uv = s.uv;
-      double best = rms(log_area_ratios(mesh, s));
-      std::vector<double> a3(s.triangles.size());
-      for (size_t f = 0; f < s.triangles.size(); ++f) a3[f] = mesh.face_area(s.faces[f]);
-      double step = opt.area_exponent;
-      int accepted = 0;
-      for (int it = 0; it < opt.area_iterations && step > 0.02; ++it) {
-        const std::vector<double> lr = [&] {
-          std::swap(s.uv, best_uv);
-          auto r = log_area_ratios(mesh, s);
-          std::swap(s.uv, best_uv);
-          return r;
-        }();
-        std::vector<double> vnum(s.vertices.size(), 0.0), vden(s.vertices.size(), 0.0);
-        for (size_t f = 0; f < s.triangles.size(); ++f) {
-          if (std::isnan(lr[f])) continue;
-          for (int v : s.triangles[f]) {
-            vnum[static_cast<size_t>(v)] += a3[f] * lr[f];
-            vden[static_cast<size_t>(v)] += a3[f];
+    if (method == MappingMethod::kArea) {
+      // Iterative reweighting: an edge whose triangles are too large in the plane (relative to
+      // their 3D share) becomes a stiffer spring, so its region contracts and the others grow.
+      // Weights stay symmetric and positive, so every iterate is a Tutte embedding (a bijection
+      // in exact arithmetic); iterates that flip numerically, or do not improve, are rejected
+      // and the step shrinks. The best iterate is kept. Only the numerical factorization is
+      // redone per iteration.
+      const size_t nt = s.triangles.size();
+      std::vector<double> a3(nt);
+      double s3 = 0;
+      for (size_t f = 0; f < nt; ++f) s3 += a3[f] = mesh.face_area(s.faces[f]);
+      auto log_ratios = [&](const std::vector<Vec2>& uv, std::vector<double>& lr) {
+        double s2 = 0, sum = 0;
+        size_t cnt = 0;
+        lr.resize(nt);
+        for (size_t f = 0; f < nt; ++f) {
+          const auto& t = s.triangles[f];
+          lr[f] = tri_area_2d(uv[static_cast<size_t>(t[0])], uv[static_cast<size_t>(t[1])], uv[static_cast<size_t>(t[2])]);
+          s2 += lr[f];
+        }
+        for (size_t f = 0; f < nt; ++f) {
+          const double share3 = a3[f] / s3;
+          if (share3 > 1e-300 && lr[f] > 0) {
+            lr[f] = std::log((lr[f] / s2) / share3);
+            sum += lr[f] * lr[f];
+            ++cnt;
+          } else {
+            lr[f] = std::nan("");
           }
         }
-        for (size_t e = 0; e < base.size(); ++e) {
-          const size_t j = static_cast<size_t>(sys.to()[e]);
-          const double l = vden[j] > 0 ? vnum[j] / vden[j] : 0.0;
-          trial_factor[e] = std::clamp(factor[e] * std::exp(step * std::clamp(l, -3.0, 3.0)), 1e-4, 1e4);
-          w[e] = base[e] * trial_factor[e];
+        return cnt ? std::sqrt(sum / static_cast<double>(cnt)) : 0.0;
+      };
+      std::vector<double> lr_best, lr_trial, w_trial(w.size());
+      std::vector<Vec2> trial_uv = s.uv;
+      double best = log_ratios(s.uv, lr_best);
+      double step = opt.area_exponent;
+      int accepted = 0;
+      for (int it = 0; it < opt.area_iterations && step > 1.0 / 64; ++it) {
+        for (size_t e = 0; e < w.size(); ++e) {
+          double l = 0;
+          int c = 0;
+          for (int t : sys.edge_triangles(e))
+            if (t >= 0 && !std::isnan(lr_best[static_cast<size_t>(t)])) {
+              l += lr_best[static_cast<size_t>(t)];
+              ++c;
+            }
+          w_trial[e] = w[e] * std::exp(step * std::clamp(c ? l / c : 0.0, -3.0, 3.0));
         }
-        trial_uv = best_uv;
-        sys.solve(w, trial_uv, at, /*iterative=*/true);
-        std::swap(s.uv, trial_uv);
-        const bool ok = count_flips(s) == 0;
-        const double dist = ok ? rms(log_area_ratios(mesh, s)) : 0.0;
-        std::swap(s.uv, trial_uv);
+        trial_uv = s.uv;
+        const bool ok = sys.try_solve_symmetric(w_trial, trial_uv) && count_flips(trial_uv, s.triangles) == 0;
+        const double dist = ok ? log_ratios(trial_uv, lr_trial) : 0.0;
         if (ok && dist < best) {
           const bool small_gain = dist > best * (1.0 - opt.area_tolerance);
           best = dist;
-          best_uv = trial_uv;
-          factor = trial_factor;
+          std::swap(s.uv, trial_uv);
+          std::swap(w, w_trial);
+          std::swap(lr_best, lr_trial);
           ++accepted;
           if (small_gain) break;
         } else {
           step *= 0.5;
         }
       }
-      s.uv = best_uv;
       stats.iterations = accepted;
     }
   }
@@ -462,7 +522,7 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
 
 PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side) {
   PatchMapStats st;
-  st.flips = count_flips(side);
+  st.flips = count_flips(side.uv, side.triangles);
   st.area_distortion = rms(log_area_ratios(mesh, side));
   double sum = 0;
   size_t n = 0;

@@ -21,7 +21,7 @@ namespace polymorph {
 
 /// Interior weights of the convex-combination map.
 enum class MappingMethod {
-  kArea,       ///< mean-value weights reweighted iteratively to reduce area distortion (default)
+  kArea,       ///< symmetrized mean-value weights reweighted to reduce area distortion (default)
   kMeanValue,  ///< Floater's mean-value coordinates
   kUniform,    ///< Tutte's barycentric map (all weights 1)
   kHarmonic,   ///< cotangent weights (may be negative: flips are detected and refused)
@@ -31,9 +31,15 @@ enum class MappingMethod {
 MappingMethod parse_mapping_method(std::string_view name);
 std::string_view mapping_method_name(MappingMethod m);
 
+/// kArea trades merged-mesh size for area preservation: the overlay's crossings grow with the
+/// 2D edge lengths of both maps (about (2/pi) L_A L_B / polygon area, Buffon), which Tutte's
+/// map keeps shortest; every reweighting iteration lowers the area distortion and lengthens the
+/// edges (on the real pairs ~2% more crossings per doubling of the iterations; 4 iterations
+/// still give fewer crossings than mean-value, and lower area distortion on every test input).
+/// The minimal overlay among these maps is MappingMethod::kUniform's.
 struct MappingOptions {
   MappingMethod method = MappingMethod::kArea;
-  int area_iterations = 8;      ///< maximum reweighting iterations of kArea
+  int area_iterations = 4;      ///< maximum reweighting iterations of kArea
   double area_exponent = 0.75;  ///< weight update w *= ratio^exponent (halved when a step fails)
   double area_tolerance = 1e-3; ///< kArea stops when an iteration gains less than this (relative)
 };

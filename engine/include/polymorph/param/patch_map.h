@@ -39,8 +39,8 @@ struct PatchMapStats {
   double area_distortion = 0.0;  ///< RMS of log(2D area share / 3D area share) over triangles
   double angle_distortion = 0.0; ///< mean |2D angle - 3D angle| in radians
   int iterations = 0;            ///< reweighting iterations (area mapping)
-  bool started_from_uniform = false;  ///< area mapping: mean-value start flipped numerically,
-                                      ///< so the reweighting started from Tutte's weights
+  bool started_from_uniform = false;  ///< area mapping: the mean-value start flipped
+                                      ///< numerically, so the reweighting started from Tutte's weights
 };
 
 struct PatchMap {
