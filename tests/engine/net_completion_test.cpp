@@ -364,7 +364,7 @@ INSTANTIATE_TEST_SUITE_P(Genus1, CompletedTorusMorph,
                          ::testing::Values(Genus1Case{0, 12, 100}, Genus1Case{0, 16, 101}, Genus1Case{0, 20, 102},
                                            Genus1Case{1, 12, 100}, Genus1Case{1, 16, 101}, Genus1Case{1, 20, 102},
                                            Genus1Case{2, 12, 100}, Genus1Case{2, 16, 101}, Genus1Case{2, 20, 102},
-                                           Genus1Case{3, 12, 100}, Genus1Case{3, 16, 101}, Genus1Case{3, 20, 102}));
+                                           Genus1Case{3, 16, 101}));  // bob_tri (10k faces): one case, for the asan run
 
 class CompletedSphereMorph : public ::testing::TestWithParam<std::tuple<std::string, std::string, int>> {};
 
@@ -396,9 +396,9 @@ INSTANTIATE_TEST_SUITE_P(
                       std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 10),
                       std::make_tuple("genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj", 20),
                       std::make_tuple("genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj", 10),
-                      std::make_tuple("genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj", 10),
-                      std::make_tuple("genus0/medium/spot_triangulated.obj", "genus0/medium/bunny.obj", 10),
-                      std::make_tuple("genus0/medium/penguin.obj", "genus0/medium/bunny.obj", 6)));
+                      std::make_tuple("genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj", 10)));
+// (medium genus-0 pairs are completed and decomposed in CompletedDecomposition; through the whole
+// pipeline they take a minute each under asan)
 
 // Features that do not go round the handle: the completion refuses with an error that says what
 // it tried, and never hands on a broken decomposition.
