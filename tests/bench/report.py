@@ -212,8 +212,8 @@ def peer_section(runs):
            "### Mapping: CGAL `Mean_value_coordinates_parameterizer_3` vs our `map_patch`", "",
            "CGAL gets our polygon border (a border parameterizer that puts each boundary vertex where our map put it) and "
            "its default solver (Eigen BiCGSTAB + IncompleteLUT), and again with Eigen SparseLU. Ours is `map_patch` with "
-           "`mean_value` (the same weights) and with the default `area` (mean value, then up to 8 area-reducing "
-           "reweightings: a different, costlier map). `uv diff` is the largest distance between CGAL's and our "
+           "`mean_value` (the same weights) and with the default `area` (a mean-value start with area-reducing "
+           "reweighting: a different map, shown for scale). `uv diff` is the largest distance between CGAL's and our "
            "mean-value uv (polygon circumradius 1); flips are inverted or zero-area triangles (exact orientation).", "",
            "| case | faces A+B | patches | ours mean_value | ours area | CGAL MVC | CGAL MVC SparseLU | CGAL / ours mean_value | CGAL SparseLU / ours mean_value | CGAL / ours area | uv diff | flips ours / CGAL |",
            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
