@@ -34,9 +34,8 @@ std::string_view mapping_method_name(MappingMethod m);
 /// kArea trades merged-mesh size for area preservation: the overlay's crossings grow with the
 /// 2D edge lengths of both maps (about (2/pi) L_A L_B / polygon area, Buffon), which Tutte's
 /// map keeps shortest; every reweighting iteration lowers the area distortion and lengthens the
-/// edges (on the real pairs ~2% more crossings per doubling of the iterations; 4 iterations
-/// still give fewer crossings than mean-value, and lower area distortion on every test input).
-/// The minimal overlay among these maps is MappingMethod::kUniform's.
+/// edges. On the real test pairs 4 iterations give 3-10% fewer crossings than 8, -3% to +12%
+/// more than mean-value, and MappingMethod::kUniform 8-15% fewer than 4 iterations.
 struct MappingOptions {
   MappingMethod method = MappingMethod::kArea;
   int area_iterations = 4;      ///< maximum reweighting iterations of kArea
