@@ -348,6 +348,111 @@ TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {
   for (size_t v = 0; v < r.merged.n_vertices(); ++v) EXPECT_EQ(r.merged.vertex_a[v], r.merged.vertex_b[v]);
 }
 
+// check_merged must catch every kind of broken merged mesh, not only pass good ones.
+TEST(Pipeline, CheckMergedFlagsBrokenMeshes) {
+  const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
+  const auto r = pipeline::run(a, b, octahedral_spec(a, b));
+  ASSERT_TRUE(r.invariants.ok()) << r.invariants.problem;
+  const Decomposition& d = r.decomposition;
+  const MergedMesh& good = r.merged;
+  const MergedInvariants again = check_merged(d, good);
+  EXPECT_TRUE(again.ok()) << again.problem;
+  EXPECT_EQ(again.genus, 0);
+  EXPECT_EQ(again.components, 1);
+
+  {  // a missing face leaves a border
+    MergedMesh m = good;
+    m.faces.pop_back();
+    m.face_uv.pop_back();
+    m.face_patch.pop_back();
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_TRUE(inv.manifold);
+    EXPECT_FALSE(inv.closed);
+    EXPECT_FALSE(inv.ok());
+  }
+  {  // a flipped face: an edge used twice in one direction
+    MergedMesh m = good;
+    std::swap(m.faces[10][0], m.faces[10][1]);
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_FALSE(inv.manifold);
+    EXPECT_NE(inv.problem.find("direction"), std::string::npos) << inv.problem;
+  }
+  {  // a face repeating a vertex
+    MergedMesh m = good;
+    m.faces[3][2] = m.faces[3][0];
+    EXPECT_FALSE(check_merged(d, m).manifold);
+  }
+  {  // a face out of range
+    MergedMesh m = good;
+    m.faces[4][1] = static_cast<int>(m.n_vertices());
+    EXPECT_FALSE(check_merged(d, m).manifold);
+  }
+  {  // a third face on an edge
+    MergedMesh m = good;
+    const auto t = m.faces[0];
+    m.faces.push_back({t[1], t[0], t[2] == 0 ? 1 : 0});
+    EXPECT_FALSE(check_merged(d, m).manifold);
+  }
+  {  // two far vertices glued into one: closed, every edge has two faces, but a pinched vertex
+    MergedMesh m = good;
+    std::vector<std::set<int>> ring(m.n_vertices());
+    for (const auto& t : m.faces)
+      for (int k = 0; k < 3; ++k) ring[static_cast<size_t>(t[static_cast<size_t>(k)])].insert(t[static_cast<size_t>((k + 1) % 3)]);
+    const int u = m.faces[0][0];
+    int w = -1;
+    for (size_t v = 0; v < m.n_vertices() && w < 0; ++v) {
+      bool apart = static_cast<int>(v) != u && !ring[v].count(u);
+      for (int x : ring[v]) apart = apart && x != u && !ring[static_cast<size_t>(u)].count(x);
+      if (apart) w = static_cast<int>(v);
+    }
+    ASSERT_GE(w, 0);
+    for (auto& t : m.faces)
+      for (int& c : t)
+        if (c == w) c = u;
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_FALSE(inv.manifold);
+    EXPECT_NE(inv.problem.find("vertex " + std::to_string(u)), std::string::npos) << inv.problem;
+  }
+  {  // a second copy: two components
+    MergedMesh m = good;
+    const int nv = static_cast<int>(m.n_vertices());
+    m.pos_a.insert(m.pos_a.end(), good.pos_a.begin(), good.pos_a.end());
+    m.pos_b.insert(m.pos_b.end(), good.pos_b.begin(), good.pos_b.end());
+    m.vertex_a.insert(m.vertex_a.end(), good.vertex_a.begin(), good.vertex_a.end());
+    m.vertex_b.insert(m.vertex_b.end(), good.vertex_b.begin(), good.vertex_b.end());
+    for (const auto& t : good.faces) m.faces.push_back({t[0] + nv, t[1] + nv, t[2] + nv});
+    m.face_uv.insert(m.face_uv.end(), good.face_uv.begin(), good.face_uv.end());
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_TRUE(inv.manifold);
+    EXPECT_TRUE(inv.closed);
+    EXPECT_EQ(inv.components, 2);
+    EXPECT_FALSE(inv.ok());
+  }
+  {  // an unused vertex
+    MergedMesh m = good;
+    m.pos_a.push_back(m.pos_a[0]);
+    m.pos_b.push_back(m.pos_b[0]);
+    m.vertex_a.push_back(-1);
+    m.vertex_b.push_back(-1);
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_FALSE(inv.closed);
+    EXPECT_FALSE(inv.ok());
+  }
+  {  // a moved vertex changes the area at A
+    MergedMesh m = good;
+    m.pos_a[static_cast<size_t>(m.faces[0][0])] += Vec3(0.01, 0.02, 0.03);
+    const MergedInvariants inv = check_merged(d, m);
+    EXPECT_GT(inv.area_error_a, 1e-9);
+    EXPECT_FALSE(inv.ok());
+  }
+  {  // an input vertex that is not in the merged mesh
+    MergedMesh m = good;
+    for (int& v : m.vertex_b)
+      if (v == 5) v = -1;
+    EXPECT_EQ(check_merged(d, m).missing_vertices_b, 1);
+  }
+}
+
 TEST(Pipeline, RealPairEveryPositiveMapping) {
   const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
   for (MappingMethod m : {MappingMethod::kMeanValue, MappingMethod::kUniform}) {

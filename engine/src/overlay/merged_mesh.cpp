@@ -1,6 +1,8 @@
 // Joining the planar overlays of all patches into one MergedMesh, and its invariants.
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <string>
 
@@ -33,6 +35,119 @@ SurfacePoint to_surface_point(const SurfaceMesh& mesh, const MappedPatchSide& si
   }
   pos = sp.bary[0] * mesh.position(fv[0]) + sp.bary[1] * mesh.position(fv[1]) + sp.bary[2] * mesh.position(fv[2]);
   return sp;
+}
+
+// Oriented 2-manifold check of a triangle list without building a halfedge mesh. The face
+// corners are grouped by their vertex (CSR): corner k of face f is the directed edge
+// t[k] -> t[k+1], stored at t[k] with the face's third vertex t[k+2]. A directed edge may occur
+// once; its twin is the reverse edge; the faces around a vertex must form one fan.
+struct Topology {
+  bool manifold = false;
+  size_t border_edges = 0;  // directed edges without a twin
+  size_t isolated = 0;      // vertices in no face
+  size_t edges = 0;         // undirected
+  int components = 0;
+  std::string problem;      // why it is not a manifold
+};
+
+Topology check_topology(size_t nv, const std::vector<std::array<int, 3>>& faces) {
+  Topology top;
+  const size_t nf = faces.size();
+  for (size_t f = 0; f < nf; ++f) {
+    const auto& t = faces[f];
+    for (int v : t)
+      if (v < 0 || static_cast<size_t>(v) >= nv) {
+        top.problem = "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) + " but the mesh has " +
+                      std::to_string(nv) + " vertices";
+        return top;
+      }
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+      top.problem = "face " + std::to_string(f) + " repeats a vertex (" + std::to_string(t[0]) + ", " + std::to_string(t[1]) +
+                    ", " + std::to_string(t[2]) + ")";
+      return top;
+    }
+  }
+  // out[off[u] .. off[u+1]): (to << 32 | third) of the directed edges leaving u, sorted by `to`.
+  std::vector<std::uint32_t> off(nv + 1, 0);
+  for (const auto& t : faces)
+    for (int v : t) ++off[static_cast<size_t>(v) + 1];
+  for (size_t v = 0; v < nv; ++v) off[v + 1] += off[v];
+  std::vector<std::uint64_t> out(3 * nf);
+  {
+    std::vector<std::uint32_t> fill(off.begin(), off.end() - 1);
+    for (const auto& t : faces)
+      for (size_t k = 0; k < 3; ++k)
+        out[fill[static_cast<size_t>(t[k])]++] =
+            static_cast<std::uint64_t>(t[(k + 1) % 3]) << 32 | static_cast<std::uint32_t>(t[(k + 2) % 3]);
+  }
+  auto to_of = [](std::uint64_t e) { return static_cast<std::uint32_t>(e >> 32); };
+  auto third_of = [](std::uint64_t e) { return static_cast<std::uint32_t>(e); };
+  // Slot of directed edge u -> w, or -1.
+  auto find = [&](std::uint32_t u, std::uint32_t w) -> long {
+    const std::uint64_t* lo = out.data() + off[u];
+    const std::uint64_t* hi = out.data() + off[u + 1];
+    const std::uint64_t* it = std::lower_bound(lo, hi, static_cast<std::uint64_t>(w) << 32);
+    return it != hi && to_of(*it) == w ? it - out.data() : -1;
+  };
+  for (size_t u = 0; u < nv; ++u) std::sort(out.begin() + off[u], out.begin() + off[u + 1]);
+  for (size_t u = 0; u < nv; ++u) {
+    for (std::uint32_t i = off[u]; i + 1 < off[u + 1]; ++i)
+      if (to_of(out[i]) == to_of(out[i + 1])) {
+        const std::uint32_t w = to_of(out[i]);
+        top.problem = "edge (" + std::to_string(u) + ", " + std::to_string(w) + ") " +
+                      (find(w, static_cast<std::uint32_t>(u)) >= 0 ? std::string("is shared by more than two faces")
+                                                                   : std::string("has the same direction in two faces (flipped neighbour)"));
+        return top;
+      }
+  }
+  // Fans: next(u -> w, third x) = u -> x, the following corner around u. A fan starts at an edge
+  // whose reverse is missing (a border); a closed fan starts anywhere. One fan must visit all.
+  for (std::uint32_t u = 0; u < nv; ++u) {
+    const std::uint32_t deg = off[u + 1] - off[u];
+    if (deg == 0) {
+      ++top.isolated;
+      continue;
+    }
+    long start = -1;
+    int starts = 0;
+    for (std::uint32_t i = off[u]; i < off[u + 1]; ++i)
+      if (find(to_of(out[i]), u) < 0) {
+        ++starts;
+        start = i;
+      }
+    top.border_edges += static_cast<size_t>(starts);
+    if (starts > 1) {
+      top.problem = "vertex " + std::to_string(u) + " joins " + std::to_string(starts) + " separate fans of faces (non-manifold vertex)";
+      return top;
+    }
+    if (start < 0) start = off[u];
+    std::uint32_t visited = 0;
+    long e = start;
+    do {
+      ++visited;
+      e = find(u, third_of(out[static_cast<size_t>(e)]));
+    } while (e >= 0 && e != start && visited <= deg);
+    if (visited != deg) {
+      top.problem = "vertex " + std::to_string(u) + " joins several fans of faces (non-manifold vertex)";
+      return top;
+    }
+  }
+  top.manifold = true;
+  top.edges = (3 * nf - top.border_edges) / 2 + top.border_edges;
+  // Components over faces.
+  std::vector<int> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int x) {
+    while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    return x;
+  };
+  for (const auto& t : faces) {
+    parent[static_cast<size_t>(root(t[1]))] = root(t[0]);
+    parent[static_cast<size_t>(root(t[2]))] = root(t[0]);
+  }
+  for (size_t v = 0; v < nv; ++v)
+    if (off[v + 1] > off[v] && root(static_cast<int>(v)) == static_cast<int>(v)) ++top.components;
+  return top;
 }
 
 }  // namespace
@@ -109,40 +224,21 @@ MergedInvariants check_merged(const Decomposition& d, const MergedMesh& m) {
   inv.size_ratio = input_faces > 0 ? static_cast<double>(m.n_faces()) / static_cast<double>(input_faces) : 0.0;
 
   // Topology.
-  try {
-    const SurfaceMesh s = SurfaceMesh::from_triangles(m.pos_a, m.faces);
+  const Topology top = check_topology(m.n_vertices(), m.faces);
+  if (top.manifold) {
     inv.manifold = true;
-    bool closed = true;
-    for (size_t h = 0; h < s.n_halfedges() && closed; ++h)
-      if (s.is_boundary(Halfedge(static_cast<int>(h)))) closed = false;
-    size_t isolated = 0;
-    for (size_t v = 0; v < s.n_vertices(); ++v)
-      if (s.is_isolated(Vertex(static_cast<int>(v)))) ++isolated;
-    inv.closed = closed && isolated == 0;
-    if (!closed) note("merged mesh has a border");
-    if (isolated > 0) note("merged mesh has " + std::to_string(isolated) + " vertices in no face");
-    // Components over faces.
-    std::vector<int> parent(s.n_vertices());
-    std::iota(parent.begin(), parent.end(), 0);
-    auto find = [&](int x) {
-      while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-      return x;
-    };
-    for (const auto& f : m.faces) {
-      parent[static_cast<size_t>(find(f[1]))] = find(f[0]);
-      parent[static_cast<size_t>(find(f[2]))] = find(f[0]);
-    }
-    int comps = 0;
-    for (size_t v = 0; v < s.n_vertices(); ++v)
-      if (!s.is_isolated(Vertex(static_cast<int>(v))) && find(static_cast<int>(v)) == static_cast<int>(v)) ++comps;
-    inv.components = comps;
-    if (comps != 1) note("merged mesh has " + std::to_string(comps) + " components");
-    inv.genus = static_cast<int>((2 * comps - euler(s)) / 2);
+    inv.closed = top.border_edges == 0 && top.isolated == 0;
+    if (top.border_edges > 0) note("merged mesh has a border");
+    if (top.isolated > 0) note("merged mesh has " + std::to_string(top.isolated) + " vertices in no face");
+    inv.components = top.components;
+    if (top.components != 1) note("merged mesh has " + std::to_string(top.components) + " components");
+    const long chi = static_cast<long>(m.n_vertices()) - static_cast<long>(top.edges) + static_cast<long>(m.n_faces());
+    inv.genus = static_cast<int>((2 * top.components - chi) / 2);
     if (inv.genus != inv.expected_genus)
       note("merged mesh has genus " + std::to_string(inv.genus) + ", the inputs " + std::to_string(inv.expected_genus));
-  } catch (const Error& e) {
+  } else {
     inv.manifold = false;
-    note(std::string("merged mesh is not an oriented manifold: ") + e.what());
+    note("merged mesh is not an oriented manifold: " + top.problem);
   }
 
   // Areas at both embeddings.
