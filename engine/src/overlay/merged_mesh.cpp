@@ -13,13 +13,15 @@ namespace polymorph {
 namespace {
 
 // Barycentric weights of a local triangle, reordered to SurfaceMesh::vertices(face), and the point.
-SurfacePoint to_surface_point(const SurfaceMesh& mesh, const MappedPatchSide& side, int tri, const Vec3& bary,
-                              const std::string& where, Vec3& pos) {
+// `patch` and `which` ("A" / "B") name the side in messages.
+SurfacePoint to_surface_point(const SurfaceMesh& mesh, const MappedPatchSide& side, int tri, const Vec3& bary, int patch,
+                              const char* which, Vec3& pos) {
+  auto where = [&] { return "patch " + std::to_string(patch) + " mesh " + which; };
   if (tri < 0 || static_cast<size_t>(tri) >= side.triangles.size() || side.faces.size() != side.triangles.size())
-    throw Error(ErrorCode::kOverlayFailed, where + ": triangle " + std::to_string(tri) + " has no mesh face");
+    throw Error(ErrorCode::kOverlayFailed, where() + ": triangle " + std::to_string(tri) + " has no mesh face");
   const Face f = side.faces[static_cast<size_t>(tri)];
   if (!f.is_valid() || static_cast<size_t>(f.idx()) >= mesh.n_faces())
-    throw Error(ErrorCode::kOverlayFailed, where + ": triangle " + std::to_string(tri) + " names face " + std::to_string(f.idx()));
+    throw Error(ErrorCode::kOverlayFailed, where() + ": triangle " + std::to_string(tri) + " names face " + std::to_string(f.idx()));
   const auto fv = mesh.vertices(f);
   SurfacePoint sp;
   sp.face = f;
@@ -29,7 +31,7 @@ SurfacePoint to_surface_point(const SurfaceMesh& mesh, const MappedPatchSide& si
     int j = 0;
     while (j < 3 && fv[static_cast<size_t>(j)] != g) ++j;
     if (j == 3)
-      throw Error(ErrorCode::kOverlayFailed, where + ": triangle " + std::to_string(tri) + " does not match the corners of face " +
+      throw Error(ErrorCode::kOverlayFailed, where() + ": triangle " + std::to_string(tri) + " does not match the corners of face " +
                                                   std::to_string(f.idx()));
     sp.bary[j] = bary[k];
   }
@@ -159,51 +161,121 @@ MergedMeshBuilder::MergedMeshBuilder(const Decomposition& d) : d_(&d) {
       feature_of_a_[static_cast<size_t>(d.feature_a[i].idx())] = static_cast<int>(i);
 }
 
-void MergedMeshBuilder::add(const PatchMap& map, const PlanarOverlay& ov) {
+MergedPatchPart MergedMeshBuilder::prepare(const PatchMap& map, const PlanarOverlay& ov) const {
   const Decomposition& d = *d_;
-  const std::string where = "patch " + std::to_string(map.patch);
   if (map.a.vertices.size() != map.a.uv.size() || map.b.vertices.size() != map.b.uv.size())
-    throw Error(ErrorCode::kOverlayFailed, where + ": vertex and uv arrays differ in size");
-  MergedMesh& M = mesh_;
+    throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(map.patch) + ": vertex and uv arrays differ in size");
+  MergedPatchPart part;
+  part.patch = map.patch;
+  MergedMesh& M = part.mesh;
+  const size_t nv = ov.vertices.size(), nf = ov.triangles.size();
+  M.on_a.resize(nv);
+  M.on_b.resize(nv);
+  M.pos_a.resize(nv);
+  M.pos_b.resize(nv);
+  M.origin.resize(nv);
+  M.vertex_a.resize(nv);
+  M.vertex_b.resize(nv);
+  M.uv.resize(nv);
+  M.feature.resize(nv);
+  M.chain.resize(nv);
+  M.chain_t.resize(nv);
+  M.patch.resize(nv);
+  part.border_key.resize(nv);
   const std::uint64_t nb1 = d.mesh_b.n_vertices() + 1;
-  std::vector<int> gid(ov.vertices.size(), -1);
-  for (size_t i = 0; i < ov.vertices.size(); ++i) {
+  for (size_t i = 0; i < nv; ++i) {
     const PlanarVertex& pv = ov.vertices[i];
     const int ga = pv.a >= 0 ? map.a.vertices[static_cast<size_t>(pv.a)].idx() : -1;
     const int gb = pv.b >= 0 ? map.b.vertices[static_cast<size_t>(pv.b)].idx() : -1;
-    if (pv.side >= 0) {
-      const std::uint64_t key = static_cast<std::uint64_t>(ga + 1) * nb1 + static_cast<std::uint64_t>(gb + 1);
-      auto it = border_ids_.find(key);
-      if (it != border_ids_.end()) {
+    part.border_key[i] = pv.side >= 0 ? static_cast<std::uint64_t>(ga + 1) * nb1 + static_cast<std::uint64_t>(gb + 1)
+                                      : MergedPatchPart::kInterior;
+    M.on_a[i] = to_surface_point(d.mesh_a, map.a, pv.a_tri, pv.a_bary, map.patch, "A", M.pos_a[i]);
+    M.on_b[i] = to_surface_point(d.mesh_b, map.b, pv.b_tri, pv.b_bary, map.patch, "B", M.pos_b[i]);
+    M.origin[i] = pv.origin;
+    M.vertex_a[i] = ga;
+    M.vertex_b[i] = gb;
+    M.uv[i] = pv.uv;
+    const int feature = ga >= 0 ? feature_of_a_[static_cast<size_t>(ga)] : -1;
+    M.feature[i] = pv.side >= 0 ? feature : -1;
+    const bool on_chain = pv.side >= 0 && feature < 0;
+    M.chain[i] = on_chain ? map.sides[static_cast<size_t>(pv.side)].chain : -1;
+    M.chain_t[i] = on_chain ? pv.t : 0.0;
+    M.patch[i] = pv.side >= 0 ? -1 : map.patch;
+  }
+  M.faces = ov.triangles;
+  M.face_patch.assign(nf, map.patch);
+  M.face_uv.resize(nf);
+  for (size_t f = 0; f < nf; ++f) {
+    const auto& t = ov.triangles[f];
+    M.face_uv[f] = {ov.vertices[static_cast<size_t>(t[0])].uv, ov.vertices[static_cast<size_t>(t[1])].uv,
+                    ov.vertices[static_cast<size_t>(t[2])].uv};
+  }
+  return part;
+}
+
+namespace {
+
+// Grows v geometrically to hold `extra` more elements.
+template <class T>
+void reserve_more(std::vector<T>& v, size_t extra) {
+  const size_t need = v.size() + extra;
+  if (need > v.capacity()) v.reserve(std::max(need, 2 * v.capacity()));
+}
+
+}  // namespace
+
+void MergedMeshBuilder::add(const MergedPatchPart& part) {
+  const MergedMesh& P = part.mesh;
+  MergedMesh& M = mesh_;
+  const size_t nv = P.n_vertices();
+  if (part.border_key.size() != nv) throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(part.patch) + ": part has no border keys");
+  std::vector<int> gid(nv, -1);
+  for (auto* v : {&M.vertex_a, &M.vertex_b, &M.feature, &M.chain, &M.patch}) reserve_more(*v, nv);
+  reserve_more(M.on_a, nv);
+  reserve_more(M.on_b, nv);
+  reserve_more(M.pos_a, nv);
+  reserve_more(M.pos_b, nv);
+  reserve_more(M.origin, nv);
+  reserve_more(M.uv, nv);
+  reserve_more(M.chain_t, nv);
+  for (size_t i = 0; i < nv; ++i) {
+    if (part.border_key[i] != MergedPatchPart::kInterior) {
+      auto [it, inserted] = border_ids_.try_emplace(part.border_key[i], static_cast<int>(M.n_vertices()));
+      if (!inserted) {
         gid[i] = it->second;
         continue;
       }
-      border_ids_.emplace(key, static_cast<int>(M.n_vertices()));
     }
     gid[i] = static_cast<int>(M.n_vertices());
-    Vec3 pa, pb;
-    M.on_a.push_back(to_surface_point(d.mesh_a, map.a, pv.a_tri, pv.a_bary, where + " mesh A", pa));
-    M.on_b.push_back(to_surface_point(d.mesh_b, map.b, pv.b_tri, pv.b_bary, where + " mesh B", pb));
-    M.pos_a.push_back(pa);
-    M.pos_b.push_back(pb);
-    M.origin.push_back(pv.origin);
-    M.vertex_a.push_back(ga);
-    M.vertex_b.push_back(gb);
-    M.uv.push_back(pv.uv);
-    const int feature = ga >= 0 ? feature_of_a_[static_cast<size_t>(ga)] : -1;
-    M.feature.push_back(pv.side >= 0 ? feature : -1);
-    const bool on_chain = pv.side >= 0 && feature < 0;
-    M.chain.push_back(on_chain ? map.sides[static_cast<size_t>(pv.side)].chain : -1);
-    M.chain_t.push_back(on_chain ? pv.t : 0.0);
-    M.patch.push_back(pv.side >= 0 ? -1 : map.patch);
+    M.on_a.push_back(P.on_a[i]);
+    M.on_b.push_back(P.on_b[i]);
+    M.pos_a.push_back(P.pos_a[i]);
+    M.pos_b.push_back(P.pos_b[i]);
+    M.origin.push_back(P.origin[i]);
+    M.vertex_a.push_back(P.vertex_a[i]);
+    M.vertex_b.push_back(P.vertex_b[i]);
+    M.uv.push_back(P.uv[i]);
+    M.feature.push_back(P.feature[i]);
+    M.chain.push_back(P.chain[i]);
+    M.chain_t.push_back(P.chain_t[i]);
+    M.patch.push_back(P.patch[i]);
   }
-  for (const auto& t : ov.triangles) {
+  const size_t nf = P.n_faces();
+  reserve_more(M.faces, nf);
+  reserve_more(M.face_patch, nf);
+  reserve_more(M.face_uv, nf);
+  for (const auto& t : P.faces) {
+    for (int c : t)
+      if (c < 0 || static_cast<size_t>(c) >= nv)
+        throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(part.patch) + ": a triangle uses vertex " + std::to_string(c) +
+                                                   " of " + std::to_string(nv));
     M.faces.push_back({gid[static_cast<size_t>(t[0])], gid[static_cast<size_t>(t[1])], gid[static_cast<size_t>(t[2])]});
-    M.face_patch.push_back(map.patch);
-    M.face_uv.push_back({ov.vertices[static_cast<size_t>(t[0])].uv, ov.vertices[static_cast<size_t>(t[1])].uv,
-                         ov.vertices[static_cast<size_t>(t[2])].uv});
   }
+  M.face_patch.insert(M.face_patch.end(), P.face_patch.begin(), P.face_patch.end());
+  M.face_uv.insert(M.face_uv.end(), P.face_uv.begin(), P.face_uv.end());
 }
+
+void MergedMeshBuilder::add(const PatchMap& map, const PlanarOverlay& ov) { add(prepare(map, ov)); }
 
 MergedMesh merge_patches(const Decomposition& d, const std::vector<PatchMap>& maps, const OverlayOptions& opt) {
   MergedMeshBuilder builder(d);

@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include <time.h>
+
 namespace polymorph::pipeline {
 namespace {
 
@@ -17,6 +19,14 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// CPU time of the whole process (all threads), in ms: on a shared machine the wall time of a
+// stage includes waiting for a core, its CPU time does not.
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 void check_cancel(const RunOptions& run) {
@@ -114,6 +124,9 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   MorphResult res;
   const auto t_start = Clock::now();
   nlohmann::json timings = nlohmann::json::object();
+  nlohmann::json cpu = nlohmann::json::object();
+  const double cpu_start = process_cpu_ms();
+  double c0 = cpu_start;
   check_cancel(run);
 
   // Mapping.
@@ -126,31 +139,44 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
       n, options.threads, run, [&](int p) { maps[static_cast<size_t>(p)] = map_patch(d, plan, p, options.mapping); },
       [&](int p) { progress(run, "map", static_cast<double>(p + 1) / n); });
   timings["map"] = ms_since(t0);
+  cpu["map"] = process_cpu_ms() - c0;
   check_cancel(run);
 
   // Overlay, joined in patch order.
   t0 = Clock::now();
+  c0 = process_cpu_ms();
   progress(run, "overlay", 0.0);
-  std::vector<PlanarOverlay> overlays(static_cast<size_t>(n));
+  // Workers overlay a patch and convert it into its part of the merged mesh; the calling
+  // thread only joins the parts (in patch order) and drops each once joined.
+  std::vector<PlanarOverlayStats> overlay_stats(static_cast<size_t>(n));
+  std::vector<MergedPatchPart> parts(static_cast<size_t>(n));
   MergedMeshBuilder builder(d);
   ordered_parallel(
       n, options.threads, run,
-      [&](int p) { overlays[static_cast<size_t>(p)] = overlay_patch(maps[static_cast<size_t>(p)], options.overlay); },
       [&](int p) {
-        builder.add(maps[static_cast<size_t>(p)], overlays[static_cast<size_t>(p)]);
+        const PlanarOverlay ov = overlay_patch(maps[static_cast<size_t>(p)], options.overlay);
+        overlay_stats[static_cast<size_t>(p)] = ov.stats;
+        parts[static_cast<size_t>(p)] = builder.prepare(maps[static_cast<size_t>(p)], ov);
+      },
+      [&](int p) {
+        builder.add(parts[static_cast<size_t>(p)]);
+        parts[static_cast<size_t>(p)] = MergedPatchPart();
         if (run.on_patch_done) run.on_patch_done(p, builder.mesh());
         progress(run, "overlay", static_cast<double>(p + 1) / n);
       });
   res.merged = builder.take();
   timings["overlay"] = ms_since(t0);
+  cpu["overlay"] = process_cpu_ms() - c0;
   check_cancel(run);
 
   // Invariants.
   if (options.check) {
     t0 = Clock::now();
+    c0 = process_cpu_ms();
     progress(run, "check", 0.0);
     res.invariants = check_merged(d, res.merged);
     timings["check"] = ms_since(t0);
+    cpu["check"] = process_cpu_ms() - c0;
     progress(run, "check", 1.0);
   }
 
@@ -165,9 +191,9 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
     if (p >= 0 && p < n) ++merged_faces[static_cast<size_t>(p)];
   for (int p = 0; p < n; ++p) {
     const PatchMap& m = maps[static_cast<size_t>(p)];
-    const PlanarOverlay& ov = overlays[static_cast<size_t>(p)];
+    const PlanarOverlayStats& ov = overlay_stats[static_cast<size_t>(p)];
     flips += m.stats_a.flips + m.stats_b.flips;
-    crossings += ov.stats.crossings;
+    crossings += ov.crossings;
     const double wa = static_cast<double>(m.a.triangles.size()), wb = static_cast<double>(m.b.triangles.size());
     ad_sum += m.stats_a.area_distortion * wa + m.stats_b.area_distortion * wb;
     ang_sum += m.stats_a.angle_distortion * wa + m.stats_b.angle_distortion * wb;
@@ -177,7 +203,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
                          {"faces_a", m.a.triangles.size()},
                          {"faces_b", m.b.triangles.size()},
                          {"merged_faces", merged_faces[static_cast<size_t>(p)]},
-                         {"crossings", ov.stats.crossings},
+                         {"crossings", ov.crossings},
                          {"flips_a", m.stats_a.flips},
                          {"flips_b", m.stats_b.flips},
                          {"area_distortion_a", m.stats_a.area_distortion},
@@ -188,7 +214,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   st["patches"] = n;
   st["mapping"] = std::string(mapping_method_name(options.mapping.method));
   int finest_snap = 64;
-  for (const PlanarOverlay& ov : overlays) finest_snap = std::min(finest_snap, ov.stats.snap_bits == 0 ? 0 : ov.stats.snap_bits);
+  for (const PlanarOverlayStats& ov : overlay_stats) finest_snap = std::min(finest_snap, ov.snap_bits);
   st["overlay_snap_bits"] = n > 0 ? finest_snap : options.overlay.snap_bits;
   st["merged"] = {{"vertices", res.merged.n_vertices()},
                   {"faces", res.merged.n_faces()},
@@ -208,7 +234,9 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   }
   st["per_patch"] = std::move(per_patch);
   timings["total"] = ms_since(t_start);
+  cpu["total"] = process_cpu_ms() - cpu_start;
   st["timings_ms"] = std::move(timings);
+  st["cpu_ms"] = std::move(cpu);
   res.decomposition = std::move(d);
   res.maps = std::move(maps);
   return res;

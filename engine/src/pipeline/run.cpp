@@ -2,15 +2,27 @@
 
 #include <chrono>
 
+#include <time.h>
+
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/pipeline/pipeline.h"
 
 namespace polymorph::pipeline {
+namespace {
+
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+}  // namespace
 
 MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const PipelineOptions& options,
                 const RunOptions& run) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
+  const double c0 = process_cpu_ms();
   if (run.cancel && run.cancel->load()) throw Error(ErrorCode::kCanceled, "the run was canceled");
   if (run.on_progress) run.on_progress("decompose", 0.0);
   NetOptions net = spec.options;
@@ -18,8 +30,11 @@ MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& s
   Decomposition d = decompose(a, b, spec, net);
   const double decompose_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   if (run.on_progress) run.on_progress("decompose", 1.0);
+  const double decompose_cpu_ms = process_cpu_ms() - c0;
   MorphResult res = run_decomposed(std::move(d), options, run);
   res.stats["timings_ms"]["decompose"] = decompose_ms;
+  res.stats["cpu_ms"]["decompose"] = decompose_cpu_ms;
+  res.stats["cpu_ms"]["total"] = process_cpu_ms() - c0;
   res.stats["timings_ms"]["total"] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   res.stats["inputs"] = {{"a", {{"vertices", a.n_vertices()}, {"faces", a.n_faces()}}},
                          {"b", {{"vertices", b.n_vertices()}, {"faces", b.n_faces()}}},

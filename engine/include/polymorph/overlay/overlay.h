@@ -79,12 +79,27 @@ Vec2 side_point(const PatchMap& map, int side, double t);
 ///        (OverlayOptions::snap_bits); vertex records and triangles use the snapped positions.
 PlanarOverlay overlay_patch(const PatchMap& map, const OverlayOptions& opt = {});
 
+/// One patch's share of the merged mesh before joining: every overlay vertex with its
+/// records (points on A and B, origin, ids, chain data) and the triangles in local ids.
+struct MergedPatchPart {
+  static constexpr std::uint64_t kInterior = ~std::uint64_t{0};
+  int patch = -1;
+  MergedMesh mesh;
+  std::vector<std::uint64_t> border_key;  ///< per vertex: (A vertex, B vertex) identity on the net, or kInterior
+};
+
 /// Builds the one closed MergedMesh from the planar overlays of the patches of `d`, joining
 /// them along the chains: boundary vertices are shared by their (A vertex, B vertex) identity.
 class MergedMeshBuilder {
  public:
   explicit MergedMeshBuilder(const Decomposition& d);
-  /// Adds one patch (any order). \throw Error kOverlayFailed when the map does not match d.
+  /// The costly half of add: converts one overlay into a part. Does not touch the builder, so
+  /// parts of different patches can be prepared on several threads at once.
+  /// \throw Error kOverlayFailed when the map does not match d.
+  MergedPatchPart prepare(const PatchMap& map, const PlanarOverlay& overlay) const;
+  /// Joins a prepared part (any order of patches): shares its border vertices, appends the rest.
+  void add(const MergedPatchPart& part);
+  /// prepare + add. \throw Error kOverlayFailed when the map does not match d.
   void add(const PatchMap& map, const PlanarOverlay& overlay);
   const MergedMesh& mesh() const { return mesh_; }
   MergedMesh take() { return std::move(mesh_); }

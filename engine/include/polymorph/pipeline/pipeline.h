@@ -45,7 +45,8 @@ struct MorphResult {
   /// {"patches", "merged": {"vertices", "faces", "crossings", "flips_2d"}, "size_ratio",
   ///  "flips", "area_error_a", "area_error_b", "area_distortion", "angle_distortion",
   ///  "mapping", "inputs": {...}, "invariants": {...}, "per_patch": [...],
-  ///  "timings_ms": {"decompose", "map", "overlay", "check", "total"}}
+  ///  "timings_ms": {"decompose", "map", "overlay", "check", "total"},
+  ///  "cpu_ms": the same keys, CPU time of the process (all threads) per stage}
   nlohmann::json stats;
 };
 
