@@ -1,11 +1,15 @@
 #include "polymorph/morph/trajectory.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
+#include <mutex>
 #include <numeric>
 #include <queue>
 #include <string>
+#include <thread>
 
 #include "polymorph/core/error.h"
 
@@ -146,6 +150,12 @@ void chain_weights(const MergedMesh& m, const VertexFaces& vf, const std::vector
   }
 }
 
+// Falloff weight 1 / (a + d)^b.
+double falloff(double a, double b, double d) { return std::pow(1.0 / (a + d), b); }
+
+// Interior vertices of each patch get the falloff weights of the patch's features by their
+// geodesic (edge-path) distance inside the patch. Patches are independent: with every interior
+// vertex tagged by its patch they run on two threads.
 void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>& rows) {
   const size_t n = m.n_vertices();
   if (m.face_patch.empty()) return;
@@ -155,15 +165,25 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
   for (size_t f = 0; f < m.faces.size(); ++f)
     if (m.face_patch[f] >= 0) patch_faces[static_cast<size_t>(m.face_patch[f])].push_back(static_cast<int>(f));
 
-  std::vector<int> local(n, -1);
-  std::vector<char> assigned(n, 0);  // interior vertex already weighted by an earlier patch
-  std::vector<int> verts;
-  std::vector<size_t> adj_off;
-  std::vector<std::pair<int, double>> adj;
-  std::vector<double> dist;
+  // A vertex off the net without a patch tag goes to the first patch that has it, so the
+  // patches then depend on their order: run them in order on one thread.
+  bool tagged = m.patch.size() == n;
+  for (size_t v = 0; v < n && tagged; ++v)
+    if (at_or(m.feature, v) < 0 && at_or(m.chain, v) < 0 && m.patch[v] < 0) tagged = false;
+
+  std::vector<char> assigned(n, 0);  // interior vertex already weighted by an earlier patch (untagged case)
+  struct Scratch {
+    std::vector<int> local, verts, interior;
+    std::vector<size_t> adj_off;
+    std::vector<std::pair<int, double>> adj;
+    std::vector<double> dist;
+  };
   using QItem = std::pair<double, int>;
-  for (int p = 0; p < n_patches; ++p) {
+  auto do_patch = [&](int p, Scratch& sc) {
     const auto& fs = patch_faces[static_cast<size_t>(p)];
+    std::vector<int>& local = sc.local;
+    std::vector<int>& verts = sc.verts;
+    if (local.size() != n) local.assign(n, -1);
     verts.clear();
     for (int f : fs)
       for (int v : m.faces[static_cast<size_t>(f)])
@@ -173,38 +193,43 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
         }
     const size_t nl = verts.size();
     // Local adjacency from the patch's face edges.
-    adj_off.assign(nl + 1, 0);
+    sc.adj_off.assign(nl + 1, 0);
     for (int f : fs)
       for (int k = 0; k < 3; ++k) {
         const auto& t = m.faces[static_cast<size_t>(f)];
-        ++adj_off[static_cast<size_t>(local[static_cast<size_t>(t[k])]) + 1];
-        ++adj_off[static_cast<size_t>(local[static_cast<size_t>(t[(k + 1) % 3])]) + 1];
+        ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[k])]) + 1];
+        ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[(k + 1) % 3])]) + 1];
       }
-    std::partial_sum(adj_off.begin(), adj_off.end(), adj_off.begin());
-    adj.resize(adj_off[nl]);
+    std::partial_sum(sc.adj_off.begin(), sc.adj_off.end(), sc.adj_off.begin());
+    sc.adj.resize(sc.adj_off[nl]);
     {
-      std::vector<size_t> fill(adj_off.begin(), adj_off.end() - 1);
+      std::vector<size_t> fill(sc.adj_off.begin(), sc.adj_off.end() - 1);
       for (int f : fs)
         for (int k = 0; k < 3; ++k) {
           const auto& t = m.faces[static_cast<size_t>(f)];
           const int i = t[k], j = t[(k + 1) % 3];
           const double len = edge_length(m, i, j);
           const int li = local[static_cast<size_t>(i)], lj = local[static_cast<size_t>(j)];
-          adj[fill[static_cast<size_t>(li)]++] = {lj, len};
-          adj[fill[static_cast<size_t>(lj)]++] = {li, len};
+          sc.adj[fill[static_cast<size_t>(li)]++] = {lj, len};
+          sc.adj[fill[static_cast<size_t>(lj)]++] = {li, len};
         }
     }
     // Interior vertices of this patch.
-    std::vector<int> interior;
+    std::vector<int>& interior = sc.interior;
+    interior.clear();
     for (size_t l = 0; l < nl; ++l) {
       const auto v = static_cast<size_t>(verts[l]);
-      if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0 || assigned[v]) continue;
+      if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0) continue;
       const int pv = at_or(m.patch, v);
       if (pv >= 0 && pv != p) continue;
-      assigned[v] = 1;
+      if (!tagged) {
+        if (assigned[v]) continue;
+        assigned[v] = 1;
+      }
       interior.push_back(static_cast<int>(l));
     }
     if (!interior.empty()) {
+      std::vector<double>& dist = sc.dist;
       for (size_t l = 0; l < nl; ++l) {
         const auto v = static_cast<size_t>(verts[l]);
         const int feat = at_or(m.feature, v);
@@ -217,8 +242,8 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
           auto [d, u] = q.top();
           q.pop();
           if (d > dist[static_cast<size_t>(u)]) continue;
-          for (size_t k = adj_off[static_cast<size_t>(u)]; k < adj_off[static_cast<size_t>(u) + 1]; ++k) {
-            const auto [w, len] = adj[k];
+          for (size_t k = sc.adj_off[static_cast<size_t>(u)]; k < sc.adj_off[static_cast<size_t>(u) + 1]; ++k) {
+            const auto [w, len] = sc.adj[k];
             const double nd = d + len;
             if (nd < dist[static_cast<size_t>(w)]) {
               dist[static_cast<size_t>(w)] = nd;
@@ -229,13 +254,43 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
         for (int l2 : interior) {
           const double d = dist[static_cast<size_t>(l2)];
           if (!std::isfinite(d)) continue;
-          rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])].entries.emplace_back(feat, std::pow(1.0 / (a + d), b));
+          rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])].entries.emplace_back(feat, falloff(a, b, d));
         }
       }
       for (int l2 : interior) normalize(rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])]);
     }
     for (int v : verts) local[static_cast<size_t>(v)] = -1;
+  };
+
+  const int n_threads = tagged && n_patches > 1 ? 2 : 1;
+  if (n_threads == 1) {
+    Scratch sc;
+    for (int p = 0; p < n_patches; ++p) do_patch(p, sc);
+    return;
   }
+  // Largest patches first, taken by whichever thread is free.
+  std::vector<int> order(static_cast<size_t>(n_patches));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+    return patch_faces[static_cast<size_t>(x)].size() > patch_faces[static_cast<size_t>(y)].size();
+  });
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex error_mu;
+  auto worker = [&] {
+    Scratch sc;
+    try {
+      for (int i; (i = next.fetch_add(1)) < n_patches;) do_patch(order[static_cast<size_t>(i)], sc);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mu);
+      if (!error) error = std::current_exception();
+      next.store(n_patches);
+    }
+  };
+  std::thread helper(worker);
+  worker();
+  helper.join();
+  if (error) std::rethrow_exception(error);
 }
 
 Vec3 json_vec3(const nlohmann::json& j, const std::string& path) {

@@ -1,6 +1,7 @@
 // Overlay of the A and B triangulations of one polygon (see overlay.h for the method).
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -40,6 +41,71 @@ struct Trace {
   int from = -1;  // its first vertex
   std::vector<Loc> pts;
   std::vector<Medium> med;  // med[j] lies between pts[j] and pts[j + 1]
+};
+
+// All traces of one triangulation, stored flat: trace i has points pts[pts_off[i] ..
+// pts_off[i + 1]) and media med[med_off[i] .. med_off[i + 1]).
+struct Traces {
+  std::vector<int> edge, from;
+  std::vector<size_t> pts_off{0}, med_off{0};
+  std::vector<Loc> pts;
+  std::vector<Medium> med;
+  size_t size() const { return edge.size(); }
+  void append(const Trace& t) {
+    edge.push_back(t.edge);
+    from.push_back(t.from);
+    pts.insert(pts.end(), t.pts.begin(), t.pts.end());
+    med.insert(med.end(), t.med.begin(), t.med.end());
+    pts_off.push_back(pts.size());
+    med_off.push_back(med.size());
+  }
+};
+
+// Open-addressing hash map from a 64-bit key (never ~0) to an int, for the hot lookups.
+class FlatMap {
+ public:
+  explicit FlatMap(size_t expected) {
+    size_t cap = 16;
+    while (cap < 2 * expected) cap <<= 1;
+    keys_.assign(cap, kEmpty);
+    vals_.resize(cap);
+    mask_ = cap - 1;
+  }
+  // The value of `key`, inserting `value` when absent; second: whether it was inserted.
+  std::pair<int, bool> try_emplace(std::uint64_t key, int value) {
+    if (2 * (size_ + 1) > keys_.size()) grow();
+    for (size_t i = slot(key);; i = (i + 1) & mask_) {
+      if (keys_[i] == key) return {vals_[i], false};
+      if (keys_[i] == kEmpty) {
+        keys_[i] = key;
+        vals_[i] = value;
+        ++size_;
+        return {value, true};
+      }
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  size_t slot(std::uint64_t k) const {
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    return static_cast<size_t>(k) & mask_;
+  }
+  void grow() {
+    std::vector<std::uint64_t> keys = std::move(keys_);
+    std::vector<int> vals = std::move(vals_);
+    keys_.assign(2 * keys.size(), kEmpty);
+    vals_.assign(2 * keys.size(), 0);
+    mask_ = keys_.size() - 1;
+    size_ = 0;
+    for (size_t i = 0; i < keys.size(); ++i)
+      if (keys[i] != kEmpty) try_emplace(keys[i], vals[i]);
+  }
+  std::vector<std::uint64_t> keys_;
+  std::vector<int> vals_;
+  size_t mask_ = 0, size_ = 0;
 };
 
 std::uint64_t pair_key(int a, int b) {
@@ -257,8 +323,9 @@ bool strictly_between(const Vec2& p, const Vec2& w, const Vec2& q) {
 // Straight walk of segment p -> q through T from location `start` of p. The walk ends at the
 // location of q: `target` when q's location is known symbolically (a polygon-side point),
 // else found with exact tests on q.
-Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, long& steps) {
-  Trace tr;
+void walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, long& steps, Trace& tr) {
+  tr.pts.clear();
+  tr.med.clear();
   tr.pts.push_back(start);
   const bool symbolic = target.kind != Loc::kNone;
   const long max_steps = 4L * (static_cast<long>(T.tri.size()) + T.n_vertices) + 16;
@@ -313,7 +380,7 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
         if (symbolic ? target == Loc{Loc::kEdge, e} : strictly_between(p, T.p(w), q)) {
           tr.pts.push_back({Loc::kEdge, e});
           steps += 1;
-          return tr;
+          return;
         }
         tr.pts.push_back({Loc::kVertex, w});
         state = kAtVertex;
@@ -328,7 +395,7 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
     }
   } else {
     lost("has no start location");
-    return tr;
+    return;
   }
 
   for (;;) {
@@ -351,10 +418,10 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
           tr.med.push_back({f, -1, -1});
           moved = true;
         } else if (o1 == 0 && same_direction(V, T.p(v1), q)) {
-          if (run_along(T.te[static_cast<size_t>(f)][static_cast<size_t>(k)], v)) return tr;
+          if (run_along(T.te[static_cast<size_t>(f)][static_cast<size_t>(k)], v)) return;
           moved = true;
         } else if (o2 == 0 && same_direction(V, T.p(v2), q)) {
-          if (run_along(T.te[static_cast<size_t>(f)][static_cast<size_t>((k + 2) % 3)], v)) return tr;
+          if (run_along(T.te[static_cast<size_t>(f)][static_cast<size_t>((k + 2) % 3)], v)) return;
           moved = true;
         }
       }
@@ -376,7 +443,7 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
       }
       if (hit) {
         tr.pts.push_back(target);
-        return tr;
+        return;
       }
     } else {
       std::array<int, 3> o{};
@@ -396,7 +463,7 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
             if (o[static_cast<size_t>(j)] == 0 && o[static_cast<size_t>((j + 1) % 3)] == 0) k = (j + 1) % 3;
           tr.pts.push_back({Loc::kVertex, tri[static_cast<size_t>(k)]});
         }
-        return tr;
+        return;
       }
     }
     std::array<int, 3> sg{};
@@ -435,7 +502,6 @@ Trace walk(const Tri2& T, const Vec2& p, const Vec2& q, Loc start, Loc target, l
       lost("is lost in triangle " + std::to_string(f) + ":" + info + buf);
     }
   }
-  return tr;
 }
 
 // A merged boundary point: an A vertex, a B vertex, or both, on polygon side `side`.
@@ -553,23 +619,40 @@ bool collinear_lines(const Line& l1, const Line& l2, const Tri2& A, const Tri2& 
   return orient2d(A.p(ea[0]), A.p(ea[1]), B.p(eb[0])) == 0 && orient2d(A.p(ea[0]), A.p(ea[1]), B.p(eb[1])) == 0;
 }
 
+// Reused buffers of triangulate_cell.
+struct CellScratch {
+  std::vector<int> nxt, prv;
+};
+
 // Triangulates a convex cell given as a vertex cycle with side membership masks (bit s: the
 // vertex lies on side s of the cell). Three cell vertices are collinear exactly when they share
 // a side, so an ear is acceptable when its corners share no side and the rest of the polygon
 // does not collapse onto one side. Among acceptable ears the best-shaped one is cut.
+// `where` gives the cell's name for messages.
+template <class Where>
 void triangulate_cell(const std::vector<int>& cyc, const std::vector<std::uint64_t>& mask,
-                      const std::vector<PlanarVertex>& verts, std::vector<std::array<int, 3>>& out,
-                      const std::string& where) {
+                      const std::vector<PlanarVertex>& verts, std::vector<std::array<int, 3>>& out, CellScratch& scratch,
+                      const Where& where) {
   const int n0 = static_cast<int>(cyc.size());
-  std::vector<int> nxt(static_cast<size_t>(n0)), prv(static_cast<size_t>(n0));
+  if (n0 == 3) {
+    if (mask[0] & mask[1] & mask[2]) fail(where() + ": a cell collapsed to a segment");
+    out.push_back({cyc[2], cyc[0], cyc[1]});  // the rotation the general case ends with
+    return;
+  }
+  std::vector<int>& nxt = scratch.nxt;
+  std::vector<int>& prv = scratch.prv;
+  nxt.resize(static_cast<size_t>(n0));
+  prv.resize(static_cast<size_t>(n0));
   for (int i = 0; i < n0; ++i) {
     nxt[static_cast<size_t>(i)] = (i + 1) % n0;
     prv[static_cast<size_t>(i)] = (i + n0 - 1) % n0;
   }
   std::array<int, 64> cnt{};
-  for (int i = 0; i < n0; ++i)
-    for (int s = 0; s < 64; ++s)
-      if (mask[static_cast<size_t>(i)] >> s & 1U) ++cnt[static_cast<size_t>(s)];
+  std::uint64_t used = 0;  // sides with at least one vertex
+  for (int i = 0; i < n0; ++i) {
+    used |= mask[static_cast<size_t>(i)];
+    for (std::uint64_t b = mask[static_cast<size_t>(i)]; b; b &= b - 1) ++cnt[static_cast<size_t>(std::countr_zero(b))];
+  }
   auto quality = [&](int i, int j, int k) {
     const Vec2& a = verts[static_cast<size_t>(cyc[static_cast<size_t>(i)])].uv;
     const Vec2& b = verts[static_cast<size_t>(cyc[static_cast<size_t>(j)])].uv;
@@ -581,29 +664,34 @@ void triangulate_cell(const std::vector<int>& cyc, const std::vector<std::uint64
   int n = n0;
   int head = 0;
   while (n > 3) {
+    // Sides holding n - 1 or more of the n vertices: cutting a vertex that is not on such a
+    // side would leave the rest on one line.
+    std::uint64_t heavy = 0, full = 0;
+    for (std::uint64_t b = used; b; b &= b - 1) {
+      const int sd = std::countr_zero(b);
+      if (cnt[static_cast<size_t>(sd)] >= n) full |= std::uint64_t{1} << sd;
+      else if (cnt[static_cast<size_t>(sd)] == n - 1) heavy |= std::uint64_t{1} << sd;
+    }
     int best = -1;
     double best_q = -1e300;
     int i = head;
     for (int step = 0; step < n; ++step, i = nxt[static_cast<size_t>(i)]) {
       const int u = prv[static_cast<size_t>(i)], w = nxt[static_cast<size_t>(i)];
-      if (mask[static_cast<size_t>(u)] & mask[static_cast<size_t>(i)] & mask[static_cast<size_t>(w)]) continue;
-      bool collapses = false;
-      for (int s = 0; s < 64 && !collapses; ++s) {
-        const int c = cnt[static_cast<size_t>(s)] - static_cast<int>(mask[static_cast<size_t>(i)] >> s & 1U);
-        if (c >= n - 1) collapses = true;
-      }
-      if (collapses) continue;
+      const std::uint64_t mi = mask[static_cast<size_t>(i)];
+      if (mask[static_cast<size_t>(u)] & mi & mask[static_cast<size_t>(w)]) continue;
+      // After removing i a side keeps cnt - [i on it] >= n - 1 vertices: a full side always, a
+      // heavy side unless i is on it.
+      if (full || (heavy & ~mi)) continue;
       const double q = quality(u, i, w);
       if (q > best_q) {
         best_q = q;
         best = i;
       }
     }
-    if (best < 0) fail(where + ": no valid triangulation of a cell with " + std::to_string(n0) + " corners");
+    if (best < 0) fail(where() + ": no valid triangulation of a cell with " + std::to_string(n0) + " corners");
     const int u = prv[static_cast<size_t>(best)], w = nxt[static_cast<size_t>(best)];
     out.push_back({cyc[static_cast<size_t>(u)], cyc[static_cast<size_t>(best)], cyc[static_cast<size_t>(w)]});
-    for (int s = 0; s < 64; ++s)
-      if (mask[static_cast<size_t>(best)] >> s & 1U) --cnt[static_cast<size_t>(s)];
+    for (std::uint64_t b = mask[static_cast<size_t>(best)]; b; b &= b - 1) --cnt[static_cast<size_t>(std::countr_zero(b))];
     nxt[static_cast<size_t>(u)] = w;
     prv[static_cast<size_t>(w)] = u;
     head = u;
@@ -611,7 +699,7 @@ void triangulate_cell(const std::vector<int>& cyc, const std::vector<std::uint64
   }
   const int u = prv[static_cast<size_t>(head)], w = nxt[static_cast<size_t>(head)];
   if (mask[static_cast<size_t>(u)] & mask[static_cast<size_t>(head)] & mask[static_cast<size_t>(w)])
-    fail(where + ": a cell collapsed to a segment");
+    fail(where() + ": a cell collapsed to a segment");
   out.push_back({cyc[static_cast<size_t>(u)], cyc[static_cast<size_t>(head)], cyc[static_cast<size_t>(w)]});
 }
 
@@ -627,9 +715,15 @@ bool on_common_side(const Tri2& S, int u, int w) {
 
 // Locates every vertex of S in T and traces every interior edge of S through T, in breadth-first
 // order from the (symbolically located) boundary.
-std::vector<Trace> trace_all(const Tri2& S, const Tri2& T, std::vector<Loc>& loc, long& steps) {
-  std::vector<Trace> traces;
-  traces.reserve(S.ev.size());
+Traces trace_all(const Tri2& S, const Tri2& T, std::vector<Loc>& loc, long& steps) {
+  Traces traces;
+  traces.edge.reserve(S.ev.size());
+  traces.from.reserve(S.ev.size());
+  traces.pts_off.reserve(S.ev.size() + 1);
+  traces.med_off.reserve(S.ev.size() + 1);
+  traces.pts.reserve(3 * S.ev.size());
+  traces.med.reserve(2 * S.ev.size());
+  Trace tr;
   std::vector<char> done(S.ev.size(), 0);
   std::deque<int> queue;
   for (int v = 0; v < S.n_vertices; ++v)
@@ -646,7 +740,7 @@ std::vector<Trace> trace_all(const Tri2& S, const Tri2& T, std::vector<Loc>& loc
       if (w_boundary && S.side[static_cast<size_t>(u)] >= 0 && on_common_side(S, u, w))
         fail(S.name + ": interior edge (" + std::to_string(u) + ", " + std::to_string(w) +
              ") joins two points of one polygon side (the mapping must split it)");
-      Trace tr = walk(T, S.p(u), S.p(w), loc[static_cast<size_t>(u)], w_boundary ? loc[static_cast<size_t>(w)] : Loc{}, steps);
+      walk(T, S.p(u), S.p(w), loc[static_cast<size_t>(u)], w_boundary ? loc[static_cast<size_t>(w)] : Loc{}, steps, tr);
       tr.edge = e;
       tr.from = u;
       const Loc end = tr.pts.back();
@@ -660,7 +754,7 @@ std::vector<Trace> trace_all(const Tri2& S, const Tri2& T, std::vector<Loc>& loc
       } else if (!(loc[static_cast<size_t>(w)] == end)) {
         fail(S.name + ": vertex " + std::to_string(w) + " is located inconsistently by two of its edges");
       }
-      traces.push_back(std::move(tr));
+      traces.append(tr);
     }
   }
   for (int v = 0; v < S.n_vertices; ++v)
@@ -787,8 +881,8 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
   }
 
   // 2. Locate interior vertices and trace interior edges, each mesh through the other.
-  std::vector<Trace> traces_a = trace_all(A, B, loc_b_of_a, out.stats.walk_steps);
-  std::vector<Trace> traces_b = trace_all(B, A, loc_a_of_b, out.stats.walk_steps);
+  const Traces traces_a = trace_all(A, B, loc_b_of_a, out.stats.walk_steps);
+  const Traces traces_b = trace_all(B, A, loc_a_of_b, out.stats.walk_steps);
 
   // 3. Overlay vertices: A vertices, B vertices not on an A vertex, crossings.
   std::vector<PlanarVertex>& V = out.vertices;
@@ -807,38 +901,45 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
       V.emplace_back();
     }
   }
-  std::unordered_map<std::uint64_t, int> crossing_of;
+  size_t n_cross = 0;  // every crossing is a proper crossing point of exactly one A trace
+  for (const Loc& l : traces_a.pts) n_cross += l.kind == Loc::kCross;
+  FlatMap crossing_of(n_cross);
   std::vector<std::array<int, 2>> crossing_edges;  // (A edge, B edge) per crossing, in creation order
   std::vector<int> crossing_refs;
   const int first_crossing = static_cast<int>(V.size());
   auto crossing = [&](int ea, int eb) {
     const std::uint64_t key = (static_cast<std::uint64_t>(static_cast<std::uint32_t>(ea)) << 32) | static_cast<std::uint32_t>(eb);
-    auto [it, inserted] = crossing_of.try_emplace(key, first_crossing + static_cast<int>(crossing_edges.size()));
+    const auto [id, inserted] = crossing_of.try_emplace(key, first_crossing + static_cast<int>(crossing_edges.size()));
     if (inserted) {
       crossing_edges.push_back({ea, eb});
       crossing_refs.push_back(0);
     }
-    ++crossing_refs[static_cast<size_t>(it->second - first_crossing)];
-    return it->second;
+    ++crossing_refs[static_cast<size_t>(id - first_crossing)];
+    return id;
   };
 
   // 4. Directed edge pieces, each with the cell on its left.
   std::vector<HalfPiece> pieces;
-  pieces.reserve(2 * (A.ev.size() + B.ev.size()) + 4 * static_cast<size_t>(std::max<size_t>(traces_a.size(), 16)));
-  auto emit_traces = [&](const std::vector<Trace>& traces, const Tri2& S, const Tri2& T, bool s_is_a) {
+  pieces.reserve(2 * (traces_a.med.size() + traces_b.med.size()) + bpts.size());
+  std::vector<int> ids;
+  auto emit_traces = [&](const Traces& traces, const Tri2& S, const Tri2& T, bool s_is_a) {
     const auto& id_s = s_is_a ? id_a : id_b;
     const auto& id_t = s_is_a ? id_b : id_a;
     const auto& loc_t_of_s = s_is_a ? loc_a_of_b : loc_b_of_a;  // locations of T's vertices in S
-    for (const Trace& tr : traces) {
-      const int e = tr.edge;
-      const int u = tr.from, w = S.other(e, u);
+    for (size_t ti = 0; ti < traces.size(); ++ti) {
+      const int e = traces.edge[ti];
+      const int u = traces.from[ti], w = S.other(e, u);
       const int ls = S.left(e, u), rs = S.right(e, u);
-      std::vector<int> ids(tr.pts.size());
-      for (size_t j = 0; j < tr.pts.size(); ++j) {
-        const Loc& l = tr.pts[j];
+      const Loc* pts = traces.pts.data() + traces.pts_off[ti];
+      const size_t n_pts = traces.pts_off[ti + 1] - traces.pts_off[ti];
+      const Medium* med = traces.med.data() + traces.med_off[ti];
+      const size_t n_med = traces.med_off[ti + 1] - traces.med_off[ti];
+      ids.resize(n_pts);
+      for (size_t j = 0; j < n_pts; ++j) {
+        const Loc& l = pts[j];
         if (j == 0) {
           ids[j] = id_s[static_cast<size_t>(u)];
-        } else if (j + 1 == tr.pts.size()) {
+        } else if (j + 1 == n_pts) {
           ids[j] = id_s[static_cast<size_t>(w)];
         } else if (l.kind == Loc::kVertex) {
           // A vertex of T strictly inside edge e of S.
@@ -851,8 +952,9 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
           fail(S.name + ": edge " + std::to_string(e) + " trace has an unexpected inner point");
         }
       }
-      for (size_t j = 0; j < tr.med.size(); ++j) {
-        const Medium& md = tr.med[j];
+      if (n_med + 1 != n_pts) fail(S.name + ": edge " + std::to_string(e) + " trace has inconsistent pieces");
+      for (size_t j = 0; j < n_med; ++j) {
+        const Medium& md = med[j];
         const int x = ids[j], y = ids[j + 1];
         if (x == y) fail(S.name + ": edge " + std::to_string(e) + " trace has a zero-length piece");
         const Line line{static_cast<std::uint8_t>(s_is_a ? 0 : 1), e};
@@ -983,28 +1085,45 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
   out.stats.crossings = static_cast<int>(crossing_edges.size());
 
   // 6. Cells: group pieces by (A face, B face), chain each group into its boundary cycle.
-  const std::int64_t nfb = static_cast<std::int64_t>(B.tri.size());
-  auto cell_key = [&](const HalfPiece& h) { return static_cast<std::int64_t>(h.fa) * nfb + h.fb; };
-  std::vector<int> order(pieces.size());
-  for (size_t i = 0; i < pieces.size(); ++i) order[i] = static_cast<int>(i);
-  std::sort(order.begin(), order.end(), [&](int x, int y) {
-    const auto kx = cell_key(pieces[static_cast<size_t>(x)]), ky = cell_key(pieces[static_cast<size_t>(y)]);
-    if (kx != ky) return kx < ky;
-    return pieces[static_cast<size_t>(x)].from < pieces[static_cast<size_t>(y)].from;
-  });
+  // Order: by A face (counting sort), then by (B face, first vertex) within each A face.
+  const size_t np = pieces.size();
+  const size_t nfa = A.tri.size();
+  for (const HalfPiece& h : pieces)
+    if (h.fa < -1 || h.fa >= static_cast<int>(nfa) || h.fb < -1 || h.fb >= static_cast<int>(B.tri.size()) || h.from < 0)
+      fail(where + ": an edge piece names a face or vertex out of range");
+  std::vector<int> order(np);
+  std::vector<std::uint64_t> sub(np);  // (B face + 1, from) of each piece
+  {
+    std::vector<size_t> start(nfa + 2, 0);
+    for (const HalfPiece& h : pieces) ++start[static_cast<size_t>(h.fa + 1) + 1];
+    for (size_t k = 0; k + 1 < start.size(); ++k) start[k + 1] += start[k];
+    std::vector<size_t> fill(start.begin(), start.end() - 1);
+    for (size_t i = 0; i < np; ++i) order[fill[static_cast<size_t>(pieces[i].fa + 1)]++] = static_cast<int>(i);
+    for (size_t i = 0; i < np; ++i)
+      sub[i] = static_cast<std::uint64_t>(pieces[i].fb + 1) << 32 | static_cast<std::uint32_t>(pieces[i].from);
+    for (size_t k = 0; k + 1 < start.size(); ++k)
+      std::sort(order.begin() + static_cast<std::ptrdiff_t>(start[k]), order.begin() + static_cast<std::ptrdiff_t>(start[k + 1]),
+                [&](int x, int y) { return sub[static_cast<size_t>(x)] < sub[static_cast<size_t>(y)]; });
+  }
+  auto same_cell = [&](int x, int y) {
+    return pieces[static_cast<size_t>(x)].fa == pieces[static_cast<size_t>(y)].fa && pieces[static_cast<size_t>(x)].fb == pieces[static_cast<size_t>(y)].fb;
+  };
   std::vector<int> cyc;
   std::vector<Line> lines;
   std::vector<std::uint64_t> mask;
-  out.triangles.reserve(pieces.size());
+  std::vector<char> flat;
+  CellScratch scratch;
+  out.triangles.reserve(np);
   for (size_t g0 = 0; g0 < order.size();) {
     size_t g1 = g0;
-    const auto key = cell_key(pieces[static_cast<size_t>(order[g0])]);
-    while (g1 < order.size() && cell_key(pieces[static_cast<size_t>(order[g1])]) == key) ++g1;
+    while (g1 < order.size() && same_cell(order[g0], order[g1])) ++g1;
     const HalfPiece& first = pieces[static_cast<size_t>(order[g0])];
-    const std::string cell_name = where + " cell (A triangle " + std::to_string(first.fa) + ", B triangle " + std::to_string(first.fb) + ")";
+    const auto cell_name = [&] {
+      return where + " cell (A triangle " + std::to_string(first.fa) + ", B triangle " + std::to_string(first.fb) + ")";
+    };
     const size_t n = g1 - g0;
-    if (first.fa < 0 || first.fb < 0) fail(cell_name + ": an edge piece has the outside on its left");
-    if (n < 3) fail(cell_name + ": has fewer than 3 sides");
+    if (first.fa < 0 || first.fb < 0) fail(cell_name() + ": an edge piece has the outside on its left");
+    if (n < 3) fail(cell_name() + ": has fewer than 3 sides");
     auto find_from = [&](int v) -> int {
       size_t lo = g0, hi = g1;
       while (lo < hi) {
@@ -1025,19 +1144,19 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
       cyc.push_back(hp.from);
       lines.push_back(hp.line);
       const int nh = find_from(hp.to);
-      if (nh < 0) fail(cell_name + ": its border is not a simple cycle");
+      if (nh < 0) fail(cell_name() + ": its border is not a simple cycle");
       h = nh;
     }
-    if (h != order[g0]) fail(cell_name + ": its border is not one cycle");
+    if (h != order[g0]) fail(cell_name() + ": its border is not one cycle");
     // Side membership: a vertex starts a new side unless its two pieces are collinear.
-    std::vector<char> flat(n);
+    flat.assign(n, 0);
     int n_corners = 0;
     for (size_t k = 0; k < n; ++k) {
       flat[k] = collinear_lines(lines[(k + n - 1) % n], lines[k], A, B) ? 1 : 0;
       if (!flat[k]) ++n_corners;
     }
-    if (n_corners < 3) fail(cell_name + ": has fewer than 3 corners");
-    if (n_corners > 64) fail(cell_name + ": has more than 64 sides");
+    if (n_corners < 3) fail(cell_name() + ": has fewer than 3 corners");
+    if (n_corners > 64) fail(cell_name() + ": has more than 64 sides");
     mask.assign(n, 0);
     size_t c0 = 0;
     while (flat[c0]) ++c0;
@@ -1051,7 +1170,7 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
       mask[k] |= std::uint64_t{1} << sid;
     }
     mask[c0] |= std::uint64_t{1} << sid;  // the first corner also ends the last side
-    triangulate_cell(cyc, mask, V, out.triangles, cell_name);
+    triangulate_cell(cyc, mask, V, out.triangles, scratch, cell_name);
     ++out.stats.cells;
     g0 = g1;
   }
