@@ -41,6 +41,7 @@ class Stats:
         self.errors = {k: 0 for k in KINDS}
         self.overloaded = {k: 0 for k in KINDS}
         self.cut = 0  # streams still open at the deadline (not errors)
+        self.reconnects = 0  # idle keep-alive connections the server had closed
         self.error_samples = []
 
     def error(self, kind, what):
@@ -55,6 +56,8 @@ class Http:
     def __init__(self, host, port, token):
         self.host, self.port, self.token = host, port, token
         self.reader = self.writer = None
+        self.answered = False
+        self.reconnects = 0
 
     async def connect(self):
         self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
@@ -69,6 +72,21 @@ class Http:
         self.reader = self.writer = None
 
     async def request(self, method, target, body=b"", ctype="application/json"):
+        # A kept-alive connection may have been closed by the server while idle (after
+        # --request-timeout): like any HTTP client, send again once on a fresh connection when
+        # the server closed it before answering.
+        reused = self.writer is not None
+        try:
+            return await self._request(method, target, body, ctype)
+        except (ConnectionError, asyncio.IncompleteReadError):
+            if not reused or self.answered:
+                raise
+            await self.close()
+            self.reconnects += 1
+            return await self._request(method, target, body, ctype)
+
+    async def _request(self, method, target, body, ctype):
+        self.answered = False
         if self.writer is None:
             await self.connect()
         head = [f"{method} {target} HTTP/1.1", f"Host: {self.host}:{self.port}", f"Content-Length: {len(body)}"]
@@ -81,6 +99,7 @@ class Http:
         status_line = await self.reader.readline()
         if not status_line:
             raise ConnectionError("server closed the connection")
+        self.answered = True
         status = int(status_line.split()[1])
         headers = {}
         while True:
@@ -185,6 +204,7 @@ async def client(i, args, ctx, stats, deadline):
                     stats.error(kind, f"{type(e).__name__}: {e}")
                 await http.close()
     finally:
+        stats.reconnects += http.reconnects
         await http.close()
 
 
@@ -298,7 +318,7 @@ async def main_async(args):
             shutil.rmtree(tmp, ignore_errors=True)
 
     report = {"clients": args.clients, "seconds": round(elapsed, 1), "kinds": {}, "cut_streams": stats.cut,
-              "errors_total": sum(stats.errors.values()), "overloaded_503_total": sum(stats.overloaded.values()),
+              "errors_total": sum(stats.errors.values()), "reconnects": stats.reconnects, "overloaded_503_total": sum(stats.overloaded.values()),
               "error_samples": stats.error_samples, "server_alive": alive, "healthz_after": health,
               "rss_kb": rss}
     total_ok = 0
@@ -319,7 +339,8 @@ async def main_async(args):
         r = report["kinds"][k]
         print(f"{k:8} {r['ok']:7d} {r['per_s']:8.1f} {r['p50_ms']:9.1f} {r['p99_ms']:9.1f} {r['errors']:7d} {r['overloaded_503']:6d}")
     print(f"total ok {total_ok} ({report['ok_per_s']}/s), errors {report['errors_total']}, documented 503s "
-          f"{report['overloaded_503_total']}, streams cut at the deadline {stats.cut}")
+          f"{report['overloaded_503_total']}, streams cut at the deadline {stats.cut}, "
+          f"reconnects after an idle close {stats.reconnects}")
     if rss:
         step = max(1, len(rss) // 12)
         print("RSS MB over time: " + ", ".join(f"{t:.0f}s {kb / 1024:.0f}" for t, kb in rss[::step]) +
