@@ -2,7 +2,8 @@
 // request by Beast's parser (with the server's header and body limits), then go through
 // check_stream_upgrade (WebSocket upgrades) or handle_request + resolve, as a session would.
 //
-// The placeholders {A}, {B} and {J} in the input are replaced by the ids of two uploaded
+// The placeholders {A_____________________________}, {B_____________________________} and {J_____________________________} (32 characters, as long as an
+// id, so that Content-Length stays right) in the input are replaced by the ids of two uploaded
 // octahedra and of a morph job between them, so the fuzzer reaches past the id checks.
 // Bugs (the harness aborts): an exception out of the handler, a 5xx other than 503, an error
 // body that is not {"error": {"code", "message", "details"}}, a JSON response that does not
@@ -121,9 +122,9 @@ void check_response(const ps::HttpResponse& res, const std::string& input) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   Fixture& f = fixture();
   std::string input(reinterpret_cast<const char*>(data), size);
-  replace_all(input, "{A}", f.a);
-  replace_all(input, "{B}", f.b);
-  replace_all(input, "{J}", f.job);
+  replace_all(input, "{A_____________________________}", f.a);
+  replace_all(input, "{B_____________________________}", f.b);
+  replace_all(input, "{J_____________________________}", f.job);
 
   http::request_parser<http::string_body> parser;
   parser.eager(true);
@@ -134,16 +135,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   while (!parser.is_done()) {
     const size_t n = parser.put(boost::asio::buffer(rest.data(), rest.size()), ec);
     rest.remove_prefix(n);
-    if (ec == http::error::need_more) {
-      if (n == 0) {
-        parser.put_eof(ec);  // the client closed: a truncated request
-        if (ec) return 0;
-        break;
-      }
-      ec = {};
-      continue;
+    if (ec && ec != http::error::need_more) return 0;  // rejected (the session answers 400/413 and closes)
+    ec = {};
+    if (n == 0) {  // no progress: the input ended, as when the client closes
+      if (!parser.got_some()) return 0;
+      parser.put_eof(ec);  // a truncated request is an error; a body up to EOF is complete
+      if (ec) return 0;
+      break;
     }
-    if (ec) return 0;  // rejected by the parser (the session answers 400 or 413 and closes)
   }
   if (!parser.is_done()) return 0;
   ps::HttpRequest req = parser.release();
