@@ -61,7 +61,8 @@ std::string id_of(const ps::HttpResponse& r) {
 }
 
 Fixture& fixture() {
-  static Fixture f = [] {
+  // Never destroyed: the atexit hook below runs after static destructors registered later.
+  static Fixture& f = *new Fixture([] {
     Fixture x;
     std::string tmpl = (std::filesystem::temp_directory_path() / "polymorph-fuzz-http-XXXXXX").string();
     if (!mkdtemp(tmpl.data())) bug("mkdtemp failed", tmpl);
@@ -88,7 +89,7 @@ Fixture& fixture() {
       std::filesystem::remove_all(me.dir, ec);
     });
     return x;
-  }();
+  }());
   return f;
 }
 
