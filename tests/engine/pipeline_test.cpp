@@ -198,6 +198,24 @@ void expect_invariants(const pipeline::MorphResult& r) {
     }
   }
   for (size_t f = 0; f < m.n_faces(); ++f) ASSERT_GE(m.face_patch[f], 0);
+  // Every merged face lies in the input faces it names: its corners' points on A (on B) have
+  // non-negative barycentric coordinates in face_a (face_b) and are reproduced by them.
+  ASSERT_EQ(m.face_a.size(), m.n_faces());
+  ASSERT_EQ(m.face_b.size(), m.n_faces());
+  auto inside = [](const SurfaceMesh& mesh, Face face, const Vec3& p) {
+    const auto vs = mesh.vertices(face);
+    const Vec3 a = mesh.position(vs[0]), b = mesh.position(vs[1]), c = mesh.position(vs[2]);
+    const Vec3 n = (b - a).cross(c - a);
+    const double n2 = n.squaredNorm();
+    const Vec3 w((c - b).cross(p - b).dot(n) / n2, (a - c).cross(p - c).dot(n) / n2, (b - a).cross(p - a).dot(n) / n2);
+    const double scale = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    return w.minCoeff() > -1e-6 && (w[0] * a + w[1] * b + w[2] * c - p).norm() < 1e-9 * std::max(1.0, scale);
+  };
+  for (size_t f = 0; f < m.n_faces(); ++f)
+    for (int v : m.faces[f]) {
+      ASSERT_TRUE(inside(r.decomposition.mesh_a, m.face_a[f], m.pos_a[static_cast<size_t>(v)])) << "face " << f << " vertex " << v;
+      ASSERT_TRUE(inside(r.decomposition.mesh_b, m.face_b[f], m.pos_b[static_cast<size_t>(v)])) << "face " << f << " vertex " << v;
+    }
 }
 
 pipeline::MorphResult run(Decomposition d, MappingMethod method = MappingMethod::kArea, int threads = 2) {

@@ -204,6 +204,20 @@ MergedPatchPart MergedMeshBuilder::prepare(const PatchMap& map, const PlanarOver
   }
   M.faces = ov.triangles;
   M.face_patch.assign(nf, map.patch);
+  // The input faces holding each merged face: its cell's A and B triangles.
+  if (ov.triangle_a.size() != nf || ov.triangle_b.size() != nf || map.a.faces.size() != map.a.triangles.size() ||
+      map.b.faces.size() != map.b.triangles.size())
+    throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(map.patch) + ": overlay triangles lack their input cells");
+  M.face_a.resize(nf);
+  M.face_b.resize(nf);
+  for (size_t f = 0; f < nf; ++f) {
+    const int ta = ov.triangle_a[f], tb = ov.triangle_b[f];
+    if (ta < 0 || static_cast<size_t>(ta) >= map.a.faces.size() || tb < 0 || static_cast<size_t>(tb) >= map.b.faces.size())
+      throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(map.patch) + ": overlay triangle " + std::to_string(f) +
+                                                 " names an input triangle out of range");
+    M.face_a[f] = map.a.faces[static_cast<size_t>(ta)];
+    M.face_b[f] = map.b.faces[static_cast<size_t>(tb)];
+  }
   M.face_uv.resize(nf);
   for (size_t f = 0; f < nf; ++f) {
     const auto& t = ov.triangles[f];
@@ -264,6 +278,8 @@ void MergedMeshBuilder::add(const MergedPatchPart& part) {
   reserve_more(M.faces, nf);
   reserve_more(M.face_patch, nf);
   reserve_more(M.face_uv, nf);
+  reserve_more(M.face_a, nf);
+  reserve_more(M.face_b, nf);
   for (const auto& t : P.faces) {
     for (int c : t)
       if (c < 0 || static_cast<size_t>(c) >= nv)
@@ -273,6 +289,10 @@ void MergedMeshBuilder::add(const MergedPatchPart& part) {
   }
   M.face_patch.insert(M.face_patch.end(), P.face_patch.begin(), P.face_patch.end());
   M.face_uv.insert(M.face_uv.end(), P.face_uv.begin(), P.face_uv.end());
+  if (P.face_a.size() != nf || P.face_b.size() != nf)
+    throw Error(ErrorCode::kOverlayFailed, "patch " + std::to_string(part.patch) + ": part lacks the input faces of its triangles");
+  M.face_a.insert(M.face_a.end(), P.face_a.begin(), P.face_a.end());
+  M.face_b.insert(M.face_b.end(), P.face_b.begin(), P.face_b.end());
 }
 
 void MergedMeshBuilder::add(const PatchMap& map, const PlanarOverlay& ov) { add(prepare(map, ov)); }

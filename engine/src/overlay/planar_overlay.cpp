@@ -1171,6 +1171,8 @@ PlanarOverlay overlay_snapped(const PatchMap& map, int bits) {
     }
     mask[c0] |= std::uint64_t{1} << sid;  // the first corner also ends the last side
     triangulate_cell(cyc, mask, V, out.triangles, scratch, cell_name);
+    out.triangle_a.resize(out.triangles.size(), first.fa);
+    out.triangle_b.resize(out.triangles.size(), first.fb);
     ++out.stats.cells;
     g0 = g1;
   }

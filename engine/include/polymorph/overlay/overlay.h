@@ -62,6 +62,7 @@ struct PlanarOverlay {
   int patch = -1;
   std::vector<PlanarVertex> vertices;
   std::vector<std::array<int, 3>> triangles;  ///< counter-clockwise
+  std::vector<int> triangle_a, triangle_b;    ///< per triangle: the A / B input triangle (cell) holding it
   std::vector<std::array<int, 2>> edges_a, edges_b;  ///< local input edges (vertex pairs)
   PlanarOverlayStats stats;
 };
