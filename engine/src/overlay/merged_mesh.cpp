@@ -336,10 +336,13 @@ MergedInvariants check_merged(const Decomposition& d, const MergedMesh& m) {
   // Areas at both embeddings.
   auto area_of = [&](const std::vector<Vec3>& pos) {
     double sum = 0;
-    for (const auto& f : m.faces)
+    for (const auto& f : m.faces) {
+      // A face naming a vertex out of range is already reported by the topology check.
+      if (std::any_of(f.begin(), f.end(), [&](int v) { return v < 0 || static_cast<size_t>(v) >= pos.size(); })) continue;
       sum += 0.5 * (pos[static_cast<size_t>(f[1])] - pos[static_cast<size_t>(f[0])])
                        .cross(pos[static_cast<size_t>(f[2])] - pos[static_cast<size_t>(f[0])])
                        .norm();
+    }
     return sum;
   };
   inv.area_a = area_of(m.pos_a);
