@@ -174,6 +174,25 @@ void expect_valid_decomposition(const Decomposition& d) {
 }
 }  // namespace
 
+namespace {
+/// The picked pairs as a feature file's features, by 3D point or by vertex id.
+FeatureSpec spec_of(const Picked& p, const SurfaceMesh& a, const SurfaceMesh& b, bool by_point) {
+  FeatureSpec spec;
+  for (size_t i = 0; i < p.a.size(); ++i) {
+    FeaturePair fp;
+    if (by_point) {
+      fp.a.point = a.position(p.a[i]);
+      fp.b.point = b.position(p.b[i]);
+    } else {
+      fp.a.vertex = p.a[i].idx();
+      fp.b.vertex = p.b[i].idx();
+    }
+    spec.features.push_back(fp);
+  }
+  return spec;
+}
+}  // namespace
+
 class CompletedDecomposition : public ::testing::TestWithParam<std::tuple<std::string, std::string, int>> {};
 
 TEST_P(CompletedDecomposition, RoutesToDiskPatchesOnBoth) {
@@ -181,13 +200,7 @@ TEST_P(CompletedDecomposition, RoutesToDiskPatchesOnBoth) {
   auto a = io::load_mesh_file(shared_data(fa)).mesh;
   auto b = io::load_mesh_file(shared_data(fb)).mesh;
   Picked p = farthest_points(a, b, n);
-  FeatureSpec spec;
-  for (size_t i = 0; i < p.a.size(); ++i) {
-    FeaturePair fp;
-    fp.a.point = a.position(p.a[i]);
-    fp.b.point = b.position(p.b[i]);
-    spec.features.push_back(fp);
-  }
+  FeatureSpec spec = spec_of(p, a, b, /*by_point=*/true);
   spec.options.complete_net = true;
   Decomposition d = decompose(a, b, spec);
   expect_valid_decomposition(d);
@@ -374,13 +387,7 @@ TEST_P(CompletedSphereMorph, MergesCleanly) {
   auto a = io::load_mesh_file(shared_data(fa)).mesh;
   auto b = io::load_mesh_file(shared_data(fb)).mesh;
   Picked p = farthest_points(a, b, n);
-  FeatureSpec spec;
-  for (size_t i = 0; i < p.a.size(); ++i) {
-    FeaturePair fp;
-    fp.a.vertex = p.a[i].idx();
-    fp.b.vertex = p.b[i].idx();
-    spec.features.push_back(fp);
-  }
+  FeatureSpec spec = spec_of(p, a, b, /*by_point=*/false);
   spec.options.complete_net = true;
   const pipeline::MorphResult r = pipeline::run(a, b, spec);
   expect_valid_decomposition(r.decomposition);
