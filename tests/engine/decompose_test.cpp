@@ -406,34 +406,11 @@ namespace {
 /// around the tube (right-handed about +axis), chains between grid neighbours: it cuts the
 /// handle both ways.
 std::vector<int> torus_grid_features(const SurfaceMesh& m, int axis, const Vec3& centre, int n) {
-  const int o0 = (axis + 1) % 3, o1 = (axis + 2) % 3;
-  const int bins = 16;
-  std::vector<double> R(bins, 0), H(bins, 0), C(bins, 0);
-  std::vector<std::array<double, 3>> urh;
-  for (const Vec3& p : m.positions()) {
-    const Vec3 d = p - centre;
-    const double u = std::atan2(d[o1], d[o0]), r = std::hypot(d[o0], d[o1]);
-    urh.push_back({u, r, d[axis]});
-  }
-  auto bin = [&](double u) { return static_cast<size_t>(static_cast<int>((u + M_PI) / (2 * M_PI) * bins) % bins); };
-  for (const auto& [u, r, h] : urh) R[bin(u)] += r, H[bin(u)] += h, C[bin(u)] += 1;
-  std::vector<std::pair<double, double>> uv;
-  for (const auto& [u, r, h] : urh) {
-    const size_t b = bin(u);
-    uv.emplace_back(u, std::atan2(h - H[b] / std::max(C[b], 1.0), r - R[b] / std::max(C[b], 1.0)));
-  }
+  const auto uv = test::torus_angles(m, axis, centre);
   std::vector<int> ids;
   for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const double tu = -M_PI + 2 * M_PI * i / n + 0.1, tv = -M_PI + 2 * M_PI * j / n + 0.1;
-      int best = 0;
-      double bd = 1e300;
-      for (size_t k = 0; k < uv.size(); ++k) {
-        const double du = std::remainder(uv[k].first - tu, 2 * M_PI), dv = std::remainder(uv[k].second - tv, 2 * M_PI);
-        if (du * du + dv * dv < bd) bd = du * du + dv * dv, best = static_cast<int>(k);
-      }
-      ids.push_back(best);
-    }
+    for (int j = 0; j < n; ++j)
+      ids.push_back(test::torus_vertex_at(uv, -M_PI + 2 * M_PI * i / n + 0.1, -M_PI + 2 * M_PI * j / n + 0.1));
   return ids;
 }
 
