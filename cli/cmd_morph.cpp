@@ -143,11 +143,14 @@ int run_morph(const std::vector<std::string>& argv) {
     else if (r == "sequential") spec.options.routing = Routing::kSequential;
     else throw UsageError{"--routing expects consistent or sequential, got '" + r + "'"};
   }
+  using ms = std::chrono::duration<double, std::milli>;
+  const auto t_load = std::chrono::steady_clock::now();
   const io::LoadedMesh a = load_input(args.positional()[0], "A");
   const io::LoadedMesh b = load_input(args.positional()[1], "B");
   nlohmann::json texture_warnings = nlohmann::json::array();
   const auto tex_a = input_texture(args.positional()[0], args.get("--texture-a", ""), "A", &texture_warnings);
   const auto tex_b = input_texture(args.positional()[1], args.get("--texture-b", ""), "B", &texture_warnings);
+  const double load_ms = ms(std::chrono::steady_clock::now() - t_load).count();
 
   const bool quiet = args.has("--quiet");
   pipeline::RunOptions run;
@@ -162,6 +165,7 @@ int run_morph(const std::vector<std::string>& argv) {
     }
   };
   pipeline::MorphResult res = pipeline::run(a.mesh, b.mesh, spec, opt, run);
+  res.stats["timings_ms"]["load"] = load_ms;  // both meshes (read, parse, validate) and textures
   for (const auto& w : texture_warnings) res.stats["warnings"].push_back(w);
   if (!quiet && res.stats.contains("warnings"))
     for (const auto& w : res.stats["warnings"]) std::cerr << "polymorph morph: warning: " << w.get<std::string>() << '\n';
@@ -170,7 +174,6 @@ int run_morph(const std::vector<std::string>& argv) {
     throw Error(ErrorCode::kInternal, "the merged mesh breaks an invariant: " + res.invariants.problem);
   }
 
-  using ms = std::chrono::duration<double, std::milli>;
   auto tt = std::chrono::steady_clock::now();
   const morph::TrajectoryWeights weights = morph::compute_trajectory_weights(res.merged, weight_opt);
   res.stats["timings_ms"]["trajectory_weights"] = ms(std::chrono::steady_clock::now() - tt).count();

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <sstream>
+#include <thread>
 
 #include "glb_builder.h"
 #include "polymorph/core/error.h"
@@ -13,27 +14,25 @@ namespace {
 
 using detail::GlbBuilder;
 
-// One morph target: positions relative to the base, and per merged vertex the factor lambda with
-// which linear attributes (normals, colors, UVs) move: attribute = A + lambda (B - A).
-struct Target {
-  std::vector<Vec3> delta;      // per merged vertex
-  std::vector<double> lambda;   // per merged vertex
-};
+// Merged meshes above this many vertices are exported on two threads.
+constexpr size_t kParallelVertices = 50000;
 
 Vec3 unit_or_up(const Vec3& n) {
   const double l = n.norm();
   return l > 1e-300 && std::isfinite(l) ? Vec3(n / l) : Vec3(0, 0, 1);
 }
 
-template <class F>
-std::vector<float> flatten(size_t n, int comps, F&& value) {
-  std::vector<float> out;
-  out.reserve(n * static_cast<size_t>(comps));
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::VectorXd v = value(i);
-    for (int c = 0; c < comps; ++c) out.push_back(static_cast<float>(v[c]));
-  }
-  return out;
+template <int N>
+void put(float* dst, const Eigen::Matrix<double, N, 1>& v) {
+  for (int c = 0; c < N; ++c) dst[c] = static_cast<float>(v[c]);
+}
+
+// Rows [b, e) of an accessor with N components per row: value(i) for each row i.
+template <int N, class F>
+GlbBuilder::FloatRows rows_of(F value) {
+  return [value](size_t b, size_t e, float* dst) {
+    for (size_t i = b; i < e; ++i, dst += N) put<N>(dst, value(i));
+  };
 }
 
 int add_material(GlbBuilder& b, const std::string& name, const TextureImage& image, bool blend) {
@@ -58,6 +57,19 @@ int add_material(GlbBuilder& b, const std::string& name, const TextureImage& ima
   return static_cast<int>(doc["materials"].size() - 1);
 }
 
+// One morph target. Per merged vertex v: the position delta (Bezier: control point - P0; key
+// shape: the curve at the shape's parameter - P0) and the factor lambda with which linear
+// attributes (normals, colors, UVs) move: attribute = A + lambda (B - A).
+struct Target {
+  const std::vector<Vec3>* control = nullptr;  // Bezier: P1, P2 or P3
+  double const_lambda = 0;                     // Bezier: k / 3
+  std::vector<double> lambda;                  // key shape: the curve parameter per merged vertex
+  double lambda_at(size_t v) const { return control ? const_lambda : lambda[v]; }
+  Vec3 delta(const morph::Trajectories& tr, size_t v) const {
+    return control ? Vec3((*control)[v] - tr.p0[v]) : Vec3(tr.point(v, lambda[v]) - tr.p0[v]);
+  }
+};
+
 }  // namespace
 
 std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, const MorphGlbOptions& opt,
@@ -69,10 +81,11 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
                                                  " vertices, merged mesh has " + std::to_string(n));
   if (!(opt.duration > 0.0)) throw Error(ErrorCode::kInvalidArgument, "glTF export: duration must be positive");
   const morph::MorphAttributes* at = opt.attributes;
+  const int threads = n >= kParallelVertices ? 2 : 1;
 
-  // Output vertices and faces.
-  std::vector<int> ov;
-  std::vector<std::array<int, 3>> faces;
+  // Output vertices (merged vertex of each: the identity without attributes) and faces.
+  const std::vector<int>* ov = nullptr;
+  const std::vector<std::array<int, 3>>* faces = &m.faces;
   if (at) {
     if (at->faces.size() != m.faces.size())
       throw Error(ErrorCode::kInvalidArgument, "glTF export: attributes have " + std::to_string(at->faces.size()) +
@@ -80,39 +93,48 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
     for (int v : at->vertex)
       if (v < 0 || static_cast<size_t>(v) >= n)
         throw Error(ErrorCode::kInvalidArgument, "glTF export: attribute vertex refers to merged vertex " + std::to_string(v));
-    ov = at->vertex;
-    faces = at->faces;
-  } else {
-    ov.resize(n);
-    for (size_t i = 0; i < n; ++i) ov[i] = static_cast<int>(i);
-    faces = m.faces;
+    ov = &at->vertex;
+    faces = &at->faces;
   }
-  const size_t no = ov.size();
-  for (size_t f = 0; f < faces.size(); ++f)
-    for (int v : faces[f])
+  const size_t no = ov ? ov->size() : n;
+  for (size_t f = 0; f < faces->size(); ++f)
+    for (int v : (*faces)[f])
       if (v < 0 || static_cast<size_t>(v) >= no)
         throw Error(ErrorCode::kInvalidArgument, "glTF export: face " + std::to_string(f) + " uses vertex " +
                                                      std::to_string(v) + " out of range");
-  auto mv = [&](size_t i) { return static_cast<size_t>(ov[i]); };
+  auto mv = [ov](size_t i) { return ov ? static_cast<size_t>((*ov)[i]) : i; };
 
-  // Attributes at A and B per output vertex.
-  std::vector<Vec3> na, nb;
+  // Normals at A and B: the attributes' per output vertex, or area-weighted vertex normals of
+  // the merged mesh per merged vertex (both sides at once). Unit length is taken when written.
+  std::vector<Vec3> va, vb;
+  const std::vector<Vec3>* src_na = nullptr;
+  const std::vector<Vec3>* src_nb = nullptr;
+  bool normals_per_output = false;
   if (opt.normals) {
     if (at && at->has_normals()) {
-      na = at->normal_a;
-      nb = at->normal_b;
+      src_na = &at->normal_a;
+      src_nb = &at->normal_b;
+      normals_per_output = true;
     } else {
-      const auto va = morph::vertex_normals(m.pos_a, m.faces), vb = morph::vertex_normals(m.pos_b, m.faces);
-      na.resize(no);
-      nb.resize(no);
-      for (size_t i = 0; i < no; ++i) {
-        na[i] = va[mv(i)];
-        nb[i] = vb[mv(i)];
+      if (threads > 1) {
+        std::thread side_b([&] { vb = morph::vertex_normals(m.pos_b, m.faces); });
+        try {
+          va = morph::vertex_normals(m.pos_a, m.faces);
+        } catch (...) {
+          side_b.join();
+          throw;
+        }
+        side_b.join();
+      } else {
+        va = morph::vertex_normals(m.pos_a, m.faces);
+        vb = morph::vertex_normals(m.pos_b, m.faces);
       }
+      src_na = &va;
+      src_nb = &vb;
     }
-    for (auto& x : na) x = unit_or_up(x);
-    for (auto& x : nb) x = unit_or_up(x);
   }
+  auto normal_a = [&](size_t i) { return unit_or_up((*src_na)[normals_per_output ? i : mv(i)]); };
+  auto normal_b = [&](size_t i) { return unit_or_up((*src_nb)[normals_per_output ? i : mv(i)]); };
   const bool colors = at && at->has_colors();
   const bool uvs = at && at->has_uvs();
   const bool crossfade = uvs && !at->same_texture;
@@ -127,9 +149,8 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
     const std::vector<Vec3>* cps[3] = {&tr.p1, &tr.p2, &tr.p3};
     for (int k = 0; k < 3; ++k) {
       Target t;
-      t.delta.resize(n);
-      for (size_t v = 0; v < n; ++v) t.delta[v] = (*cps[k])[v] - tr.p0[v];
-      t.lambda.assign(n, (k + 1) / 3.0);
+      t.control = cps[k];
+      t.const_lambda = (k + 1) / 3.0;
       targets.push_back(std::move(t));
     }
     const int S = std::max(2, opt.samples);
@@ -145,13 +166,8 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
     for (int k = 1; k < K; ++k) {
       const double time = static_cast<double>(k) / (K - 1);
       Target t;
-      t.delta.resize(n);
       t.lambda.resize(n);
-      for (size_t v = 0; v < n; ++v) {
-        const double p = tr.parameter(v, time);
-        t.delta[v] = tr.point(v, p) - tr.p0[v];
-        t.lambda[v] = p;
-      }
+      for (size_t v = 0; v < n; ++v) t.lambda[v] = tr.parameter(v, time);
       targets.push_back(std::move(t));
     }
     for (int k = 0; k < K; ++k) {
@@ -163,36 +179,33 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
   GlbBuilder b;
   auto& doc = b.doc();
   // Shared accessors.
-  const int pos = b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(tr.p0[mv(i)]); }), 3, true, true);
-  const int nrm = opt.normals ? b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(na[i]); }), 3, true, false) : -1;
-  std::vector<int> t_pos, t_nrm, t_uv_a, t_col_a, t_col_b;
+  const int pos = b.add_floats(no, 3, true, true, rows_of<3>([&](size_t i) { return tr.p0[mv(i)]; }));
+  const int nrm = opt.normals ? b.add_floats(no, 3, true, false, rows_of<3>(normal_a)) : -1;
+  std::vector<int> t_pos, t_nrm;
   for (const Target& t : targets) {
-    t_pos.push_back(b.add_floats(flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(t.delta[mv(i)]); }), 3, true, true));
+    t_pos.push_back(b.add_floats(no, 3, true, true, rows_of<3>([&](size_t i) { return t.delta(tr, mv(i)); })));
     if (opt.normals)
-      t_nrm.push_back(b.add_floats(
-          flatten(no, 3, [&](size_t i) { return Eigen::VectorXd(t.lambda[mv(i)] * (nb[i] - na[i])); }), 3, true, false));
+      t_nrm.push_back(b.add_floats(no, 3, true, false, rows_of<3>([&](size_t i) {
+                                     return Vec3(t.lambda_at(mv(i)) * (normal_b(i) - normal_a(i)));
+                                   })));
   }
   // Per primitive: colors (rgb blend; alpha 1 on A, fading in on B when cross-fading) and UVs.
   auto color_base = [&](bool fade_in) {
-    return b.add_floats(flatten(no, 4, [&](size_t i) {
+    return b.add_floats(no, 4, true, false, rows_of<4>([&, fade_in](size_t i) {
                           Vec4 c = colors ? at->color_a[i] : Vec4(1, 1, 1, 1);
                           c[3] = fade_in ? 0.0 : (colors ? at->color_a[i][3] : 1.0);
-                          return Eigen::VectorXd(c);
-                        }), 4, true, false);
+                          return c;
+                        }));
   };
   auto color_target = [&](const Target& t, bool fade_in) {
-    return b.add_floats(flatten(no, 4, [&](size_t i) {
-                          const double l = t.lambda[mv(i)];
+    return b.add_floats(no, 4, true, false, rows_of<4>([&, fade_in](size_t i) {
+                          const double l = t.lambda_at(mv(i));
                           Vec4 d = colors ? Vec4(l * (at->color_b[i] - at->color_a[i])) : Vec4::Zero();
                           d[3] = fade_in ? l : (colors ? l * (at->color_b[i][3] - at->color_a[i][3]) : 0.0);
-                          return Eigen::VectorXd(d);
-                        }), 4, true, false);
+                          return d;
+                        }));
   };
-  std::vector<uint32_t> idx;
-  idx.reserve(faces.size() * 3);
-  for (const auto& f : faces)
-    for (int v : f) idx.push_back(static_cast<uint32_t>(v));
-  const int ind = b.add_indices(idx);
+  const int ind = b.add_indices(*faces);
 
   nlohmann::json prims = nlohmann::json::array();
   auto make_prim = [&](bool is_b) {
@@ -204,7 +217,7 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
     int uv_base = -1;
     const std::vector<Vec2>* uv0 = uvs ? (is_b ? &at->uv_b : &at->uv_a) : nullptr;
     if (uv0) {
-      uv_base = b.add_floats(flatten(no, 2, [&](size_t i) { return Eigen::VectorXd((*uv0)[i]); }), 2, true, false);
+      uv_base = b.add_floats(no, 2, true, false, rows_of<2>([uv0](size_t i) { return (*uv0)[i]; }));
       attrs["TEXCOORD_0"] = uv_base;
     }
     nlohmann::json tjs = nlohmann::json::array();
@@ -213,9 +226,9 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
       if (nrm >= 0) tj["NORMAL"] = t_nrm[k];
       if (want_color) tj["COLOR_0"] = color_target(targets[k], fade_in);
       if (uvs && !crossfade)  // one texture: UVs interpolate
-        tj["TEXCOORD_0"] = b.add_floats(flatten(no, 2, [&](size_t i) {
-                                          return Eigen::VectorXd(targets[k].lambda[mv(i)] * (at->uv_b[i] - at->uv_a[i]));
-                                        }), 2, true, false);
+        tj["TEXCOORD_0"] = b.add_floats(no, 2, true, false, rows_of<2>([&, k](size_t i) {
+                                          return Vec2(targets[k].lambda_at(mv(i)) * (at->uv_b[i] - at->uv_a[i]));
+                                        }));
       tjs.push_back(tj);
     }
     const TextureImage& img = is_b ? opt.texture_b : opt.texture_a;
@@ -251,7 +264,7 @@ std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, 
     info->primitives = crossfade ? 2 : 1;
     info->vertices = no;
   }
-  return b.finish();
+  return b.finish(threads);
 }
 
 std::string write_morph_glb(const MergedMesh& m, const MorphGlbOptions& opt) {
@@ -270,12 +283,9 @@ std::string write_static_glb(const std::vector<Vec3>& positions, const std::vect
   GlbBuilder b;
   auto& doc = b.doc();
   const size_t n = positions.size();
-  const int pos = b.add_floats(flatten(n, 3, [&](size_t i) { return Eigen::VectorXd(positions[i]); }), 3, true, true);
-  const int nrm = b.add_floats(flatten(n, 3, [&](size_t i) { return Eigen::VectorXd(unit_or_up(normals[i])); }), 3, true, false);
-  std::vector<uint32_t> idx;
-  for (const auto& f : faces)
-    for (int v : f) idx.push_back(static_cast<uint32_t>(v));
-  const int ind = b.add_indices(idx);
+  const int pos = b.add_floats(n, 3, true, true, rows_of<3>([&](size_t i) { return positions[i]; }));
+  const int nrm = b.add_floats(n, 3, true, false, rows_of<3>([&](size_t i) { return unit_or_up(normals[i]); }));
+  const int ind = b.add_indices(faces);
   const int mat = add_material(b, name, TextureImage{}, false);
   nlohmann::json prim = {{"indices", ind}, {"material", mat}, {"mode", 4}};
   prim["attributes"] = {{"POSITION", pos}, {"NORMAL", nrm}};
