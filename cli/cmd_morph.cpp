@@ -106,7 +106,7 @@ int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
 
 int run_morph(const std::vector<std::string>& argv) {
   Args args(argv,
-            {"--features", "-o", "--out", "--stats", "--mapping", "--routing", "--threads", "--frames", "--frames-dir",
+            {"--features", "-o", "--out", "--stats", "--mapping", "--align", "--routing", "--threads", "--frames", "--frames-dir",
              "--frames-format", "--keyframes", "--draco", "--check-self-intersections", "--texture-a", "--texture-b"},
             {"--quiet", "--complete-net"});
   if (args.positional().size() != 2) throw UsageError{"expected two mesh files A and B"};
@@ -116,6 +116,7 @@ int run_morph(const std::vector<std::string>& argv) {
 
   pipeline::PipelineOptions opt;
   opt.mapping.method = parse_mapping_method(args.get("--mapping", "area"));
+  if (args.has("--align")) opt.align.method = parse_align_method(args.get("--align"));
   if (args.has("--threads")) {
     const std::string t = args.get("--threads");
     char* end = nullptr;
@@ -275,13 +276,16 @@ int run_morph(const std::vector<std::string>& argv) {
 POLYMORPH_REGISTER_COMMAND(
     morph, "morph", "morph A into B: merged mesh as glTF with a morph target, stats JSON",
     "usage: polymorph morph A B --features F.json -o OUT.glb [--stats STATS.json]\n"
-    "                      [--mapping area|mean_value|uniform|harmonic] [--routing consistent|sequential]\n"
+    "                      [--mapping area|mean_value|uniform|harmonic] [--align vertices|none]\n"
+    "                      [--routing consistent|sequential]\n"
     "                      [--threads N] [--quiet] [--keyframes K] [--draco OUT.drc]\n"
     "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
     "                      [--check-self-intersections K] [--complete-net]\n"
     "                      [--texture-a IMAGE] [--texture-b IMAGE]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
-    "polygon (--mapping, default area), overlays the two triangulations exactly and joins the\n"
+    "polygon (--mapping, default area), aligns the two maps (--align vertices, the default, moves\n"
+    "interior vertices of A and B onto common points, keeping both maps bijective; none skips it),\n"
+    "overlays the two triangulations exactly and joins the\n"
     "patches into one merged mesh holding the connectivity of both. Writes OUT.glb (positions\n"
     "on A, a straight-line morph to the positions on B) and prints the stats JSON (also to\n"
     "--stats): patches, merged.vertices, merged.faces, size_ratio, flips, area_error_a,\n"

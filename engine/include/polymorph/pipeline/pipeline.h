@@ -12,12 +12,13 @@
 #include "polymorph/features/feature_spec.h"
 #include "polymorph/overlay/merged_mesh.h"
 #include "polymorph/overlay/overlay.h"
+#include "polymorph/param/align.h"
 #include "polymorph/param/map_patches.h"
 #include "polymorph/param/patch_map.h"
 
 namespace polymorph::pipeline {
 
-/// Progress: stage name ("decompose", "map", "overlay", "trajectories", "export") and 0..1.
+/// Progress: stage name ("decompose", "map", "align", "overlay", "trajectories", "export") and 0..1.
 using ProgressFn = std::function<void(const std::string& stage, double fraction)>;
 /// Called when one patch's merged mesh is ready (the server streams it).
 using PatchDoneFn = std::function<void(int patch, const MergedMesh& merged_so_far)>;
@@ -31,6 +32,7 @@ struct RunOptions {
 /// What the morph computes besides the feature net (whose options travel in the FeatureSpec).
 struct PipelineOptions {
   MappingOptions mapping;  ///< patch mapping method and its parameters
+  AlignOptions align;      ///< alignment of the A and B maps before the overlay (param/align.h)
   OverlayOptions overlay;  ///< input snapping of the overlay
   int threads = 2;         ///< worker threads for the per-patch stages (1: run inline)
   bool check = true;       ///< check the merged-mesh invariants (check_merged) and report them
@@ -44,8 +46,8 @@ struct MorphResult {
   MergedInvariants invariants;  ///< filled when PipelineOptions::check
   /// {"patches", "merged": {"vertices", "faces", "crossings", "flips_2d"}, "size_ratio",
   ///  "flips", "area_error_a", "area_error_b", "area_distortion", "angle_distortion",
-  ///  "mapping", "inputs": {...}, "invariants": {...}, "per_patch": [...],
-  ///  "timings_ms": {"decompose", "map", "overlay", "check", "total"},
+  ///  "mapping", "align": {...} (align_stats_json), "inputs": {...}, "invariants": {...}, "per_patch": [...],
+  ///  "timings_ms": {"decompose", "map", "align", "overlay", "check", "total"},
   ///  "cpu_ms": the same keys, CPU time of the process (all threads) per stage}
   nlohmann::json stats;
 };

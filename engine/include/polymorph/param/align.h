@@ -1,0 +1,83 @@
+#pragma once
+// Alignment of the two maps of a patch pair before the overlay.
+//
+// The A and B maps of a patch are two unrelated convex-combination maps; overlaying them gives
+// about (2/pi) L_A L_B / S edge crossings (Buffon), a merged mesh of 4-8x the input size. Any
+// bijective map is a valid correspondence, so the stage below moves interior vertices of one
+// map onto nearby interior vertices of the other: an aligned pair becomes one merged "both"
+// vertex, and an A edge and a B edge whose ends are aligned pairs coincide exactly (a
+// collinear overlap, no crossing). Every move is validated with the exact orientation
+// predicate on all triangles around the moved vertex, the polygon boundary never moves, so
+// each map stays a bijection onto the polygon. Aligned points are put on the overlay's
+// snapping grid (OverlayOptions::snap_bits) so that they stay identical doubles there.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "polymorph/decompose/decomposition.h"
+#include "polymorph/param/patch_map.h"
+
+namespace polymorph {
+
+enum class AlignMethod {
+  kNone,      ///< the maps are overlaid as mapped
+  kVertices,  ///< interior vertices of A and B are moved onto common points (default)
+};
+
+/// "none", "vertices". \throw Error kInvalidArgument for other names.
+AlignMethod parse_align_method(std::string_view name);
+std::string_view align_method_name(AlignMethod m);
+
+struct AlignOptions {
+  AlignMethod method = AlignMethod::kVertices;
+  /// A pair (A vertex, B vertex) is a candidate when its distance in the plane is below rho
+  /// times the smaller of the two vertices' mean incident 2D edge lengths.
+  double rho = 0.8;
+  /// Rounds of relaxation + matching after the first matching pass: the unmatched vertices
+  /// follow the moved ones (each by its 2D mean-value weights in the original map, so an
+  /// unmoved neighbourhood stays where it was), then unmatched pairs are matched again.
+  int sweeps = 2;
+  /// Aligned points are multiples of 2^-snap_bits (keep equal to OverlayOptions::snap_bits).
+  int snap_bits = 32;
+};
+
+/// What the alignment did to one patch.
+struct AlignStats {
+  int interior_a = 0, interior_b = 0;  ///< interior vertices of the two maps
+  int candidates = 0;    ///< candidate pairs examined
+  int matched = 0;       ///< A/B vertex pairs at one common point after the stage
+  int already_equal = 0; ///< of these, pairs that were identical before (e.g. a self-merge)
+  int moved_a = 0, moved_b = 0;  ///< vertex moves applied (matching and relaxation)
+  int rejected = 0;      ///< candidate pairs refused: every target would invert a triangle
+  int relaxed = 0;       ///< relaxation moves applied
+  double ms = 0;         ///< time of the stage for this patch
+  /// matched / min(interior_a, interior_b) (1 when there is no interior vertex).
+  double matched_ratio() const;
+};
+
+/// Moves interior vertices of map.a / map.b as described above (the stats of map are left
+/// as they were). \pre map.a / map.b triangulate the polygon counter-clockwise.
+AlignStats align_maps(PatchMap& map, const AlignOptions& opt = {});
+
+/// align_maps and, when anything moved,
+/// recomputes map.stats_a / stats_b (flips, distortions) for the aligned maps on d's meshes.
+/// Boundary vertices are never moved. \pre map comes from map_patch(d, ...).
+/// \throw Error kMappingFailed naming the patch if an aligned map has a flip (never expected:
+///        every move is validated exactly).
+AlignStats align_patch(const Decomposition& d, PatchMap& map, const AlignOptions& opt = {});
+
+/// Stats JSON: {"method", "rho", "sweeps", "matched", "matched_ratio", "interior_a",
+/// "interior_b", "moved_a", "moved_b", "rejected", "relaxed", "already_equal", "ms",
+/// "patches": [{"patch", "matched", "matched_ratio", ...}]}. Totals sum the patches;
+/// matched_ratio = matched / sum of min(interior_a, interior_b).
+nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt);
+
+/// Whether alignment may move vertex v of `side` to p: v is interior and every triangle
+/// incident to v stays strictly counter-clockwise (exact predicate), with the boundary as
+/// mapped and as rounded to the 2^-snap_bits grid. The test alignment applies to every move.
+bool align_move_is_valid(const MappedPatchSide& side, int v, const Vec2& p, int snap_bits = 32);
+
+}  // namespace polymorph

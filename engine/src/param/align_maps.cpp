@@ -1,0 +1,412 @@
+// Alignment of the A and B maps of a patch: interior vertices moved onto common points, every
+// move validated with the exact orientation predicate.
+//
+// Why the maps stay bijections: a map is a piecewise-linear map of a triangulated disk whose
+// boundary goes, in order and injectively, onto the boundary of a convex polygon. If every
+// triangle is strictly counter-clockwise, the map is a local homeomorphism in the interior
+// that preserves orientation, and its degree over every point of the polygon equals the
+// boundary's winding number, 1: so it is a bijection onto the polygon. Alignment never moves a
+// boundary vertex and accepts a move only when every triangle around the moved vertex stays
+// strictly counter-clockwise (exactly), so the invariant holds after every single move.
+
+#include "polymorph/param/align.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <tuple>
+
+#include "polymorph/core/error.h"
+#include "polymorph/param/map_patches.h"
+
+namespace polymorph {
+
+AlignMethod parse_align_method(std::string_view name) {
+  if (name == "none") return AlignMethod::kNone;
+  if (name == "vertices") return AlignMethod::kVertices;
+  throw Error(ErrorCode::kInvalidArgument, "unknown alignment \"" + std::string(name) + "\" (expected none or vertices)");
+}
+
+std::string_view align_method_name(AlignMethod m) {
+  switch (m) {
+    case AlignMethod::kNone: return "none";
+    case AlignMethod::kVertices: return "vertices";
+  }
+  return "none";
+}
+
+double AlignStats::matched_ratio() const {
+  const int cap = std::min(interior_a, interior_b);
+  return cap > 0 ? static_cast<double>(matched) / cap : 1.0;
+}
+
+namespace {
+
+// Rounds to a multiple of 2^-bits, like the overlay's input snapping (bits 0: unchanged).
+// Multiples of 2^-bits stay fixed under every finer grid the overlay may fall back to.
+Vec2 snap(const Vec2& p, int bits) {
+  if (bits <= 0) return p;
+  return Vec2(std::ldexp(std::nearbyint(std::ldexp(p.x(), bits)), -bits),
+              std::ldexp(std::nearbyint(std::ldexp(p.y(), bits)), -bits));
+}
+
+/// One map of the patch with its incidences.
+class SideState {
+ public:
+  SideState(MappedPatchSide& s, int snap_bits) : s_(s), bits_(snap_bits) {
+    const size_t n = s.uv.size();
+    boundary_.assign(n, 0);
+    for (int v : s.boundary) boundary_[static_cast<size_t>(v)] = 1;
+    // Vertex -> incident triangles (CSR).
+    tri_start_.assign(n + 1, 0);
+    for (const auto& t : s.triangles)
+      for (int c : t) ++tri_start_[static_cast<size_t>(c) + 1];
+    for (size_t v = 0; v < n; ++v) tri_start_[v + 1] += tri_start_[v];
+    tri_list_.resize(static_cast<size_t>(tri_start_[n]));
+    std::vector<int> fill(tri_start_.begin(), tri_start_.end() - 1);
+    for (size_t t = 0; t < s.triangles.size(); ++t)
+      for (int c : s.triangles[t]) tri_list_[static_cast<size_t>(fill[static_cast<size_t>(c)]++)] = static_cast<int>(t);
+    // Boundary positions as the overlay sees them on its grid (it recomputes them from the
+    // chain parameter and rounds): a move is checked against both versions.
+    boundary_snapped_ = s.uv;
+    for (size_t v = 0; v < n; ++v)
+      if (boundary_[v]) boundary_snapped_[v] = snap(s.uv[v], bits_);
+    // Mean incident edge length in the plane (each edge seen from both of its triangles).
+    scale_.assign(n, 0.0);
+    std::vector<int> cnt(n, 0);
+    for (const auto& t : s.triangles)
+      for (int k = 0; k < 3; ++k) {
+        const int a = t[static_cast<size_t>(k)], b = t[static_cast<size_t>((k + 1) % 3)];
+        const double l = (s.uv[static_cast<size_t>(a)] - s.uv[static_cast<size_t>(b)]).norm();
+        scale_[static_cast<size_t>(a)] += l;
+        scale_[static_cast<size_t>(b)] += l;
+        ++cnt[static_cast<size_t>(a)];
+        ++cnt[static_cast<size_t>(b)];
+      }
+    for (size_t v = 0; v < n; ++v) scale_[v] = cnt[v] ? scale_[v] / cnt[v] : 0.0;
+    matched_.assign(n, 0);
+  }
+
+  size_t size() const { return s_.uv.size(); }
+  bool boundary(int v) const { return boundary_[static_cast<size_t>(v)] != 0; }
+  bool matched(int v) const { return matched_[static_cast<size_t>(v)] != 0; }
+  void set_matched(int v) { matched_[static_cast<size_t>(v)] = 1; }
+  double scale(int v) const { return scale_[static_cast<size_t>(v)]; }
+  const Vec2& uv(int v) const { return s_.uv[static_cast<size_t>(v)]; }
+  int interior() const {
+    int c = 0;
+    for (char b : boundary_) c += b ? 0 : 1;
+    return c;
+  }
+
+  /// Every triangle around v strictly counter-clockwise with v at p (exact), with the
+  /// boundary as mapped and as snapped by the overlay.
+  bool valid_at(int v, const Vec2& p) const {
+    for (int k = tri_start_[static_cast<size_t>(v)]; k < tri_start_[static_cast<size_t>(v) + 1]; ++k) {
+      const auto& t = s_.triangles[static_cast<size_t>(tri_list_[static_cast<size_t>(k)])];
+      Vec2 q[3];
+      bool on_boundary = false;
+      for (int c = 0; c < 3; ++c) {
+        const int w = t[static_cast<size_t>(c)];
+        q[c] = w == v ? p : s_.uv[static_cast<size_t>(w)];
+        on_boundary = on_boundary || boundary_[static_cast<size_t>(w)];
+      }
+      if (orientation_2d(q[0], q[1], q[2]) <= 0) return false;
+      if (on_boundary) {
+        for (int c = 0; c < 3; ++c) {
+          const int w = t[static_cast<size_t>(c)];
+          if (w != v && boundary_[static_cast<size_t>(w)]) q[c] = boundary_snapped_[static_cast<size_t>(w)];
+        }
+        if (orientation_2d(q[0], q[1], q[2]) <= 0) return false;
+      }
+    }
+    return true;
+  }
+
+  void move(int v, const Vec2& p) { s_.uv[static_cast<size_t>(v)] = p; }
+
+  /// 2D mean-value weights of every interior vertex w.r.t. its neighbours in the current
+  /// (original) map: positive, and the current position is their weighted average.
+  void build_relaxation_weights() {
+    const size_t n = size();
+    nb_start_.assign(n + 1, 0);
+    nb_.clear();
+    nbw_.clear();
+    std::vector<std::pair<int, double>> ring;
+    for (size_t v = 0; v < n; ++v) {
+      nb_start_[v] = static_cast<int>(nb_.size());
+      if (boundary_[v]) continue;
+      ring.clear();
+      const Vec2& pv = s_.uv[v];
+      auto add = [&](int j, double w) {
+        for (auto& e : ring)
+          if (e.first == j) {
+            e.second += w;
+            return;
+          }
+        ring.emplace_back(j, w);
+      };
+      for (int k = tri_start_[v]; k < tri_start_[v + 1]; ++k) {
+        const auto& t = s_.triangles[static_cast<size_t>(tri_list_[static_cast<size_t>(k)])];
+        int c = 0;
+        while (t[static_cast<size_t>(c)] != static_cast<int>(v)) ++c;
+        const int j = t[static_cast<size_t>((c + 1) % 3)], l = t[static_cast<size_t>((c + 2) % 3)];
+        const Vec2 dj = s_.uv[static_cast<size_t>(j)] - pv, dl = s_.uv[static_cast<size_t>(l)] - pv;
+        const double nj = dj.norm(), nl = dl.norm();
+        const double cr = dj.x() * dl.y() - dj.y() * dl.x(), dt = dj.dot(dl);
+        // tan(alpha / 2) = sin / (1 + cos) for the angle alpha at v.
+        const double ht = cr / std::max(nj * nl + dt, 1e-300);
+        add(j, ht / std::max(nj, 1e-300));
+        add(l, ht / std::max(nl, 1e-300));
+      }
+      double sum = 0;
+      for (const auto& e : ring) sum += e.second;
+      for (const auto& e : ring) {
+        nb_.push_back(e.first);
+        nbw_.push_back(sum > 0 ? e.second / sum : 1.0 / static_cast<double>(ring.size()));
+      }
+    }
+    nb_start_[n] = static_cast<int>(nb_.size());
+  }
+
+  /// One Gauss-Seidel sweep over the unmatched interior vertices toward the weighted average
+  /// of their neighbours; each move validated. \return moves applied.
+  int relax() {
+    int moved = 0;
+    for (size_t v = 0; v < size(); ++v) {
+      if (boundary_[v] || matched_[v]) continue;
+      Vec2 p = Vec2::Zero();
+      for (int k = nb_start_[v]; k < nb_start_[v + 1]; ++k)
+        p += nbw_[static_cast<size_t>(k)] * s_.uv[static_cast<size_t>(nb_[static_cast<size_t>(k)])];
+      p = snap(p, bits_);
+      if (p == s_.uv[v] || !std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
+      if (valid_at(static_cast<int>(v), p)) {
+        s_.uv[v] = p;
+        ++moved;
+      }
+    }
+    return moved;
+  }
+
+  /// Puts every interior vertex on the snapping grid where that keeps its triangles valid.
+  void snap_interior() {
+    for (size_t v = 0; v < size(); ++v) {
+      if (boundary_[v]) continue;
+      const Vec2 p = snap(s_.uv[v], bits_);
+      if (p != s_.uv[v] && valid_at(static_cast<int>(v), p)) s_.uv[v] = p;
+    }
+  }
+
+ private:
+  MappedPatchSide& s_;
+  int bits_;
+  std::vector<char> boundary_, matched_;
+  std::vector<int> tri_start_, tri_list_;
+  std::vector<Vec2> boundary_snapped_;
+  std::vector<double> scale_;
+  std::vector<int> nb_start_, nb_;
+  std::vector<double> nbw_;
+};
+
+/// Uniform grid over points of the polygon (inside [-1, 1]^2).
+class PointGrid {
+ public:
+  PointGrid(const std::vector<int>& ids, const SideState& side, double cell) {
+    cell_ = std::max(cell, 1e-9);
+    dim_ = std::clamp(static_cast<int>(std::ceil(2.0 / cell_)), 1, 4096);
+    cell_ = 2.0 / dim_;
+    start_.assign(static_cast<size_t>(dim_) * dim_ + 1, 0);
+    std::vector<int> key(ids.size());
+    for (size_t i = 0; i < ids.size(); ++i) {
+      key[i] = cell_of(side.uv(ids[i]));
+      ++start_[static_cast<size_t>(key[i]) + 1];
+    }
+    for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+    items_.resize(ids.size());
+    std::vector<int> fill(start_.begin(), start_.end() - 1);
+    for (size_t i = 0; i < ids.size(); ++i) items_[static_cast<size_t>(fill[static_cast<size_t>(key[i])]++)] = ids[i];
+  }
+
+  /// Calls f(id) for every point in the cells meeting the disk (p, r).
+  template <class F>
+  void near(const Vec2& p, double r, F f) const {
+    const int x0 = coord(p.x() - r), x1 = coord(p.x() + r), y0 = coord(p.y() - r), y1 = coord(p.y() + r);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const size_t c = static_cast<size_t>(y) * static_cast<size_t>(dim_) + static_cast<size_t>(x);
+        for (int k = start_[c]; k < start_[c + 1]; ++k) f(items_[static_cast<size_t>(k)]);
+      }
+  }
+
+ private:
+  int coord(double x) const { return std::clamp(static_cast<int>(std::floor((x + 1.0) / cell_)), 0, dim_ - 1); }
+  int cell_of(const Vec2& p) const { return coord(p.y()) * dim_ + coord(p.x()); }
+  double cell_ = 1;
+  int dim_ = 1;
+  std::vector<int> start_, items_;
+};
+
+struct Candidate {
+  double d;
+  int a, b;
+};
+
+/// One matching pass over the unmatched interior vertices. \return pairs matched.
+int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& st) {
+  std::vector<int> ib;
+  double scale_sum = 0;
+  for (int v = 0; v < static_cast<int>(B.size()); ++v)
+    if (!B.boundary(v) && !B.matched(v)) {
+      ib.push_back(v);
+      scale_sum += B.scale(v);
+    }
+  if (ib.empty()) return 0;
+  const double mean_scale = scale_sum / static_cast<double>(ib.size());
+  const PointGrid grid(ib, B, std::max(opt.rho * mean_scale, 2.0 / std::sqrt(4.0 * static_cast<double>(ib.size()))));
+  std::vector<Candidate> cand;
+  for (int a = 0; a < static_cast<int>(A.size()); ++a) {
+    if (A.boundary(a) || A.matched(a)) continue;
+    const Vec2& pa = A.uv(a);
+    const double r = opt.rho * A.scale(a);
+    grid.near(pa, r, [&](int b) {
+      const double d = (B.uv(b) - pa).norm();
+      if (d < opt.rho * std::min(A.scale(a), B.scale(b))) cand.push_back({d, a, b});
+    });
+  }
+  std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return std::tie(x.d, x.a, x.b) < std::tie(y.d, y.a, y.b); });
+  st.candidates += static_cast<int>(cand.size());
+  int matched = 0;
+  for (const Candidate& c : cand) {
+    if (A.matched(c.a) || B.matched(c.b)) continue;
+    const Vec2 pa = A.uv(c.a), pb = B.uv(c.b);
+    if (pa == pb) {
+      A.set_matched(c.a);
+      B.set_matched(c.b);
+      ++st.already_equal;
+      ++matched;
+      continue;
+    }
+    // Targets: the midpoint (both move half-way), B's point (only A moves), A's point.
+    const Vec2 targets[3] = {snap(Vec2(0.5 * (pa + pb)), opt.snap_bits), snap(pb, opt.snap_bits), snap(pa, opt.snap_bits)};
+    bool done = false;
+    for (const Vec2& t : targets) {
+      if ((t == pa || A.valid_at(c.a, t)) && (t == pb || B.valid_at(c.b, t))) {
+        if (t != pa) {
+          A.move(c.a, t);
+          ++st.moved_a;
+        }
+        if (t != pb) {
+          B.move(c.b, t);
+          ++st.moved_b;
+        }
+        A.set_matched(c.a);
+        B.set_matched(c.b);
+        ++matched;
+        done = true;
+        break;
+      }
+    }
+    if (!done) ++st.rejected;
+  }
+  return matched;
+}
+
+}  // namespace
+
+bool align_move_is_valid(const MappedPatchSide& side, int v, const Vec2& p, int snap_bits) {
+  if (v < 0 || v >= static_cast<int>(side.uv.size())) return false;
+  MappedPatchSide copy = side;
+  const SideState s(copy, snap_bits);
+  return !s.boundary(v) && s.valid_at(v, p);
+}
+
+AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  AlignStats st;
+  SideState A(map.a, opt.snap_bits), B(map.b, opt.snap_bits);
+  st.interior_a = A.interior();
+  st.interior_b = B.interior();
+  if (opt.method == AlignMethod::kNone || st.interior_a == 0 || st.interior_b == 0) {
+    st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return st;
+  }
+  if (opt.sweeps > 0) {
+    A.build_relaxation_weights();
+    B.build_relaxation_weights();
+  }
+  // Interior points on the overlay's grid first, so that what is validated here is what the
+  // overlay sees.
+  A.snap_interior();
+  B.snap_interior();
+  st.matched += match_pass(A, B, opt, st);
+  for (int s = 0; s < opt.sweeps; ++s) {
+    const int ra = A.relax(), rb = B.relax();
+    st.relaxed += ra + rb;
+    st.moved_a += ra;
+    st.moved_b += rb;
+    st.matched += match_pass(A, B, opt, st);
+  }
+  st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return st;
+}
+
+AlignStats align_patch(const Decomposition& d, PatchMap& map, const AlignOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  AlignStats st = align_maps(map, opt);
+  if (opt.method == AlignMethod::kNone) return st;
+  auto refresh = [&](const SurfaceMesh& mesh, const MappedPatchSide& side, PatchMapStats& ps, char name) {
+    const int iterations = ps.iterations;
+    const bool from_uniform = ps.started_from_uniform;
+    ps = mapping_stats(mesh, side);
+    ps.iterations = iterations;
+    ps.started_from_uniform = from_uniform;
+    if (ps.flips > 0)
+      throw Error(ErrorCode::kMappingFailed,
+                  "patch " + std::to_string(map.patch) + " (mesh " + std::string(1, name) + "): alignment left " +
+                      std::to_string(ps.flips) + " inverted triangles",
+                  {{"patch", map.patch}, {"flips", ps.flips}});
+  };
+  refresh(d.mesh_a, map.a, map.stats_a, 'a');
+  refresh(d.mesh_b, map.b, map.stats_b, 'b');
+  st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return st;
+}
+
+nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt) {
+  AlignStats tot;
+  long cap = 0;
+  nlohmann::json patches = nlohmann::json::array();
+  auto fields = [](const AlignStats& s) {
+    return nlohmann::json{{"matched", s.matched},         {"matched_ratio", s.matched_ratio()}, {"interior_a", s.interior_a},
+                          {"interior_b", s.interior_b},   {"candidates", s.candidates},         {"moved_a", s.moved_a},
+                          {"moved_b", s.moved_b},         {"rejected", s.rejected},             {"relaxed", s.relaxed},
+                          {"already_equal", s.already_equal}, {"ms", s.ms}};
+  };
+  for (size_t p = 0; p < per_patch.size(); ++p) {
+    const AlignStats& s = per_patch[p];
+    tot.interior_a += s.interior_a;
+    tot.interior_b += s.interior_b;
+    tot.candidates += s.candidates;
+    tot.matched += s.matched;
+    tot.already_equal += s.already_equal;
+    tot.moved_a += s.moved_a;
+    tot.moved_b += s.moved_b;
+    tot.rejected += s.rejected;
+    tot.relaxed += s.relaxed;
+    tot.ms += s.ms;
+    cap += std::min(s.interior_a, s.interior_b);
+    nlohmann::json j = fields(s);
+    j["patch"] = p;
+    patches.push_back(std::move(j));
+  }
+  nlohmann::json out = fields(tot);
+  out["matched_ratio"] = cap > 0 ? static_cast<double>(tot.matched) / static_cast<double>(cap) : 1.0;
+  out["method"] = std::string(align_method_name(opt.method));
+  out["rho"] = opt.rho;
+  out["sweeps"] = opt.sweeps;
+  out["patches"] = std::move(patches);
+  return out;
+}
+
+}  // namespace polymorph

@@ -1,0 +1,271 @@
+// Alignment of the A and B maps before the overlay (param/align.h): the move predicate, exact
+// validity of aligned maps on the real pairs, the merged invariants with alignment, a smaller
+// merged mesh than without it, and self-merges that stay the mesh.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <set>
+#include <sys/wait.h>
+
+#include "fixtures.h"
+#include "net_cases.h"
+#include "polymorph/decompose/decompose.h"
+#include "polymorph/io/gltf.h"
+#include "polymorph/io/load.h"
+#include "polymorph/param/align.h"
+#include "polymorph/param/map_patches.h"
+#include "polymorph/pipeline/pipeline.h"
+
+using namespace polymorph;
+using namespace polymorph::test;
+
+namespace {
+
+SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
+
+/// The real pairs of the feature-net issue with their octahedral nets (as in param_test).
+const std::vector<std::pair<std::string, std::string>> kRealPairs = {
+    {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
+    {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"},
+    {"genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/small/sphere.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/medium/bunny.obj", "genus0/medium/penguin.obj"},
+};
+
+/// Square polygon (corners 0..3 on the unit circle) with interior vertices 4 = (-0.2, 0) and
+/// 5 = (0.2, 0).
+MappedPatchSide two_vertex_square() {
+  MappedPatchSide s;
+  s.uv = {Vec2(1, 0), Vec2(0, 1), Vec2(-1, 0), Vec2(0, -1), Vec2(-0.2, 0), Vec2(0.2, 0)};
+  s.triangles = {{0, 1, 5}, {1, 4, 5}, {1, 2, 4}, {2, 3, 4}, {3, 5, 4}, {3, 0, 5}};
+  s.boundary = {0, 1, 2, 3};
+  s.boundary_side = {0, 1, 2, 3};
+  s.boundary_chain_t = {0, 0, 0, 0};
+  for (int v = 0; v < 6; ++v) s.vertices.emplace_back(v);
+  for (int f = 0; f < 6; ++f) s.faces.emplace_back(f);
+  return s;
+}
+
+PatchMap square_map(MappedPatchSide a, MappedPatchSide b) {
+  PatchMap m;
+  m.patch = 0;
+  m.corners = {Vec2(1, 0), Vec2(0, 1), Vec2(-1, 0), Vec2(0, -1)};
+  for (int k = 0; k < 4; ++k) m.sides.push_back({k, false, 0.0, 1.0});
+  m.a = std::move(a);
+  m.b = std::move(b);
+  return m;
+}
+
+int exact_flips(const MappedPatchSide& s) {
+  int f = 0;
+  for (const auto& t : s.triangles)
+    if (orientation_2d(s.uv[static_cast<size_t>(t[0])], s.uv[static_cast<size_t>(t[1])], s.uv[static_cast<size_t>(t[2])]) <= 0) ++f;
+  return f;
+}
+
+void expect_invariants(const pipeline::MorphResult& r) {
+  const MergedInvariants& inv = r.invariants;
+  EXPECT_TRUE(inv.ok()) << inv.problem;
+  EXPECT_TRUE(inv.manifold);
+  EXPECT_TRUE(inv.closed);
+  EXPECT_EQ(inv.components, 1);
+  EXPECT_EQ(inv.genus, inv.expected_genus);
+  EXPECT_LT(inv.area_error_a, 1e-9);
+  EXPECT_LT(inv.area_error_b, 1e-9);
+  EXPECT_EQ(inv.missing_vertices_a, 0);
+  EXPECT_EQ(inv.missing_vertices_b, 0);
+  EXPECT_EQ(inv.flips_2d, 0);
+  EXPECT_EQ(r.stats["flips"].get<int>(), 0);
+}
+
+}  // namespace
+
+TEST(Align, ParsesMethodNames) {
+  EXPECT_EQ(parse_align_method("none"), AlignMethod::kNone);
+  EXPECT_EQ(parse_align_method("vertices"), AlignMethod::kVertices);
+  EXPECT_EQ(align_method_name(AlignMethod::kVertices), "vertices");
+  EXPECT_EQ(align_method_name(AlignMethod::kNone), "none");
+  try {
+    parse_align_method("edges");
+    FAIL() << "accepted an unknown name";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+  }
+}
+
+TEST(Align, MoveThatWouldInvertATriangleIsRejected) {
+  const MappedPatchSide s = two_vertex_square();
+  ASSERT_EQ(exact_flips(s), 0);
+  // Vertex 4 may move around inside its ring...
+  EXPECT_TRUE(align_move_is_valid(s, 4, Vec2(-0.5, 0.1)));
+  EXPECT_TRUE(align_move_is_valid(s, 4, Vec2(0.1, 0.0)));
+  // ...but not past vertex 5: (1, 4, 5) and (3, 5, 4) would turn clockwise.
+  EXPECT_FALSE(align_move_is_valid(s, 4, Vec2(0.3, 0.0)));
+  // Onto the line through 1 and 5 (exactly collinear, zero area) is refused too.
+  EXPECT_FALSE(align_move_is_valid(s, 4, Vec2(0.1, 0.5)));
+  EXPECT_TRUE(align_move_is_valid(s, 4, Vec2(0.1, 0.5 - 1e-15)));
+  // Boundary vertices never move.
+  EXPECT_FALSE(align_move_is_valid(s, 0, Vec2(1, 0)));
+  EXPECT_FALSE(align_move_is_valid(s, 9, Vec2(0, 0)));
+}
+
+TEST(Align, MatchesNearbyVerticesOntoOneGridPointAndRefusesInvertingMoves) {
+  // B: the same square with its interior vertices at (-0.25, 0.02) and (0.6, 0): B's 4 is
+  // near A's 4 (aligned); B's 5 is far from everything (left alone).
+  MappedPatchSide b = two_vertex_square();
+  b.uv[4] = Vec2(-0.25, 0.02);
+  b.uv[5] = Vec2(0.6, 0.0);
+  PatchMap m = square_map(two_vertex_square(), b);
+  AlignOptions opt;
+  opt.rho = 0.2;
+  const AlignStats st = align_maps(m, opt);
+  EXPECT_EQ(st.interior_a, 2);
+  EXPECT_EQ(st.interior_b, 2);
+  EXPECT_EQ(st.matched, 1);
+  EXPECT_EQ(m.a.uv[4], m.b.uv[4]);
+  // On the 2^-32 grid: rounding to it changes nothing.
+  for (double c : {m.a.uv[4].x(), m.a.uv[4].y()}) EXPECT_EQ(std::ldexp(std::nearbyint(std::ldexp(c, 32)), -32), c);
+  EXPECT_EQ(exact_flips(m.a), 0);
+  EXPECT_EQ(exact_flips(m.b), 0);
+  for (int v = 0; v < 4; ++v) EXPECT_EQ(m.a.uv[static_cast<size_t>(v)], two_vertex_square().uv[static_cast<size_t>(v)]);
+
+  // A pair whose every common point inverts a triangle is refused and left where it was.
+  // A: interior a = (0, 0) under the edge p-q at y = 0.01; B: interior b = (0, 0.02) above the
+  // edge s-r at y = 0.005 (A mirrored). a -> b crosses p-q, b -> a crosses s-r, and the
+  // midpoint (0, 0.01) lies on p-q (zero area).
+  MappedPatchSide a2, b2;
+  a2.uv = {Vec2(1, 0), Vec2(0, 1), Vec2(-1, 0), Vec2(0, -1), Vec2(0, 0), Vec2(0.3, 0.01), Vec2(-0.3, 0.01)};
+  a2.triangles = {{0, 1, 5}, {1, 6, 5}, {1, 2, 6}, {4, 5, 6}, {2, 4, 6}, {2, 3, 4}, {3, 0, 4}, {0, 5, 4}};
+  b2.uv = {Vec2(1, 0), Vec2(0, 1), Vec2(-1, 0), Vec2(0, -1), Vec2(0, 0.02), Vec2(0.5, 0.005), Vec2(-0.5, 0.005)};
+  b2.triangles = {{0, 5, 3}, {3, 5, 6}, {3, 6, 2}, {4, 6, 5}, {2, 6, 4}, {2, 4, 1}, {1, 4, 0}, {0, 4, 5}};
+  for (MappedPatchSide* s : {&a2, &b2}) {
+    s->boundary = {0, 1, 2, 3};
+    s->boundary_side = {0, 1, 2, 3};
+    s->boundary_chain_t = {0, 0, 0, 0};
+    for (int v = 0; v < 7; ++v) s->vertices.emplace_back(v);
+    for (int f = 0; f < 8; ++f) s->faces.emplace_back(f);
+  }
+  ASSERT_EQ(exact_flips(a2), 0);
+  ASSERT_EQ(exact_flips(b2), 0);
+  EXPECT_FALSE(align_move_is_valid(a2, 4, b2.uv[4]));
+  EXPECT_FALSE(align_move_is_valid(b2, 4, a2.uv[4]));
+  EXPECT_FALSE(align_move_is_valid(a2, 4, Vec2(0, 0.01)));
+  PatchMap m2 = square_map(a2, b2);
+  AlignOptions opt2;
+  opt2.rho = 0.1;  // only (a, b) is a candidate (0.02 apart; the others are >= 0.2 apart)
+  opt2.sweeps = 0;
+  const AlignStats st2 = align_maps(m2, opt2);
+  EXPECT_EQ(st2.candidates, 1);
+  EXPECT_EQ(st2.rejected, 1);
+  EXPECT_EQ(st2.matched, 0);
+  EXPECT_LT((m2.a.uv[4] - Vec2(0, 0)).norm(), 1e-9);  // at most rounded to the grid
+  EXPECT_LT((m2.b.uv[4] - Vec2(0, 0.02)).norm(), 1e-9);
+  EXPECT_EQ(exact_flips(m2.a), 0);
+  EXPECT_EQ(exact_flips(m2.b), 0);
+}
+
+TEST(Align, AlignedRealMapsStayExactBijections) {
+  for (const auto& pair : kRealPairs) {
+    SCOPED_TRACE(pair.first + " <-> " + pair.second);
+    const SurfaceMesh a = load(pair.first), b = load(pair.second);
+    Decomposition d = decompose(a, b, parse_features(octahedral_net(a, b)));
+    std::vector<PatchMap> maps = map_patches(d);
+    int matched = 0;
+    for (PatchMap& m : maps) {
+      const PatchMap before = m;
+      const AlignStats st = align_patch(d, m);
+      matched += st.matched;
+      EXPECT_EQ(exact_flips(m.a), 0) << "patch " << m.patch;
+      EXPECT_EQ(exact_flips(m.b), 0) << "patch " << m.patch;
+      EXPECT_EQ(m.stats_a.flips, 0);
+      EXPECT_EQ(m.stats_b.flips, 0);
+      // Reported distortion is that of the aligned map.
+      EXPECT_DOUBLE_EQ(m.stats_a.area_distortion, mapping_stats(d.mesh_a, m.a).area_distortion);
+      EXPECT_DOUBLE_EQ(m.stats_b.area_distortion, mapping_stats(d.mesh_b, m.b).area_distortion);
+      // The boundary never moves; connectivity is untouched.
+      for (int v : m.a.boundary) EXPECT_EQ(m.a.uv[static_cast<size_t>(v)], before.a.uv[static_cast<size_t>(v)]);
+      for (int v : m.b.boundary) EXPECT_EQ(m.b.uv[static_cast<size_t>(v)], before.b.uv[static_cast<size_t>(v)]);
+      EXPECT_EQ(m.a.triangles, before.a.triangles);
+      EXPECT_EQ(m.b.triangles, before.b.triangles);
+      // Every matched pair is one point: count A points that equal a B interior point.
+      std::set<std::pair<double, double>> bpts;
+      std::vector<char> bb(m.b.uv.size(), 0);
+      for (int v : m.b.boundary) bb[static_cast<size_t>(v)] = 1;
+      for (size_t v = 0; v < m.b.uv.size(); ++v)
+        if (!bb[v]) bpts.insert({m.b.uv[v].x(), m.b.uv[v].y()});
+      std::vector<char> ab(m.a.uv.size(), 0);
+      for (int v : m.a.boundary) ab[static_cast<size_t>(v)] = 1;
+      int equal = 0;
+      for (size_t v = 0; v < m.a.uv.size(); ++v)
+        if (!ab[v] && bpts.count({m.a.uv[v].x(), m.a.uv[v].y()})) ++equal;
+      EXPECT_EQ(equal, st.matched) << "patch " << m.patch;
+    }
+    EXPECT_GT(matched, 0);
+  }
+}
+
+TEST(Align, RealPairsKeepEveryInvariantAndShrinkTheMergedMesh) {
+  for (const auto& pair : kRealPairs) {
+    SCOPED_TRACE(pair.first + " <-> " + pair.second);
+    const SurfaceMesh a = load(pair.first), b = load(pair.second);
+    const FeatureSpec spec = parse_features(octahedral_net(a, b));
+    pipeline::PipelineOptions none, aligned;
+    none.align.method = AlignMethod::kNone;
+    const auto r0 = pipeline::run(a, b, spec, none);
+    const auto r1 = pipeline::run(a, b, spec, aligned);
+    expect_invariants(r0);
+    expect_invariants(r1);
+    EXPECT_EQ(r0.stats["align"]["method"], "none");
+    EXPECT_EQ(r0.stats["align"]["matched"].get<int>(), 0);
+    EXPECT_EQ(r1.stats["align"]["method"], "vertices");
+    EXPECT_GT(r1.stats["align"]["matched"].get<int>(), 0);
+    EXPECT_EQ(r1.stats["align"]["patches"].size(), r1.stats["patches"].get<size_t>());
+    const double s0 = r0.stats["size_ratio"].get<double>(), s1 = r1.stats["size_ratio"].get<double>();
+    EXPECT_LT(s1, s0);
+    EXPECT_LT(r1.stats["merged"]["crossings"].get<long>(), r0.stats["merged"]["crossings"].get<long>());
+    RecordProperty(pair.first + "_size_ratio_none", std::to_string(s0));
+    RecordProperty(pair.first + "_size_ratio_vertices", std::to_string(s1));
+  }
+}
+
+TEST(Align, SelfMergeStaysTheMesh) {
+  const SurfaceMesh a = load("genus0/small/spot_dec300.obj");
+  const auto r = pipeline::run(a, a, parse_features(octahedral_net(a, a)));
+  expect_invariants(r);
+  EXPECT_EQ(r.stats["merged"]["crossings"].get<int>(), 0);
+  EXPECT_EQ(r.merged.n_faces(), r.decomposition.mesh_a.n_faces());
+  EXPECT_EQ(r.merged.n_vertices(), r.decomposition.mesh_a.n_vertices());
+  for (size_t v = 0; v < r.merged.n_vertices(); ++v) EXPECT_EQ(r.merged.vertex_a[v], r.merged.vertex_b[v]);
+  // Every interior vertex was already at its partner: nothing to move, all matched.
+  const auto& al = r.stats["align"];
+  EXPECT_EQ(al["matched"].get<int>(), al["interior_a"].get<int>());
+  EXPECT_EQ(al["already_equal"].get<int>(), al["matched"].get<int>());
+}
+
+TEST(Align, CliFlag) {
+  const std::string dir = ::testing::TempDir();
+  const std::string fa = shared_data("genus0/small/spot_dec300.obj"), fb = shared_data("genus0/small/blub_dec300.obj");
+  const std::string features = dir + "/align_features.json", out = dir + "/align_out.glb";
+  {
+    const SurfaceMesh a = load("genus0/small/spot_dec300.obj"), b = load("genus0/small/blub_dec300.obj");
+    io::write_file(features, octahedral_net(a, b).dump());
+  }
+  const std::string cli = POLYMORPH_CLI;
+  auto stats_of = [&](const std::string& flag) {
+    const std::string stats = dir + "/align_stats.json";
+    const std::string cmd = cli + " morph " + fa + " " + fb + " --features " + features + " -o " + out + " --stats " + stats +
+                            " --quiet " + flag + " > /dev/null";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    return nlohmann::json::parse(io::read_file(stats));
+  };
+  const auto def = stats_of(""), none = stats_of("--align none"), vert = stats_of("--align vertices");
+  EXPECT_EQ(def["align"]["method"], "vertices");
+  EXPECT_EQ(none["align"]["method"], "none");
+  EXPECT_EQ(def["merged"], vert["merged"]);
+  EXPECT_LT(def["size_ratio"].get<double>(), none["size_ratio"].get<double>());
+  const int s = std::system((cli + " morph " + fa + " " + fb + " --features " + features + " -o " + out + " --align edges > /dev/null 2>&1").c_str());
+  EXPECT_TRUE(WIFEXITED(s));
+  EXPECT_EQ(WEXITSTATUS(s), 2);
+}
