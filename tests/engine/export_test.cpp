@@ -383,8 +383,22 @@ TEST(MorphCli, TrajectoryAndOutputFlags) {
   EXPECT_EQ(frames, stats["output"]["draco"]["frames"].get<size_t>());
   EXPECT_EQ(faces, stats["merged"]["faces"].get<size_t>());
   // The paper's small example: its ten small patches share a frame, within the size bar.
+  // The bar (Draco <= 15% of raw float32) is calibrated on the unaligned merged mesh: the
+  // default alignment (param/align.h) halves the merged mesh and shrinks the stream by about
+  // 40% in bytes, but raw float32 shrinks more, so the ratio is checked on an --align none run
+  // and the aligned stream must be smaller than that one in bytes.
   std::printf("igloo-house draco: %s\n", stats["output"]["draco"].dump().c_str());
-  EXPECT_LE(stats["output"]["draco"]["ratio"].get<double>(), 0.15);
+  {
+    int st_none = 0;
+    const std::string none_cmd = std::string(POLYMORPH_CLI) + " morph " + ex + "igloo.obj " + ex + "house.obj --features " + ex +
+                                 "features.json -o '" + (dir / "n.glb").string() + "' --draco '" + (dir / "n.drc").string() +
+                                 "' --align none --quiet";
+    const auto none = nlohmann::json::parse(test::run_capture(none_cmd, &st_none));
+    ASSERT_EQ(st_none, 0);
+    std::printf("igloo-house draco, --align none: %s\n", none["output"]["draco"].dump().c_str());
+    EXPECT_LE(none["output"]["draco"]["ratio"].get<double>(), 0.15);
+    EXPECT_LT(stats["output"]["draco"]["bytes"].get<size_t>(), none["output"]["draco"]["bytes"].get<size_t>());
+  }
   // Frames: first is A (the igloo's area), last is B.
   const auto f0 = io::load_mesh_file((dir / "frames" / "frame_0000.obj").string());
   const auto f2 = io::load_mesh_file((dir / "frames" / "frame_0002.obj").string());
