@@ -9,6 +9,8 @@
 #include <iostream>
 #include <optional>
 
+#include <time.h>
+
 #include "command.h"
 #include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
@@ -104,6 +106,21 @@ int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
   return static_cast<int>(n);
 }
 
+// Wall and CPU time (all threads of the process) of a stage, in ms, for timings_ms / cpu_ms.
+struct StageClock {
+  std::chrono::steady_clock::time_point wall = std::chrono::steady_clock::now();
+  double cpu = cpu_now();
+  static double cpu_now() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+  }
+  void record(nlohmann::json& stats, const std::string& stage) const {
+    stats["timings_ms"][stage] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall).count();
+    stats["cpu_ms"][stage] = cpu_now() - cpu;
+  }
+};
+
 int run_morph(const std::vector<std::string>& argv) {
   Args args(argv,
             {"--features", "-o", "--out", "--stats", "--mapping", "--align", "--routing", "--threads", "--frames", "--frames-dir",
@@ -144,14 +161,14 @@ int run_morph(const std::vector<std::string>& argv) {
     else if (r == "sequential") spec.options.routing = Routing::kSequential;
     else throw UsageError{"--routing expects consistent or sequential, got '" + r + "'"};
   }
-  using ms = std::chrono::duration<double, std::milli>;
-  const auto t_load = std::chrono::steady_clock::now();
+  const StageClock load_clock;
   const io::LoadedMesh a = load_input(args.positional()[0], "A");
   const io::LoadedMesh b = load_input(args.positional()[1], "B");
   nlohmann::json texture_warnings = nlohmann::json::array();
   const auto tex_a = input_texture(args.positional()[0], args.get("--texture-a", ""), "A", &texture_warnings);
   const auto tex_b = input_texture(args.positional()[1], args.get("--texture-b", ""), "B", &texture_warnings);
-  const double load_ms = ms(std::chrono::steady_clock::now() - t_load).count();
+  nlohmann::json load_stats;
+  load_clock.record(load_stats, "load");
 
   const bool quiet = args.has("--quiet");
   pipeline::RunOptions run;
@@ -166,7 +183,9 @@ int run_morph(const std::vector<std::string>& argv) {
     }
   };
   pipeline::MorphResult res = pipeline::run(a.mesh, b.mesh, spec, opt, run);
-  res.stats["timings_ms"]["load"] = load_ms;  // both meshes (read, parse, validate) and textures
+  // Both meshes (read, parse, validate) and the textures.
+  res.stats["timings_ms"]["load"] = load_stats["timings_ms"]["load"];
+  res.stats["cpu_ms"]["load"] = load_stats["cpu_ms"]["load"];
   for (const auto& w : texture_warnings) res.stats["warnings"].push_back(w);
   if (!quiet && res.stats.contains("warnings"))
     for (const auto& w : res.stats["warnings"]) std::cerr << "polymorph morph: warning: " << w.get<std::string>() << '\n';
@@ -175,12 +194,12 @@ int run_morph(const std::vector<std::string>& argv) {
     throw Error(ErrorCode::kInternal, "the merged mesh breaks an invariant: " + res.invariants.problem);
   }
 
-  auto tt = std::chrono::steady_clock::now();
+  StageClock tt;
   const morph::TrajectoryWeights weights = morph::compute_trajectory_weights(res.merged, weight_opt);
-  res.stats["timings_ms"]["trajectory_weights"] = ms(std::chrono::steady_clock::now() - tt).count();
-  tt = std::chrono::steady_clock::now();
+  tt.record(res.stats, "trajectory_weights");
+  tt = StageClock();
   const morph::Trajectories traj = morph::compute_trajectories(res.merged, weights, traj_settings);
-  res.stats["timings_ms"]["trajectories"] = ms(std::chrono::steady_clock::now() - tt).count();
+  tt.record(res.stats, "trajectories");
   res.stats["trajectories"] = {{"entries", traj_settings.features.size()},
                                {"easing", traj.easing.to_string()},
                                {"uniform_timing", traj.uniform_timing()}};
@@ -198,9 +217,9 @@ int run_morph(const std::vector<std::string>& argv) {
   }
   if (ma.has_corner_normals() || mb.has_corner_normals() || ma.has_corner_uvs() || mb.has_corner_uvs() ||
       ma.has_corner_colors() || mb.has_corner_colors()) {
-    tt = std::chrono::steady_clock::now();
+    tt = StageClock();
     attrs = morph::carry_attributes(res.merged, ma, mb, attr_opt);
-    res.stats["timings_ms"]["attributes"] = ms(std::chrono::steady_clock::now() - tt).count();
+    tt.record(res.stats, "attributes");
   }
   nlohmann::json textures = {{"a", tex_a ? nlohmann::json(tex_a->name) : nlohmann::json()},
                              {"b", tex_b ? nlohmann::json(tex_b->name) : nlohmann::json()}};
@@ -211,13 +230,13 @@ int run_morph(const std::vector<std::string>& argv) {
     res.stats["warnings"].push_back("textures not used: " + textures["reason"].get<std::string>());
   } else textures["mode"] = attrs->same_texture ? "shared" : "crossfade";
   if (si_samples) {
-    tt = std::chrono::steady_clock::now();
+    tt = StageClock();
     const auto si = morph::check_self_intersections(traj, res.merged.faces, si_samples);
     res.stats["self_intersections"] = morph::self_intersections_json(si);
-    res.stats["timings_ms"]["self_intersections"] = ms(std::chrono::steady_clock::now() - tt).count();
+    tt.record(res.stats, "self_intersections");
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
+  const StageClock export_clock;
   if (!quiet) std::cerr << "polymorph morph: export 0%\n";
   exporter::MorphGlbOptions glb;
   glb.keyframes = keyframes;
@@ -263,7 +282,7 @@ int run_morph(const std::vector<std::string>& argv) {
     }
     res.stats["output"]["frames"] = {{"dir", dir.string()}, {"count", frames}, {"format", frames_format}};
   }
-  res.stats["timings_ms"]["export"] = ms(std::chrono::steady_clock::now() - t0).count();
+  export_clock.record(res.stats, "export");
   if (!quiet) std::cerr << "polymorph morph: export 100%\n";
   const std::string text = res.stats.dump(2);
   if (args.has("--stats")) io::write_file(args.get("--stats"), text + "\n");

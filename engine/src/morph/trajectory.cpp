@@ -7,7 +7,6 @@
 #include <limits>
 #include <mutex>
 #include <numeric>
-#include <queue>
 #include <string>
 #include <thread>
 
@@ -97,13 +96,13 @@ int nearest_adjacent_feature(const MergedMesh& m, const VertexFaces& vf, int v, 
   return best;
 }
 
-void chain_weights(const MergedMesh& m, const VertexFaces& vf, const std::vector<int>& feature_vertex,
-                   std::vector<Row>& rows) {
+void chain_weights(const MergedMesh& m, const std::vector<int>& feature_vertex, std::vector<Row>& rows) {
   const size_t n = m.n_vertices();
   if (m.chain.empty()) return;
   int n_chains = 0;
   for (size_t v = 0; v < n; ++v) n_chains = std::max(n_chains, m.chain[v] + 1);
   std::vector<std::vector<int>> members(static_cast<size_t>(n_chains));
+  VertexFaces vf;
   for (size_t v = 0; v < n; ++v)
     if (m.chain[v] >= 0 && at_or(m.feature, v) < 0) members[static_cast<size_t>(m.chain[v])].push_back(static_cast<int>(v));
   for (int c = 0; c < n_chains; ++c) {
@@ -118,6 +117,7 @@ void chain_weights(const MergedMesh& m, const VertexFaces& vf, const std::vector
       from = m.chain_ends[static_cast<size_t>(c)][0];
       to = m.chain_ends[static_cast<size_t>(c)][1];
     } else {
+      if (vf.offsets.empty()) vf = vertex_faces(m);  // only for chains without recorded ends
       from = nearest_adjacent_feature(m, vf, vs.front(), -1);
       to = nearest_adjacent_feature(m, vf, vs.back(), from);
     }
@@ -153,17 +153,42 @@ void chain_weights(const MergedMesh& m, const VertexFaces& vf, const std::vector
 // Falloff weight 1 / (a + d)^b.
 double falloff(double a, double b, double d) { return std::pow(1.0 / (a + d), b); }
 
+// The interior weights of one patch: its features (in the order met among the patch's
+// vertices), its interior vertices, and per (feature, interior vertex) the falloff weight, or
+// kUnreached when the feature cannot reach the vertex inside the patch. Normalized in place.
+constexpr double kUnreached = -1.0;
+struct PatchWeights {
+  std::vector<int> features;
+  std::vector<int> interior;  // merged vertices
+  std::vector<double> w;      // w[k * interior.size() + j]
+  double at(size_t k, size_t j) const { return w[k * interior.size() + j]; }
+};
+
 // Interior vertices of each patch get the falloff weights of the patch's features by their
 // geodesic (edge-path) distance inside the patch. Patches are independent: with every interior
-// vertex tagged by its patch they run on two threads.
-void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>& rows) {
+// vertex tagged by its patch they run on two threads. owner[v] = (patch, column) of each
+// interior vertex v, else (-1, -1).
+std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double b,
+                                           std::vector<std::pair<int, int>>& owner) {
   const size_t n = m.n_vertices();
-  if (m.face_patch.empty()) return;
+  owner.assign(n, {-1, -1});
+  if (m.face_patch.empty()) return {};
   int n_patches = 0;
   for (int p : m.face_patch) n_patches = std::max(n_patches, p + 1);
-  std::vector<std::vector<int>> patch_faces(static_cast<size_t>(n_patches));
-  for (size_t f = 0; f < m.faces.size(); ++f)
-    if (m.face_patch[f] >= 0) patch_faces[static_cast<size_t>(m.face_patch[f])].push_back(static_cast<int>(f));
+  // Faces per patch, compressed rows (in face order).
+  std::vector<size_t> pf_off(static_cast<size_t>(n_patches) + 1, 0);
+  for (int p : m.face_patch)
+    if (p >= 0) ++pf_off[static_cast<size_t>(p) + 1];
+  std::partial_sum(pf_off.begin(), pf_off.end(), pf_off.begin());
+  std::vector<int> pf(pf_off.back());
+  {
+    std::vector<size_t> fill(pf_off.begin(), pf_off.end() - 1);
+    for (size_t f = 0; f < m.faces.size(); ++f)
+      if (m.face_patch[f] >= 0) pf[fill[static_cast<size_t>(m.face_patch[f])]++] = static_cast<int>(f);
+  }
+  auto faces_of = [&](int p) {
+    return std::span<const int>(pf.data() + pf_off[static_cast<size_t>(p)], pf_off[static_cast<size_t>(p) + 1] - pf_off[static_cast<size_t>(p)]);
+  };
 
   // A vertex off the net without a patch tag goes to the first patch that has it, so the
   // patches then depend on their order: run them in order on one thread.
@@ -172,15 +197,17 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
     if (at_or(m.feature, v) < 0 && at_or(m.chain, v) < 0 && m.patch[v] < 0) tagged = false;
 
   std::vector<char> assigned(n, 0);  // interior vertex already weighted by an earlier patch (untagged case)
+  std::vector<PatchWeights> out(static_cast<size_t>(n_patches));
+  // Per-thread buffers, reused from patch to patch.
   struct Scratch {
-    std::vector<int> local, verts, interior;
-    std::vector<size_t> adj_off;
-    std::vector<std::pair<int, double>> adj;
-    std::vector<double> dist;
+    std::vector<int> local, verts, mark, order, rank;
+    std::vector<size_t> adj_off, fill, g_off;
+    std::vector<int> adj_to, g_to;
+    std::vector<double> adj_len, g_len, dist;
+    std::vector<std::pair<double, int>> heap;
   };
-  using QItem = std::pair<double, int>;
   auto do_patch = [&](int p, Scratch& sc) {
-    const auto& fs = patch_faces[static_cast<size_t>(p)];
+    const auto fs = faces_of(p);
     std::vector<int>& local = sc.local;
     std::vector<int>& verts = sc.verts;
     if (local.size() != n) local.assign(n, -1);
@@ -192,31 +219,8 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
           verts.push_back(v);
         }
     const size_t nl = verts.size();
-    // Local adjacency from the patch's face edges.
-    sc.adj_off.assign(nl + 1, 0);
-    for (int f : fs)
-      for (int k = 0; k < 3; ++k) {
-        const auto& t = m.faces[static_cast<size_t>(f)];
-        ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[k])]) + 1];
-        ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[(k + 1) % 3])]) + 1];
-      }
-    std::partial_sum(sc.adj_off.begin(), sc.adj_off.end(), sc.adj_off.begin());
-    sc.adj.resize(sc.adj_off[nl]);
-    {
-      std::vector<size_t> fill(sc.adj_off.begin(), sc.adj_off.end() - 1);
-      for (int f : fs)
-        for (int k = 0; k < 3; ++k) {
-          const auto& t = m.faces[static_cast<size_t>(f)];
-          const int i = t[k], j = t[(k + 1) % 3];
-          const double len = edge_length(m, i, j);
-          const int li = local[static_cast<size_t>(i)], lj = local[static_cast<size_t>(j)];
-          sc.adj[fill[static_cast<size_t>(li)]++] = {lj, len};
-          sc.adj[fill[static_cast<size_t>(lj)]++] = {li, len};
-        }
-    }
+    PatchWeights& pw = out[static_cast<size_t>(p)];
     // Interior vertices of this patch.
-    std::vector<int>& interior = sc.interior;
-    interior.clear();
     for (size_t l = 0; l < nl; ++l) {
       const auto v = static_cast<size_t>(verts[l]);
       if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0) continue;
@@ -226,38 +230,130 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
         if (assigned[v]) continue;
         assigned[v] = 1;
       }
-      interior.push_back(static_cast<int>(l));
+      owner[v] = {p, static_cast<int>(pw.interior.size())};
+      pw.interior.push_back(static_cast<int>(v));
     }
-    if (!interior.empty()) {
+    if (!pw.interior.empty()) {
+      // Local adjacency from the patch's face edges: both directions of each face edge, an
+      // edge shared by two faces of the patch kept once.
+      sc.adj_off.assign(nl + 1, 0);
+      for (int f : fs) {
+        const auto& t = m.faces[static_cast<size_t>(f)];
+        for (int k = 0; k < 3; ++k) {
+          ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>(k)])]) + 1];
+          ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])]) + 1];
+        }
+      }
+      std::partial_sum(sc.adj_off.begin(), sc.adj_off.end(), sc.adj_off.begin());
+      sc.adj_to.resize(sc.adj_off[nl]);
+      sc.adj_len.resize(sc.adj_off[nl]);
+      sc.fill.assign(sc.adj_off.begin(), sc.adj_off.end() - 1);
+      for (int f : fs) {
+        const auto& t = m.faces[static_cast<size_t>(f)];
+        for (int k = 0; k < 3; ++k) {
+          const int i = t[static_cast<size_t>(k)], j = t[static_cast<size_t>((k + 1) % 3)];
+          const double len = edge_length(m, i, j);
+          const auto li = static_cast<size_t>(local[static_cast<size_t>(i)]), lj = static_cast<size_t>(local[static_cast<size_t>(j)]);
+          sc.adj_to[sc.fill[li]] = static_cast<int>(lj);
+          sc.adj_len[sc.fill[li]++] = len;
+          sc.adj_to[sc.fill[lj]] = static_cast<int>(li);
+          sc.adj_len[sc.fill[lj]++] = len;
+        }
+      }
+      // Drop repeated neighbours (same length both times: |x_i - x_j| = |x_j - x_i|).
+      sc.mark.assign(nl, -1);
+      size_t w_at = 0;
+      for (size_t u = 0; u < nl; ++u) {
+        const size_t b0 = sc.adj_off[u], e0 = sc.adj_off[u + 1];
+        sc.adj_off[u] = w_at;
+        for (size_t k = b0; k < e0; ++k) {
+          const int w = sc.adj_to[k];
+          if (sc.mark[static_cast<size_t>(w)] == static_cast<int>(u)) continue;
+          sc.mark[static_cast<size_t>(w)] = static_cast<int>(u);
+          sc.adj_to[w_at] = w;
+          sc.adj_len[w_at++] = sc.adj_len[k];
+        }
+      }
+      sc.adj_off[nl] = w_at;
+      // Renumber the patch's vertices in breadth-first order, so that the Dijkstra fronts below
+      // touch neighbouring memory (sc.rank: old local index -> new).
+      sc.order.clear();
+      sc.rank.assign(nl, -1);
+      for (size_t s0 = 0; s0 < nl; ++s0) {
+        if (sc.rank[s0] >= 0) continue;
+        sc.rank[s0] = static_cast<int>(sc.order.size());
+        sc.order.push_back(static_cast<int>(s0));
+        for (size_t h = sc.order.size() - 1; h < sc.order.size(); ++h) {
+          const auto u = static_cast<size_t>(sc.order[h]);
+          for (size_t k = sc.adj_off[u]; k < sc.adj_off[u + 1]; ++k) {
+            const auto w = static_cast<size_t>(sc.adj_to[k]);
+            if (sc.rank[w] >= 0) continue;
+            sc.rank[w] = static_cast<int>(sc.order.size());
+            sc.order.push_back(static_cast<int>(w));
+          }
+        }
+      }
+      sc.g_off.resize(nl + 1);
+      sc.g_to.resize(w_at);
+      sc.g_len.resize(w_at);
+      sc.g_off[0] = 0;
+      for (size_t u = 0; u < nl; ++u) {
+        const auto old = static_cast<size_t>(sc.order[u]);
+        size_t at = sc.g_off[u];
+        for (size_t k = sc.adj_off[old]; k < sc.adj_off[old + 1]; ++k, ++at) {
+          sc.g_to[at] = sc.rank[static_cast<size_t>(sc.adj_to[k])];
+          sc.g_len[at] = sc.adj_len[k];
+        }
+        sc.g_off[u + 1] = at;
+      }
+
+      const size_t ni = pw.interior.size();
       std::vector<double>& dist = sc.dist;
+      auto& heap = sc.heap;
+      const auto later = [](const std::pair<double, int>& x, const std::pair<double, int>& y) { return x > y; };
       for (size_t l = 0; l < nl; ++l) {
-        const auto v = static_cast<size_t>(verts[l]);
-        const int feat = at_or(m.feature, v);
+        const int feat = at_or(m.feature, static_cast<size_t>(verts[l]));
         if (feat < 0) continue;
+        // Dijkstra from the feature (exact: the distances do not depend on the queue).
         dist.assign(nl, std::numeric_limits<double>::infinity());
-        std::priority_queue<QItem, std::vector<QItem>, std::greater<>> q;
-        dist[l] = 0;
-        q.emplace(0.0, static_cast<int>(l));
-        while (!q.empty()) {
-          auto [d, u] = q.top();
-          q.pop();
+        heap.clear();
+        const int src = sc.rank[l];
+        dist[static_cast<size_t>(src)] = 0;
+        heap.emplace_back(0.0, src);
+        while (!heap.empty()) {
+          std::pop_heap(heap.begin(), heap.end(), later);
+          const auto [d, u] = heap.back();
+          heap.pop_back();
           if (d > dist[static_cast<size_t>(u)]) continue;
-          for (size_t k = sc.adj_off[static_cast<size_t>(u)]; k < sc.adj_off[static_cast<size_t>(u) + 1]; ++k) {
-            const auto [w, len] = sc.adj[k];
-            const double nd = d + len;
+          for (size_t k = sc.g_off[static_cast<size_t>(u)]; k < sc.g_off[static_cast<size_t>(u) + 1]; ++k) {
+            const int w = sc.g_to[k];
+            const double nd = d + sc.g_len[k];
             if (nd < dist[static_cast<size_t>(w)]) {
               dist[static_cast<size_t>(w)] = nd;
-              q.emplace(nd, w);
+              heap.emplace_back(nd, w);
+              std::push_heap(heap.begin(), heap.end(), later);
             }
           }
         }
-        for (int l2 : interior) {
-          const double d = dist[static_cast<size_t>(l2)];
-          if (!std::isfinite(d)) continue;
-          rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])].entries.emplace_back(feat, falloff(a, b, d));
+        pw.features.push_back(feat);
+        const size_t base = pw.w.size();
+        pw.w.resize(base + ni);
+        for (size_t j = 0; j < ni; ++j) {
+          const double d = dist[static_cast<size_t>(sc.rank[static_cast<size_t>(local[static_cast<size_t>(pw.interior[j])])])];
+          pw.w[base + j] = std::isfinite(d) ? falloff(a, b, d) : kUnreached;
         }
       }
-      for (int l2 : interior) normalize(rows[static_cast<size_t>(verts[static_cast<size_t>(l2)])]);
+      // Normalize each interior vertex's weights (sum in feature order); none when they sum to 0.
+      const size_t nf = pw.features.size();
+      for (size_t j = 0; j < ni; ++j) {
+        double sum = 0;
+        for (size_t k = 0; k < nf; ++k)
+          if (pw.w[k * ni + j] != kUnreached) sum += pw.w[k * ni + j];
+        for (size_t k = 0; k < nf; ++k) {
+          double& x = pw.w[k * ni + j];
+          if (x != kUnreached) x = sum > 0 ? x / sum : kUnreached;
+        }
+      }
     }
     for (int v : verts) local[static_cast<size_t>(v)] = -1;
   };
@@ -266,14 +362,12 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
   if (n_threads == 1) {
     Scratch sc;
     for (int p = 0; p < n_patches; ++p) do_patch(p, sc);
-    return;
+    return out;
   }
   // Largest patches first, taken by whichever thread is free.
   std::vector<int> order(static_cast<size_t>(n_patches));
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
-    return patch_faces[static_cast<size_t>(x)].size() > patch_faces[static_cast<size_t>(y)].size();
-  });
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return faces_of(x).size() > faces_of(y).size(); });
   std::atomic<int> next{0};
   std::exception_ptr error;
   std::mutex error_mu;
@@ -291,6 +385,7 @@ void interior_weights(const MergedMesh& m, double a, double b, std::vector<Row>&
   worker();
   helper.join();
   if (error) std::rethrow_exception(error);
+  return out;
 }
 
 Vec3 json_vec3(const nlohmann::json& j, const std::string& path) {
@@ -388,23 +483,44 @@ TrajectoryWeights compute_trajectory_weights(const MergedMesh& m, const WeightOp
   }
   w.falloff_a = a;
 
+  // Rows of the feature and chain vertices (the few on the net); interior vertices take
+  // theirs from their patch.
   std::vector<Row> rows(n);
   for (size_t v = 0; v < m.feature.size(); ++v)
     if (m.feature[v] >= 0) rows[v].entries.emplace_back(m.feature[v], 1.0);
-  const VertexFaces vf = vertex_faces(m);
-  chain_weights(m, vf, w.feature_vertex, rows);
-  interior_weights(m, a, opt.b, rows);
+  chain_weights(m, w.feature_vertex, rows);
+  std::vector<std::pair<int, int>> owner;
+  const std::vector<PatchWeights> patches = interior_weights(m, a, opt.b, owner);
 
+  auto row_size = [&](size_t v) {
+    if (owner[v].first < 0) return rows[v].entries.size();
+    const PatchWeights& pw = patches[static_cast<size_t>(owner[v].first)];
+    size_t c = 0;
+    for (size_t k = 0; k < pw.features.size(); ++k) c += pw.at(k, static_cast<size_t>(owner[v].second)) != kUnreached;
+    return c;
+  };
   w.offsets.resize(n + 1);
   w.offsets[0] = 0;
-  for (size_t v = 0; v < n; ++v) w.offsets[v + 1] = w.offsets[v] + rows[v].entries.size();
+  for (size_t v = 0; v < n; ++v) w.offsets[v + 1] = w.offsets[v] + row_size(v);
   w.features.resize(w.offsets[n]);
   w.weights.resize(w.offsets[n]);
-  for (size_t v = 0; v < n; ++v)
-    for (size_t k = 0; k < rows[v].entries.size(); ++k) {
-      w.features[w.offsets[v] + k] = rows[v].entries[k].first;
-      w.weights[w.offsets[v] + k] = rows[v].entries[k].second;
+  for (size_t v = 0; v < n; ++v) {
+    size_t at = w.offsets[v];
+    if (owner[v].first < 0) {
+      for (const auto& [f, x] : rows[v].entries) {
+        w.features[at] = f;
+        w.weights[at++] = x;
+      }
+      continue;
     }
+    const PatchWeights& pw = patches[static_cast<size_t>(owner[v].first)];
+    for (size_t k = 0; k < pw.features.size(); ++k) {
+      const double x = pw.at(k, static_cast<size_t>(owner[v].second));
+      if (x == kUnreached) continue;
+      w.features[at] = pw.features[k];
+      w.weights[at++] = x;
+    }
+  }
   return w;
 }
 
