@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdlib>
 #include <set>
 #include <sys/wait.h>
@@ -156,6 +157,7 @@ TEST(Align, MatchesNearbyVerticesOntoOneGridPointAndRefusesInvertingMoves) {
   AlignOptions opt2;
   opt2.rho = 0.1;  // only (a, b) is a candidate (0.02 apart; the others are >= 0.2 apart)
   opt2.sweeps = 0;
+  opt2.rho_edge = 0;  // the vertex-on-edge pass is checked below
   const AlignStats st2 = align_maps(m2, opt2);
   EXPECT_EQ(st2.candidates, 1);
   EXPECT_EQ(st2.rejected, 1);
@@ -164,6 +166,16 @@ TEST(Align, MatchesNearbyVerticesOntoOneGridPointAndRefusesInvertingMoves) {
   EXPECT_LT((m2.b.uv[4] - Vec2(0, 0.02)).norm(), 1e-9);
   EXPECT_EQ(exact_flips(m2.a), 0);
   EXPECT_EQ(exact_flips(m2.b), 0);
+
+  // With the vertex-on-edge pass, a (0.005 from B's edge s-r) goes exactly onto that edge.
+  PatchMap m3 = square_map(a2, b2);
+  opt2.rho_edge = 0.5;
+  const AlignStats st3 = align_maps(m3, opt2);
+  EXPECT_GE(st3.on_edge_a, 1);  // p and q may find B edges too
+  EXPECT_EQ(orientation_2d(m3.b.uv[6], m3.b.uv[5], m3.a.uv[4]), 0);
+  EXPECT_LT((m3.a.uv[4] - Vec2(0, 0.005)).norm(), 0.1);
+  EXPECT_EQ(exact_flips(m3.a), 0);
+  EXPECT_EQ(exact_flips(m3.b), 0);
 }
 
 TEST(Align, AlignedRealMapsStayExactBijections) {
@@ -206,6 +218,80 @@ TEST(Align, AlignedRealMapsStayExactBijections) {
   }
 }
 
+TEST(Align, ChainParametersStayAValidPlan) {
+  for (const auto& pair : kRealPairs) {
+    SCOPED_TRACE(pair.first + " <-> " + pair.second);
+    const SurfaceMesh a = load(pair.first), b = load(pair.second);
+    Decomposition d = decompose(a, b, parse_features(octahedral_net(a, b)));
+    MappingPlan plan = prepare_for_mapping(d);
+    const MappingPlan before = plan;
+    const ChainAlignStats st = align_chain_parameters(plan);
+    EXPECT_GT(st.matched, 0);
+    int shared = 0;
+    for (size_t c = 0; c < plan.chains.size(); ++c) {
+      const ChainParam &cp = plan.chains[c], &old = before.chains[c];
+      ASSERT_EQ(cp.t_a.size(), old.t_a.size());
+      ASSERT_EQ(cp.t_b.size(), old.t_b.size());
+      EXPECT_EQ(cp.knots, old.knots);
+      for (size_t k = 0; k < cp.knots.size(); ++k) {
+        EXPECT_EQ(cp.t_a[static_cast<size_t>(cp.knot_index_a[k])], cp.knots[k]);
+        EXPECT_EQ(cp.t_b[static_cast<size_t>(cp.knot_index_b[k])], cp.knots[k]);
+      }
+      for (size_t i = 0; i + 1 < cp.t_a.size(); ++i) EXPECT_LT(cp.t_a[i], cp.t_a[i + 1]) << "chain " << c;
+      for (size_t i = 0; i + 1 < cp.t_b.size(); ++i) EXPECT_LT(cp.t_b[i], cp.t_b[i + 1]) << "chain " << c;
+      // Matched chain vertices have one parameter (exactly), knots aside.
+      std::set<double> tb(cp.t_b.begin(), cp.t_b.end());
+      for (double t : cp.t_a) shared += tb.count(t) && !std::count(cp.knots.begin(), cp.knots.end(), t) ? 1 : 0;
+      // Nothing moves by more than the parameter spacing.
+      for (size_t i = 1; i + 1 < cp.t_a.size(); ++i) EXPECT_LT(std::abs(cp.t_a[i] - old.t_a[i]), old.t_a[i + 1] - old.t_a[i - 1]);
+      for (size_t i = 1; i + 1 < cp.t_b.size(); ++i) EXPECT_LT(std::abs(cp.t_b[i] - old.t_b[i]), old.t_b[i + 1] - old.t_b[i - 1]);
+    }
+    EXPECT_EQ(shared, st.matched);
+    // The plan maps: every patch bijective (map_patch verifies it exactly).
+    for (int p = 0; p < static_cast<int>(d.patches.size()); ++p) {
+      const PatchMap m = map_patch(d, plan, p);
+      EXPECT_EQ(exact_flips(m.a) + exact_flips(m.b), 0);
+    }
+  }
+}
+
+TEST(Align, VerticesPlacedOnEdgesAreExactlyOnThem) {
+  const SurfaceMesh a = load("genus0/small/spot_dec600.obj"), b = load("genus0/small/blub_dec600.obj");
+  Decomposition d = decompose(a, b, parse_features(octahedral_net(a, b)));
+  std::vector<PatchMap> maps = map_patches(d);
+  int placed = 0, found = 0;
+  for (PatchMap& m : maps) {
+    const AlignStats st = align_patch(d, m);
+    placed += st.on_edge_a + st.on_edge_b;
+    // Count interior vertices of one map lying exactly inside an edge of the other.
+    auto on_edges = [](const MappedPatchSide& s, const MappedPatchSide& t) {
+      std::vector<char> sb(s.uv.size(), 0);
+      for (int v : s.boundary) sb[static_cast<size_t>(v)] = 1;
+      int n = 0;
+      for (size_t v = 0; v < s.uv.size(); ++v) {
+        if (sb[v]) continue;
+        const Vec2& p = s.uv[v];
+        bool on = false;
+        for (const auto& tr : t.triangles)
+          for (int k = 0; k < 3 && !on; ++k) {
+            const Vec2 &u = t.uv[static_cast<size_t>(tr[static_cast<size_t>(k)])], &w = t.uv[static_cast<size_t>(tr[static_cast<size_t>((k + 1) % 3)])];
+            on = orientation_2d(u, w, p) == 0 && (p - u).dot(w - u) > 0 && (p - w).dot(u - w) > 0;
+          }
+        if (on) {
+          ++n;
+          // A grid point of the overlay: its rounding does not move it off the edge.
+          for (double c : {p.x(), p.y()}) EXPECT_EQ(std::ldexp(std::nearbyint(std::ldexp(c, 32)), -32), c);
+        }
+      }
+      return n;
+    };
+    found += on_edges(m.a, m.b) + on_edges(m.b, m.a);
+    EXPECT_EQ(exact_flips(m.a) + exact_flips(m.b), 0);
+  }
+  EXPECT_GT(placed, 0);
+  EXPECT_GE(found, placed);
+}
+
 TEST(Align, RealPairsKeepEveryInvariantAndShrinkTheMergedMesh) {
   for (const auto& pair : kRealPairs) {
     SCOPED_TRACE(pair.first + " <-> " + pair.second);
@@ -221,6 +307,8 @@ TEST(Align, RealPairsKeepEveryInvariantAndShrinkTheMergedMesh) {
     EXPECT_EQ(r0.stats["align"]["matched"].get<int>(), 0);
     EXPECT_EQ(r1.stats["align"]["method"], "vertices");
     EXPECT_GT(r1.stats["align"]["matched"].get<int>(), 0);
+    EXPECT_GT(r1.stats["align"]["chains"]["matched"].get<int>(), 0);
+    EXPECT_GT(r1.stats["align"]["on_edge_a"].get<int>() + r1.stats["align"]["on_edge_b"].get<int>(), 0);
     EXPECT_EQ(r1.stats["align"]["patches"].size(), r1.stats["patches"].get<size_t>());
     const double s0 = r0.stats["size_ratio"].get<double>(), s1 = r1.stats["size_ratio"].get<double>();
     EXPECT_LT(s1, s0);

@@ -54,7 +54,8 @@ Vec2 snap(const Vec2& p, int bits) {
 /// One map of the patch with its incidences.
 class SideState {
  public:
-  SideState(MappedPatchSide& s, int snap_bits) : s_(s), bits_(snap_bits) {
+  /// Interior points go on the 2^-grid_bits grid; the overlay rounds to 2^-snap_bits.
+  SideState(MappedPatchSide& s, int grid_bits, int snap_bits) : s_(s), bits_(grid_bits) {
     const size_t n = s.uv.size();
     boundary_.assign(n, 0);
     for (int v : s.boundary) boundary_[static_cast<size_t>(v)] = 1;
@@ -71,7 +72,7 @@ class SideState {
     // chain parameter and rounds): a move is checked against both versions.
     boundary_snapped_ = s.uv;
     for (size_t v = 0; v < n; ++v)
-      if (boundary_[v]) boundary_snapped_[v] = snap(s.uv[v], bits_);
+      if (boundary_[v]) boundary_snapped_[v] = snap(s.uv[v], snap_bits);
     // Mean incident edge length in the plane (each edge seen from both of its triangles).
     scale_.assign(n, 0.0);
     std::vector<int> cnt(n, 0);
@@ -86,12 +87,20 @@ class SideState {
       }
     for (size_t v = 0; v < n; ++v) scale_[v] = cnt[v] ? scale_[v] / cnt[v] : 0.0;
     matched_.assign(n, 0);
+    pinned_.assign(n, 0);
   }
 
   size_t size() const { return s_.uv.size(); }
   bool boundary(int v) const { return boundary_[static_cast<size_t>(v)] != 0; }
   bool matched(int v) const { return matched_[static_cast<size_t>(v)] != 0; }
-  void set_matched(int v) { matched_[static_cast<size_t>(v)] = 1; }
+  void set_matched(int v) { matched_[static_cast<size_t>(v)] = pinned_[static_cast<size_t>(v)] = 1; }
+  /// Matched, on an edge of the other map, or an end of an edge holding a vertex of the other
+  /// map: it must not move any more.
+  bool pinned(int v) const { return pinned_[static_cast<size_t>(v)] != 0; }
+  void pin(int v) { pinned_[static_cast<size_t>(v)] = 1; }
+  int grid_bits() const { return bits_; }
+  bool on_grid(int v) const { return bits_ > 0 && snap(uv(v), bits_) == uv(v); }
+  const std::vector<std::array<int, 3>>& triangles() const { return s_.triangles; }
   double scale(int v) const { return scale_[static_cast<size_t>(v)]; }
   const Vec2& uv(int v) const { return s_.uv[static_cast<size_t>(v)]; }
   int interior() const {
@@ -175,7 +184,7 @@ class SideState {
   int relax() {
     int moved = 0;
     for (size_t v = 0; v < size(); ++v) {
-      if (boundary_[v] || matched_[v]) continue;
+      if (boundary_[v] || pinned_[v]) continue;
       Vec2 p = Vec2::Zero();
       for (int k = nb_start_[v]; k < nb_start_[v + 1]; ++k)
         p += nbw_[static_cast<size_t>(k)] * s_.uv[static_cast<size_t>(nb_[static_cast<size_t>(k)])];
@@ -201,7 +210,7 @@ class SideState {
  private:
   MappedPatchSide& s_;
   int bits_;
-  std::vector<char> boundary_, matched_;
+  std::vector<char> boundary_, matched_, pinned_;
   std::vector<int> tri_start_, tri_list_;
   std::vector<Vec2> boundary_snapped_;
   std::vector<double> scale_;
@@ -257,7 +266,7 @@ int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& 
   std::vector<int> ib;
   double scale_sum = 0;
   for (int v = 0; v < static_cast<int>(B.size()); ++v)
-    if (!B.boundary(v) && !B.matched(v)) {
+    if (!B.boundary(v) && !B.pinned(v)) {
       ib.push_back(v);
       scale_sum += B.scale(v);
     }
@@ -266,7 +275,7 @@ int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& 
   const PointGrid grid(ib, B, std::max(opt.rho * mean_scale, 2.0 / std::sqrt(4.0 * static_cast<double>(ib.size()))));
   std::vector<Candidate> cand;
   for (int a = 0; a < static_cast<int>(A.size()); ++a) {
-    if (A.boundary(a) || A.matched(a)) continue;
+    if (A.boundary(a) || A.pinned(a)) continue;
     const Vec2& pa = A.uv(a);
     const double r = opt.rho * A.scale(a);
     grid.near(pa, r, [&](int b) {
@@ -278,7 +287,7 @@ int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& 
   st.candidates += static_cast<int>(cand.size());
   int matched = 0;
   for (const Candidate& c : cand) {
-    if (A.matched(c.a) || B.matched(c.b)) continue;
+    if (A.pinned(c.a) || B.pinned(c.b)) continue;
     const Vec2 pa = A.uv(c.a), pb = B.uv(c.b);
     if (pa == pb) {
       A.set_matched(c.a);
@@ -288,7 +297,8 @@ int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& 
       continue;
     }
     // Targets: the midpoint (both move half-way), B's point (only A moves), A's point.
-    const Vec2 targets[3] = {snap(Vec2(0.5 * (pa + pb)), opt.snap_bits), snap(pb, opt.snap_bits), snap(pa, opt.snap_bits)};
+    const int g = A.grid_bits();
+    const Vec2 targets[3] = {snap(Vec2(0.5 * (pa + pb)), g), snap(pb, g), snap(pa, g)};
     bool done = false;
     for (const Vec2& t : targets) {
       if ((t == pa || A.valid_at(c.a, t)) && (t == pb || B.valid_at(c.b, t))) {
@@ -312,19 +322,140 @@ int match_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& 
   return matched;
 }
 
+/// Points placed on an edge of the other map are at multiples of 1/2^kEdgeStepBits of it: with
+/// both ends on the 2^-grid grid they are exact doubles on the overlay's 2^-snap_bits grid,
+/// exactly on the segment (the overlay sees a vertex on an edge, not a near miss).
+constexpr int kEdgeStepBits = 4;
+
+struct EdgeCandidate {
+  double d;
+  int x, u, w;
+};
+
+/// Candidates (x, edge u-w) for vertices x of S onto edges of T whose ends are grid points.
+std::vector<EdgeCandidate> edge_candidates(const SideState& S, const SideState& T, double rho) {
+  std::vector<std::array<int, 2>> edges;
+  double len_sum = 0;
+  for (const auto& t : T.triangles())
+    for (int k = 0; k < 3; ++k) {
+      const int u = t[static_cast<size_t>(k)], w = t[static_cast<size_t>((k + 1) % 3)];
+      if (u > w || (T.boundary(u) && T.boundary(w))) continue;  // each edge once; no polygon sides
+      if (!T.on_grid(u) || !T.on_grid(w)) continue;
+      edges.push_back({u, w});
+      len_sum += (T.uv(u) - T.uv(w)).norm();
+    }
+  std::vector<EdgeCandidate> out;
+  if (edges.empty()) return out;
+  // Edges binned by bounding box.
+  const double cell = std::max(len_sum / static_cast<double>(edges.size()), 2.0 / 1024);
+  const int dim = std::clamp(static_cast<int>(std::ceil(2.0 / cell)), 1, 1024);
+  const double h = 2.0 / dim;
+  auto coord = [&](double x) { return std::clamp(static_cast<int>(std::floor((x + 1.0) / h)), 0, dim - 1); };
+  std::vector<int> start(static_cast<size_t>(dim) * dim + 1, 0), items;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> fill;
+    if (pass == 1) {
+      for (size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+      items.resize(static_cast<size_t>(start.back()));
+      fill.assign(start.begin(), start.end() - 1);
+    }
+    for (size_t e = 0; e < edges.size(); ++e) {
+      const Vec2 &p = T.uv(edges[e][0]), &q = T.uv(edges[e][1]);
+      for (int y = coord(std::min(p.y(), q.y())); y <= coord(std::max(p.y(), q.y())); ++y)
+        for (int x = coord(std::min(p.x(), q.x())); x <= coord(std::max(p.x(), q.x())); ++x) {
+          const size_t c = static_cast<size_t>(y) * static_cast<size_t>(dim) + static_cast<size_t>(x);
+          if (pass == 0) ++start[c + 1];
+          else items[static_cast<size_t>(fill[c]++)] = static_cast<int>(e);
+        }
+    }
+  }
+  std::vector<int> seen(edges.size(), -1);
+  for (int x = 0; x < static_cast<int>(S.size()); ++x) {
+    if (S.boundary(x) || S.pinned(x)) continue;
+    const Vec2& px = S.uv(x);
+    const double r = rho * S.scale(x);
+    for (int cy = coord(px.y() - r); cy <= coord(px.y() + r); ++cy)
+      for (int cx = coord(px.x() - r); cx <= coord(px.x() + r); ++cx) {
+        const size_t c = static_cast<size_t>(cy) * static_cast<size_t>(dim) + static_cast<size_t>(cx);
+        for (int k = start[c]; k < start[c + 1]; ++k) {
+          const int e = items[static_cast<size_t>(k)];
+          if (seen[static_cast<size_t>(e)] == x) continue;
+          seen[static_cast<size_t>(e)] = x;
+          const Vec2 &pu = T.uv(edges[static_cast<size_t>(e)][0]), &pw = T.uv(edges[static_cast<size_t>(e)][1]);
+          const Vec2 dw = pw - pu;
+          const double l2 = dw.squaredNorm();
+          if (!(l2 > 0)) continue;
+          const double t = std::clamp((px - pu).dot(dw) / l2, 0.0, 1.0);
+          const double d = (pu + t * dw - px).norm();
+          if (d < r) out.push_back({d, x, edges[static_cast<size_t>(e)][0], edges[static_cast<size_t>(e)][1]});
+        }
+      }
+  }
+  return out;
+}
+
+/// Point of T's edge u-w nearest to x among the multiples of 1/2^kEdgeStepBits strictly inside.
+Vec2 edge_point(const Vec2& px, const Vec2& pu, const Vec2& pw) {
+  const Vec2 dw = pw - pu;  // exact: both ends on the grid
+  const double steps = std::ldexp(1.0, kEdgeStepBits);
+  const double t = (px - pu).dot(dw) / dw.squaredNorm();
+  const double k = std::clamp(std::nearbyint(t * steps), 1.0, steps - 1.0);
+  return pu + dw * (k / steps);  // exact: products and sum stay within 53 bits on the grid
+}
+
+/// Vertex-on-edge pass: unpinned interior vertices of either map are moved onto nearby edges
+/// of the other map (the overlay then splits the edge there instead of crossing it near the
+/// vertex). \return vertices placed.
+int edge_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& st) {
+  struct Item {
+    EdgeCandidate c;
+    int side;  // 0: A vertex onto a B edge
+  };
+  std::vector<Item> items;
+  for (const auto& c : edge_candidates(A, B, opt.rho_edge)) items.push_back({c, 0});
+  for (const auto& c : edge_candidates(B, A, opt.rho_edge)) items.push_back({c, 1});
+  std::sort(items.begin(), items.end(), [](const Item& x, const Item& y) {
+    return std::tie(x.c.d, x.side, x.c.x, x.c.u, x.c.w) < std::tie(y.c.d, y.side, y.c.x, y.c.u, y.c.w);
+  });
+  st.edge_candidates += static_cast<int>(items.size());
+  int placed = 0;
+  for (const Item& it : items) {
+    SideState& S = it.side == 0 ? A : B;
+    SideState& T = it.side == 0 ? B : A;
+    const EdgeCandidate& c = it.c;
+    if (S.pinned(c.x) || !T.on_grid(c.u) || !T.on_grid(c.w)) continue;
+    const Vec2 p = edge_point(S.uv(c.x), T.uv(c.u), T.uv(c.w));
+    if ((p - S.uv(c.x)).norm() >= opt.rho_edge * S.scale(c.x) || !S.valid_at(c.x, p)) {
+      ++st.rejected;
+      continue;
+    }
+    S.move(c.x, p);
+    S.pin(c.x);
+    T.pin(c.u);
+    T.pin(c.w);
+    ++(it.side == 0 ? st.on_edge_a : st.on_edge_b);
+    ++(it.side == 0 ? st.moved_a : st.moved_b);
+    ++placed;
+  }
+  return placed;
+}
+
 }  // namespace
 
 bool align_move_is_valid(const MappedPatchSide& side, int v, const Vec2& p, int snap_bits) {
   if (v < 0 || v >= static_cast<int>(side.uv.size())) return false;
   MappedPatchSide copy = side;
-  const SideState s(copy, snap_bits);
+  const SideState s(copy, snap_bits, snap_bits);
   return !s.boundary(v) && s.valid_at(v, p);
 }
 
 AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
   const auto t0 = std::chrono::steady_clock::now();
   AlignStats st;
-  SideState A(map.a, opt.snap_bits), B(map.b, opt.snap_bits);
+  // Interior points on a grid 2^kEdgeStepBits times coarser than the overlay's, so that
+  // points at 1/2^kEdgeStepBits steps of an edge are on the overlay's grid.
+  const int grid = opt.snap_bits > kEdgeStepBits ? opt.snap_bits - kEdgeStepBits : opt.snap_bits;
+  SideState A(map.a, grid, opt.snap_bits), B(map.b, grid, opt.snap_bits);
   st.interior_a = A.interior();
   st.interior_b = B.interior();
   if (opt.method == AlignMethod::kNone || st.interior_a == 0 || st.interior_b == 0) {
@@ -347,6 +478,7 @@ AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
     st.moved_b += rb;
     st.matched += match_pass(A, B, opt, st);
   }
+  if (opt.rho_edge > 0 && opt.snap_bits > kEdgeStepBits) edge_pass(A, B, opt, st);
   st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }
@@ -373,7 +505,8 @@ AlignStats align_patch(const Decomposition& d, PatchMap& map, const AlignOptions
   return st;
 }
 
-nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt) {
+nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt,
+                                const ChainAlignStats& chains) {
   AlignStats tot;
   long cap = 0;
   nlohmann::json patches = nlohmann::json::array();
@@ -381,7 +514,8 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
     return nlohmann::json{{"matched", s.matched},         {"matched_ratio", s.matched_ratio()}, {"interior_a", s.interior_a},
                           {"interior_b", s.interior_b},   {"candidates", s.candidates},         {"moved_a", s.moved_a},
                           {"moved_b", s.moved_b},         {"rejected", s.rejected},             {"relaxed", s.relaxed},
-                          {"already_equal", s.already_equal}, {"ms", s.ms}};
+                          {"already_equal", s.already_equal}, {"on_edge_a", s.on_edge_a},
+                          {"on_edge_b", s.on_edge_b},     {"edge_candidates", s.edge_candidates}, {"ms", s.ms}};
   };
   for (size_t p = 0; p < per_patch.size(); ++p) {
     const AlignStats& s = per_patch[p];
@@ -394,6 +528,9 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
     tot.moved_b += s.moved_b;
     tot.rejected += s.rejected;
     tot.relaxed += s.relaxed;
+    tot.on_edge_a += s.on_edge_a;
+    tot.on_edge_b += s.on_edge_b;
+    tot.edge_candidates += s.edge_candidates;
     tot.ms += s.ms;
     cap += std::min(s.interior_a, s.interior_b);
     nlohmann::json j = fields(s);
@@ -405,6 +542,9 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
   out["method"] = std::string(align_method_name(opt.method));
   out["rho"] = opt.rho;
   out["sweeps"] = opt.sweeps;
+  out["rho_edge"] = opt.rho_edge;
+  out["rho_chain"] = opt.rho_chain;
+  out["chains"] = {{"vertices_a", chains.vertices_a}, {"vertices_b", chains.vertices_b}, {"matched", chains.matched}};
   out["patches"] = std::move(patches);
   return out;
 }

@@ -132,7 +132,8 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   // Mapping.
   auto t0 = Clock::now();
   progress(run, "map", 0.0);
-  const MappingPlan plan = prepare_for_mapping(d);
+  MappingPlan plan = prepare_for_mapping(d);
+  const ChainAlignStats chain_align = align_chain_parameters(plan, options.align);
   const int n = static_cast<int>(d.patches.size());
   std::vector<PatchMap> maps(static_cast<size_t>(n));
   ordered_parallel(
@@ -228,7 +229,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   }
   st["patches"] = n;
   st["mapping"] = std::string(mapping_method_name(options.mapping.method));
-  st["align"] = align_stats_json(align_stats, options.align);
+  st["align"] = align_stats_json(align_stats, options.align, chain_align);
   int finest_snap = 64;
   for (const PlanarOverlayStats& ov : overlay_stats) finest_snap = std::min(finest_snap, ov.snap_bits);
   st["overlay_snap_bits"] = n > 0 ? finest_snap : options.overlay.snap_bits;

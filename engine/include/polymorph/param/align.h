@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polymorph/decompose/decomposition.h"
+#include "polymorph/param/map_patches.h"
 #include "polymorph/param/patch_map.h"
 
 namespace polymorph {
@@ -40,6 +41,16 @@ struct AlignOptions {
   /// follow the moved ones (each by its 2D mean-value weights in the original map, so an
   /// unmoved neighbourhood stays where it was), then unmatched pairs are matched again.
   int sweeps = 2;
+  /// Last, unaligned interior vertices closer than rho_edge x their mean incident 2D edge
+  /// length to an edge of the other map are moved exactly onto it (at a multiple of 1/16 of
+  /// the edge): the overlay splits that edge at the vertex instead of crossing it nearby.
+  /// 0 disables it.
+  double rho_edge = 0.5;
+  /// Before mapping, a chain vertex of A and one of B whose parameters differ by less than
+  /// rho_chain x the smaller of their parameter spacings get one common parameter (the
+  /// others are re-spread between these anchors, in order): one point on the polygon side in
+  /// both patches beside the chain. 0 disables it.
+  double rho_chain = 1.0;
   /// Aligned points are multiples of 2^-snap_bits (keep equal to OverlayOptions::snap_bits).
   int snap_bits = 32;
 };
@@ -53,10 +64,24 @@ struct AlignStats {
   int moved_a = 0, moved_b = 0;  ///< vertex moves applied (matching and relaxation)
   int rejected = 0;      ///< candidate pairs refused: every target would invert a triangle
   int relaxed = 0;       ///< relaxation moves applied
+  int on_edge_a = 0, on_edge_b = 0;  ///< A vertices placed on B edges, B vertices on A edges
+  int edge_candidates = 0;           ///< (vertex, edge) pairs examined
   double ms = 0;         ///< time of the stage for this patch
   /// matched / min(interior_a, interior_b) (1 when there is no interior vertex).
   double matched_ratio() const;
 };
+
+/// What align_chain_parameters did, over all chains.
+struct ChainAlignStats {
+  int vertices_a = 0, vertices_b = 0;  ///< chain path vertices between knots (not features)
+  int matched = 0;                     ///< A/B chain vertex pairs given one parameter
+};
+
+/// Aligns the chain parameters of a plan (call between prepare_for_mapping and map_patch; the
+/// plan stays valid: parameters strictly increase along every path, knots are unchanged, and
+/// both patches beside a chain read the same parameters). A chain whose re-spread parameters
+/// would not stay strictly increasing in double precision is left as it was.
+ChainAlignStats align_chain_parameters(MappingPlan& plan, const AlignOptions& opt = {});
 
 /// Moves interior vertices of map.a / map.b as described above (the stats of map are left
 /// as they were). \pre map.a / map.b triangulate the polygon counter-clockwise.
@@ -70,10 +95,13 @@ AlignStats align_maps(PatchMap& map, const AlignOptions& opt = {});
 AlignStats align_patch(const Decomposition& d, PatchMap& map, const AlignOptions& opt = {});
 
 /// Stats JSON: {"method", "rho", "sweeps", "matched", "matched_ratio", "interior_a",
-/// "interior_b", "moved_a", "moved_b", "rejected", "relaxed", "already_equal", "ms",
+/// "interior_b", "moved_a", "moved_b", "rejected", "relaxed", "already_equal", "on_edge_a",
+/// "on_edge_b", "edge_candidates", "rho_edge", "ms",
 /// "patches": [{"patch", "matched", "matched_ratio", ...}]}. Totals sum the patches;
 /// matched_ratio = matched / sum of min(interior_a, interior_b).
-nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt);
+/// "chains": {"vertices_a", "vertices_b", "matched"} from align_chain_parameters.
+nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const AlignOptions& opt,
+                                const ChainAlignStats& chains = {});
 
 /// Whether alignment may move vertex v of `side` to p: v is interior and every triangle
 /// incident to v stays strictly counter-clockwise (exact predicate), with the boundary as
