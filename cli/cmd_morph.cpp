@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <future>
 #include <iostream>
 #include <optional>
 
@@ -166,8 +167,20 @@ int run_morph(const std::vector<std::string>& argv) {
     else throw UsageError{"--routing expects consistent or sequential, got '" + r + "'"};
   }
   const StageClock load_clock;
-  const io::LoadedMesh a = load_input(args.positional()[0], "A");
-  const io::LoadedMesh b = load_input(args.positional()[1], "B");
+  // A and B load on two threads; A's error wins when both fail, as if loaded one by one.
+  auto b_future = std::async(std::launch::async, [&] { return load_input(args.positional()[1], "B"); });
+  std::optional<io::LoadedMesh> a_loaded;
+  try {
+    a_loaded = load_input(args.positional()[0], "A");
+  } catch (...) {
+    try {
+      b_future.get();
+    } catch (...) {
+    }
+    throw;
+  }
+  const io::LoadedMesh a = std::move(*a_loaded);
+  const io::LoadedMesh b = b_future.get();
   nlohmann::json texture_warnings = nlohmann::json::array();
   const auto tex_a = input_texture(args.positional()[0], args.get("--texture-a", ""), "A", &texture_warnings);
   const auto tex_b = input_texture(args.positional()[1], args.get("--texture-b", ""), "B", &texture_warnings);
