@@ -1,25 +1,56 @@
 #include "polymorph/mesh/surface_mesh.h"
 
 #include <algorithm>
-#include <unordered_map>
+#include <cstdint>
 
 namespace polymorph {
-
-namespace {
-std::uint64_t key(int a, int b) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
-         static_cast<std::uint32_t>(b);
-}
-}  // namespace
 
 SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
                                         const std::vector<std::array<int, 3>>& triangles) {
   SurfaceMesh m;
-  for (const auto& p : positions) m.add_vertex(p);
   const int nv = static_cast<int>(positions.size());
-  std::unordered_map<std::uint64_t, Halfedge> directed;  // (from,to) -> halfedge
-  directed.reserve(triangles.size() * 3);
-  for (size_t fi = 0; fi < triangles.size(); ++fi) {
+  const size_t nf = triangles.size();
+  m.pos_.reserve(positions.size());
+  m.v_out_.reserve(positions.size());
+  for (const auto& p : positions) m.add_vertex(p);
+  m.he_to_.reserve(3 * nf);
+  for (auto* v : {&m.he_next_, &m.he_prev_}) v->reserve(3 * nf);
+  m.he_face_.reserve(3 * nf);
+  m.f_he_.reserve(nf);
+  // The faces before the first one with a vertex out of range or repeated are built; that face
+  // throws when its turn comes (after the errors of the faces before it).
+  size_t n_ok = 0;
+  while (n_ok < nf) {
+    const auto& t = triangles[n_ok];
+    if (t[0] < 0 || t[0] >= nv || t[1] < 0 || t[1] >= nv || t[2] < 0 || t[2] >= nv) break;
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) break;
+    ++n_ok;
+  }
+  // Directed edge uses (corner k of face f: t[k] -> t[k+1], slot 3f+k), grouped by their from
+  // vertex and sorted by (to, slot): the earliest use of u -> w is the first entry for w.
+  std::vector<std::uint32_t> off(static_cast<size_t>(nv) + 1, 0);
+  for (size_t f = 0; f < n_ok; ++f)
+    for (int v : triangles[f]) ++off[static_cast<size_t>(v) + 1];
+  for (size_t v = 0; v < static_cast<size_t>(nv); ++v) off[v + 1] += off[v];
+  std::vector<std::uint64_t> uses(3 * n_ok);  // to << 32 | slot
+  {
+    std::vector<std::uint32_t> fill(off.begin(), off.end() - 1);
+    for (size_t f = 0; f < n_ok; ++f)
+      for (size_t k = 0; k < 3; ++k)
+        uses[fill[static_cast<size_t>(triangles[f][k])]++] =
+            static_cast<std::uint64_t>(triangles[f][(k + 1) % 3]) << 32 | static_cast<std::uint32_t>(3 * f + k);
+  }
+  for (size_t v = 0; v < static_cast<size_t>(nv); ++v)
+    if (off[v + 1] - off[v] > 1) std::sort(uses.begin() + off[v], uses.begin() + off[v + 1]);
+  // Slot of the earliest use of a -> b, or -1.
+  auto first_use = [&](int a, int b) -> long {
+    const std::uint64_t* lo = uses.data() + off[static_cast<size_t>(a)];
+    const std::uint64_t* hi = uses.data() + off[static_cast<size_t>(a) + 1];
+    const std::uint64_t* it = std::lower_bound(lo, hi, static_cast<std::uint64_t>(static_cast<std::uint32_t>(b)) << 32);
+    return it != hi && static_cast<int>(*it >> 32) == b ? static_cast<long>(static_cast<std::uint32_t>(*it)) : -1;
+  };
+  std::vector<Halfedge> he_of_slot(3 * n_ok);
+  for (size_t fi = 0; fi < nf; ++fi) {
     const auto& t = triangles[fi];
     for (int k = 0; k < 3; ++k) {
       if (t[k] < 0 || t[k] >= nv)
@@ -36,8 +67,10 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
     std::array<Halfedge, 3> hs;
     for (int k = 0; k < 3; ++k) {
       const int a = t[k], b = t[(k + 1) % 3];
-      if (directed.count(key(a, b))) {
-        const bool shared_reverse = directed.count(key(b, a)) > 0;
+      const long slot = static_cast<long>(3 * fi) + k;
+      const long same = first_use(a, b), rev = first_use(b, a);
+      if (same >= 0 && same < slot) {  // a -> b was used by an earlier corner
+        const bool shared_reverse = rev >= 0 && rev < slot;
         throw Error(shared_reverse ? ErrorCode::kNonManifoldEdge
                                    : ErrorCode::kInconsistentOrientation,
                     "face " + std::to_string(fi) + ": edge (" + std::to_string(a) + ", " +
@@ -46,9 +79,8 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
                                         : "has the same direction in two faces (flipped neighbour)"),
                     {{"face", fi}, {"edge", {a, b}}});
       }
-      auto rev = directed.find(key(b, a));
-      if (rev != directed.end()) {
-        hs[k] = opposite(rev->second);
+      if (rev >= 0 && rev < slot) {
+        hs[k] = opposite(he_of_slot[static_cast<size_t>(rev)]);
         if (!m.is_boundary(hs[k]))
           throw Error(ErrorCode::kNonManifoldEdge,
                       "face " + std::to_string(fi) + ": edge (" + std::to_string(a) + ", " +
@@ -57,7 +89,7 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
       } else {
         hs[k] = m.new_edge(Vertex(a), Vertex(b));
       }
-      directed.emplace(key(a, b), hs[k]);
+      he_of_slot[static_cast<size_t>(slot)] = hs[k];
     }
     Face f = m.new_face();
     m.link_face(f, hs[0], hs[1], hs[2]);
