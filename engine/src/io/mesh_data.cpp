@@ -2,23 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <unordered_map>
 
 namespace polymorph::io {
 
-namespace {
-struct PosHash {
-  size_t operator()(const std::array<double, 3>& p) const {
-    size_t h = 0;
-    for (double d : p) {
-      if (d == 0.0) d = 0.0;  // +0 and -0 weld together
-      h ^= std::hash<double>()(d) + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
-    }
-    return h;
-  }
-};
-}  // namespace
 
 WeldResult weld(const MeshData& in, const WeldOptions& opt) {
   WeldResult r;
@@ -36,17 +25,40 @@ WeldResult weld(const MeshData& in, const WeldOptions& opt) {
         out_pos.push_back(in.positions[i]);
       }
   } else if (opt.tolerance <= 0) {
-    std::unordered_map<std::array<double, 3>, int, PosHash> seen;
-    seen.reserve(n);
+    // Exact duplicates (+0 and -0 alike): sort the used vertices by position, then ties by
+    // index, so each run of equal positions starts with its first vertex, which represents it.
+    // A vertex with a NaN coordinate equals nothing (not even itself) and stays alone.
+    auto coord = [&](size_t i, int c) {
+      const double x = in.positions[i][c];
+      return x == 0.0 ? 0.0 : x;
+    };
+    std::vector<std::uint32_t> order;
+    order.reserve(n);
+    for (size_t i = 0; i < n; ++i)
+      if (used[i] && !in.positions[i].hasNaN()) order.push_back(static_cast<std::uint32_t>(i));
+    auto less = [&](std::uint32_t i, std::uint32_t j) {
+      for (int c = 0; c < 3; ++c) {
+        const double x = coord(i, c), y = coord(j, c);
+        if (x != y) return x < y;
+      }
+      return i < j;
+    };
+    std::sort(order.begin(), order.end(), less);
+    std::vector<std::uint32_t> leader(n);
+    for (size_t i = 0; i < n; ++i) leader[i] = static_cast<std::uint32_t>(i);
+    for (size_t r = 1; r < order.size(); ++r) {
+      const std::uint32_t i = order[r - 1], j = order[r];
+      if (coord(i, 0) == coord(j, 0) && coord(i, 1) == coord(j, 1) && coord(i, 2) == coord(j, 2)) leader[j] = leader[i];
+    }
     for (size_t i = 0; i < n; ++i) {
       if (!used[i]) continue;
-      std::array<double, 3> k{in.positions[i].x(), in.positions[i].y(), in.positions[i].z()};
-      for (double& d : k)
-        if (d == 0.0) d = 0.0;
-      auto [it, inserted] = seen.emplace(k, static_cast<int>(out_pos.size()));
-      if (inserted) out_pos.push_back(in.positions[i]);
-      else ++r.merged;
-      rep[i] = it->second;
+      if (leader[i] == i) {
+        rep[i] = static_cast<int>(out_pos.size());
+        out_pos.push_back(in.positions[i]);
+      } else {
+        rep[i] = rep[leader[i]];
+        ++r.merged;
+      }
     }
   } else {
     // Grid hashing with cell = tolerance; a vertex joins the first earlier representative within

@@ -55,6 +55,7 @@ MeshData read_obj(std::string_view text) {
   bool any_uv = false, any_normal = false;
   struct Corner { long v, t, n; };
   std::vector<std::array<Corner, 3>> tri_corners;
+  std::vector<Corner> poly;  // the corners of the current face line (reused)
   size_t line_no = 0;
   while (!text.empty()) {
     ++line_no;
@@ -86,7 +87,7 @@ MeshData read_obj(std::string_view text) {
       for (int k = 0; k < 3; ++k) n[k] = parse_double(next_token(rest), line_no);
       normals.push_back(n);
     } else if (tag == "f") {
-      std::vector<Corner> poly;
+      poly.clear();
       for (auto tok = next_token(rest); !tok.empty(); tok = next_token(rest)) {
         std::string_view parts[3];
         int np = 0;

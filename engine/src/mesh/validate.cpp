@@ -162,21 +162,34 @@ MeshReport validate(const io::MeshData& d) {
     }
   }
 
-  // Edges: sort the directed uses by undirected key.
+  // Edges: sort the directed uses by undirected key (then face): bucketed by the smaller
+  // vertex (a counting sort that keeps face order), then each small bucket sorted.
   std::vector<EdgeUse> uses;
-  uses.reserve(nf_in * 3);
-  for (size_t f = 0; f < nf_in; ++f) {
-    if (!face_ok[f]) continue;
-    const auto& t = d.triangles[f];
-    for (uint8_t k = 0; k < 3; ++k) {
-      const uint32_t a = static_cast<uint32_t>(t[k]), b = static_cast<uint32_t>(t[(k + 1) % 3]);
-      const uint64_t key = static_cast<uint64_t>(std::min(a, b)) << 32 | std::max(a, b);
-      uses.push_back({key, static_cast<uint32_t>(f), k, a < b});
+  {
+    std::vector<uint32_t> start(n + 1, 0);
+    size_t n_uses = 0;
+    for (size_t f = 0; f < nf_in; ++f) {
+      if (!face_ok[f]) continue;
+      const auto& t = d.triangles[f];
+      for (size_t k = 0; k < 3; ++k) ++start[static_cast<size_t>(std::min(t[k], t[(k + 1) % 3])) + 1];
+      n_uses += 3;
     }
+    for (size_t v = 0; v < n; ++v) start[v + 1] += start[v];
+    uses.resize(n_uses);
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (size_t f = 0; f < nf_in; ++f) {
+      if (!face_ok[f]) continue;
+      const auto& t = d.triangles[f];
+      for (uint8_t k = 0; k < 3; ++k) {
+        const uint32_t a = static_cast<uint32_t>(t[k]), b = static_cast<uint32_t>(t[(k + 1) % 3]);
+        const uint64_t key = static_cast<uint64_t>(std::min(a, b)) << 32 | std::max(a, b);
+        uses[fill[std::min(a, b)]++] = {key, static_cast<uint32_t>(f), k, a < b};
+      }
+    }
+    const auto before = [](const EdgeUse& x, const EdgeUse& y) { return x.key != y.key ? x.key < y.key : x.face < y.face; };
+    for (size_t v = 0; v < n; ++v)
+      if (start[v + 1] - start[v] > 1) std::sort(uses.begin() + start[v], uses.begin() + start[v + 1], before);
   }
-  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-    return x.key != y.key ? x.key < y.key : x.face < y.face;
-  });
 
   UnionFind corners(nf_in * 3);  // corner 3f+k sits at vertex t[k]
   UnionFind pieces(n);
