@@ -135,10 +135,6 @@ int run_morph(const std::vector<std::string>& argv) {
   pipeline::PipelineOptions opt;
   opt.mapping.method = parse_mapping_method(args.get("--mapping", "area"));
   if (args.has("--align")) opt.align.method = parse_align_method(args.get("--align"));
-  if (const char* e = std::getenv("XALIGN_RHO")) opt.align.rho = std::atof(e);  // XXX experiment
-  if (const char* e = std::getenv("XALIGN_SWEEPS")) opt.align.sweeps = std::atoi(e);  // XXX experiment
-  if (const char* e = std::getenv("XALIGN_RHOE")) opt.align.rho_edge = std::atof(e);  // XXX experiment
-  if (const char* e = std::getenv("XALIGN_RHOC")) opt.align.rho_chain = std::atof(e);  // XXX experiment
   if (args.has("--threads")) {
     const std::string t = args.get("--threads");
     char* end = nullptr;

@@ -158,6 +158,7 @@ TEST(Align, MatchesNearbyVerticesOntoOneGridPointAndRefusesInvertingMoves) {
   opt2.rho = 0.1;  // only (a, b) is a candidate (0.02 apart; the others are >= 0.2 apart)
   opt2.sweeps = 0;
   opt2.rho_edge = 0;  // the vertex-on-edge pass is checked below
+  opt2.refine = 0;    // (the refinement may also put a onto an edge of B)
   const AlignStats st2 = align_maps(m2, opt2);
   EXPECT_EQ(st2.candidates, 1);
   EXPECT_EQ(st2.rejected, 1);

@@ -101,6 +101,10 @@ class SideState {
   int grid_bits() const { return bits_; }
   bool on_grid(int v) const { return bits_ > 0 && snap(uv(v), bits_) == uv(v); }
   const std::vector<std::array<int, 3>>& triangles() const { return s_.triangles; }
+  /// Neighbours of interior vertex v (after build_relaxation_weights).
+  std::pair<const int*, const int*> neighbours(int v) const {
+    return {nb_.data() + nb_start_[static_cast<size_t>(v)], nb_.data() + nb_start_[static_cast<size_t>(v) + 1]};
+  }
   double scale(int v) const { return scale_[static_cast<size_t>(v)]; }
   const Vec2& uv(int v) const { return s_.uv[static_cast<size_t>(v)]; }
   int interior() const {
@@ -440,6 +444,165 @@ int edge_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& s
   return placed;
 }
 
+/// The edges of one map binned by bounding box, for crossing counts against segments of the
+/// other map (the map must not move while it is in use).
+class EdgeGrid {
+ public:
+  explicit EdgeGrid(const SideState& T) : T_(T) {
+    double len = 0;
+    for (const auto& t : T.triangles())
+      for (int k = 0; k < 3; ++k) {
+        const int u = t[static_cast<size_t>(k)], w = t[static_cast<size_t>((k + 1) % 3)];
+        if (u > w || (T.boundary(u) && T.boundary(w))) continue;
+        edges_.push_back({u, w});
+        len += (T.uv(u) - T.uv(w)).norm();
+      }
+    if (edges_.empty()) return;
+    const double cell = std::max(len / static_cast<double>(edges_.size()), 2.0 / 1024);
+    dim_ = std::clamp(static_cast<int>(std::ceil(2.0 / cell)), 1, 1024);
+    h_ = 2.0 / dim_;
+    start_.assign(static_cast<size_t>(dim_) * dim_ + 1, 0);
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<int> fill;
+      if (pass == 1) {
+        for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+        items_.resize(static_cast<size_t>(start_.back()));
+        fill.assign(start_.begin(), start_.end() - 1);
+      }
+      for (size_t e = 0; e < edges_.size(); ++e) {
+        const Vec2 &p = T.uv(edges_[e][0]), &q = T.uv(edges_[e][1]);
+        for (int y = coord(std::min(p.y(), q.y())); y <= coord(std::max(p.y(), q.y())); ++y)
+          for (int x = coord(std::min(p.x(), q.x())); x <= coord(std::max(p.x(), q.x())); ++x) {
+            const size_t c = static_cast<size_t>(y) * static_cast<size_t>(dim_) + static_cast<size_t>(x);
+            if (pass == 0) ++start_[c + 1];
+            else items_[static_cast<size_t>(fill[c]++)] = static_cast<int>(e);
+          }
+      }
+    }
+    stamp_.assign(edges_.size(), 0);
+  }
+
+  /// Edges meeting the box of the disk (p, r) or of the segment p-q: f(u, w).
+  template <class F>
+  void in_box(const Vec2& lo, const Vec2& hi, F f) {
+    if (edges_.empty()) return;
+    ++tick_;
+    for (int y = coord(lo.y()); y <= coord(hi.y()); ++y)
+      for (int x = coord(lo.x()); x <= coord(hi.x()); ++x) {
+        const size_t c = static_cast<size_t>(y) * static_cast<size_t>(dim_) + static_cast<size_t>(x);
+        for (int k = start_[c]; k < start_[c + 1]; ++k) {
+          const int e = items_[static_cast<size_t>(k)];
+          if (stamp_[static_cast<size_t>(e)] == tick_) continue;
+          stamp_[static_cast<size_t>(e)] = tick_;
+          f(edges_[static_cast<size_t>(e)][0], edges_[static_cast<size_t>(e)][1]);
+        }
+      }
+  }
+
+  /// Proper crossings (exact) of the segment p-q with the edges of T.
+  int crossings(const Vec2& p, const Vec2& q) {
+    int n = 0;
+    in_box(p.cwiseMin(q), p.cwiseMax(q), [&](int u, int w) {
+      const Vec2 &pu = T_.uv(u), &pw = T_.uv(w);
+      if (std::max(pu.x(), pw.x()) < std::min(p.x(), q.x()) || std::min(pu.x(), pw.x()) > std::max(p.x(), q.x()) ||
+          std::max(pu.y(), pw.y()) < std::min(p.y(), q.y()) || std::min(pu.y(), pw.y()) > std::max(p.y(), q.y()))
+        return;
+      const int o1 = orientation_2d(p, q, pu), o2 = orientation_2d(p, q, pw);
+      if (o1 * o2 >= 0) return;
+      const int o3 = orientation_2d(pu, pw, p), o4 = orientation_2d(pu, pw, q);
+      if (o3 * o4 < 0) ++n;
+    });
+    return n;
+  }
+
+ private:
+  int coord(double x) const { return std::clamp(static_cast<int>(std::floor((x + 1.0) / h_)), 0, dim_ - 1); }
+  const SideState& T_;
+  std::vector<std::array<int, 2>> edges_;
+  int dim_ = 1;
+  double h_ = 2.0;
+  std::vector<int> start_, items_;
+  std::vector<unsigned> stamp_;
+  unsigned tick_ = 0;
+};
+
+/// Crossing-count refinement: every unpinned interior vertex x of S tries the nearby free
+/// interior vertices of T and points on nearby edges of T (grid-point ends) as new positions,
+/// and takes the valid one that most lowers (crossings of x's edges with T's edges) minus
+/// (1 when x lands on a T vertex: one merged vertex fewer). \return moves applied.
+int refine_pass(SideState& S, SideState& T, const AlignOptions& opt, AlignStats& st, int side) {
+  EdgeGrid grid(T);
+  std::vector<int> ti;
+  for (int v = 0; v < static_cast<int>(T.size()); ++v)
+    if (!T.boundary(v)) ti.push_back(v);
+  if (ti.empty()) return 0;
+  double scale_sum = 0;
+  for (int v : ti) scale_sum += T.scale(v);
+  const PointGrid points(ti, T, scale_sum / static_cast<double>(ti.size()));
+  const double radius = std::max(opt.rho, opt.rho_edge);
+  int moves = 0;
+  struct Option {
+    double d;
+    Vec2 p;
+    int t;  // T vertex landed on, or -1; edge ends in u, w
+    int u, w;
+  };
+  std::vector<Option> options;
+  for (int x = 0; x < static_cast<int>(S.size()); ++x) {
+    if (S.boundary(x) || S.pinned(x)) continue;
+    const Vec2 px = S.uv(x);
+    const double r = radius * S.scale(x);
+    options.clear();
+    points.near(px, r, [&](int t) {
+      if (T.matched(t)) return;
+      const double d = (T.uv(t) - px).norm();
+      if (d < r) options.push_back({d, T.uv(t), t, -1, -1});
+    });
+    if (opt.snap_bits > kEdgeStepBits)
+      grid.in_box(Vec2(px.x() - r, px.y() - r), Vec2(px.x() + r, px.y() + r), [&](int u, int w) {
+        if (!T.on_grid(u) || !T.on_grid(w)) return;
+        const Vec2 p = edge_point(px, T.uv(u), T.uv(w));
+        const double d = (p - px).norm();
+        if (d < r) options.push_back({d, p, -1, u, w});
+      });
+    if (options.empty()) continue;
+    std::sort(options.begin(), options.end(), [](const Option& a, const Option& b) { return a.d < b.d; });
+    if (options.size() > 8) options.resize(8);
+    const auto [nb0, nb1] = S.neighbours(x);
+    auto cost = [&](const Vec2& p) {
+      int c = 0;
+      for (const int* y = nb0; y != nb1; ++y) c += grid.crossings(p, S.uv(*y));
+      return c;
+    };
+    const int current = cost(px);
+    int best = current;
+    const Option* chosen = nullptr;
+    for (const Option& o : options) {
+      const int c = cost(o.p) - (o.t >= 0 ? 1 : 0);
+      if (c < best && S.valid_at(x, o.p)) {
+        best = c;
+        chosen = &o;
+      }
+    }
+    if (!chosen) continue;
+    S.move(x, chosen->p);
+    ++(side == 0 ? st.moved_a : st.moved_b);
+    ++st.refined;
+    ++moves;
+    if (chosen->t >= 0) {
+      S.set_matched(x);
+      T.set_matched(chosen->t);
+      ++st.matched;
+    } else {
+      S.pin(x);
+      T.pin(chosen->u);
+      T.pin(chosen->w);
+      ++(side == 0 ? st.on_edge_a : st.on_edge_b);
+    }
+  }
+  return moves;
+}
+
 }  // namespace
 
 bool align_move_is_valid(const MappedPatchSide& side, int v, const Vec2& p, int snap_bits) {
@@ -462,10 +625,8 @@ AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
     st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return st;
   }
-  if (opt.sweeps > 0) {
-    A.build_relaxation_weights();
-    B.build_relaxation_weights();
-  }
+  A.build_relaxation_weights();
+  B.build_relaxation_weights();
   // Interior points on the overlay's grid first, so that what is validated here is what the
   // overlay sees.
   A.snap_interior();
@@ -479,6 +640,10 @@ AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
     st.matched += match_pass(A, B, opt, st);
   }
   if (opt.rho_edge > 0 && opt.snap_bits > kEdgeStepBits) edge_pass(A, B, opt, st);
+  for (int r = 0; r < opt.refine; ++r) {
+    const int ma = refine_pass(A, B, opt, st, 0), mb = refine_pass(B, A, opt, st, 1);
+    if (ma + mb == 0) break;
+  }
   st.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }
@@ -515,7 +680,7 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
                           {"interior_b", s.interior_b},   {"candidates", s.candidates},         {"moved_a", s.moved_a},
                           {"moved_b", s.moved_b},         {"rejected", s.rejected},             {"relaxed", s.relaxed},
                           {"already_equal", s.already_equal}, {"on_edge_a", s.on_edge_a},
-                          {"on_edge_b", s.on_edge_b},     {"edge_candidates", s.edge_candidates}, {"ms", s.ms}};
+                          {"on_edge_b", s.on_edge_b},     {"refined", s.refined},     {"edge_candidates", s.edge_candidates}, {"ms", s.ms}};
   };
   for (size_t p = 0; p < per_patch.size(); ++p) {
     const AlignStats& s = per_patch[p];
@@ -528,6 +693,7 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
     tot.moved_b += s.moved_b;
     tot.rejected += s.rejected;
     tot.relaxed += s.relaxed;
+    tot.refined += s.refined;
     tot.on_edge_a += s.on_edge_a;
     tot.on_edge_b += s.on_edge_b;
     tot.edge_candidates += s.edge_candidates;
@@ -544,6 +710,7 @@ nlohmann::json align_stats_json(const std::vector<AlignStats>& per_patch, const 
   out["sweeps"] = opt.sweeps;
   out["rho_edge"] = opt.rho_edge;
   out["rho_chain"] = opt.rho_chain;
+  out["refine"] = opt.refine;
   out["chains"] = {{"vertices_a", chains.vertices_a}, {"vertices_b", chains.vertices_b}, {"matched", chains.matched}};
   out["patches"] = std::move(patches);
   return out;

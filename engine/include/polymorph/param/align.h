@@ -51,6 +51,11 @@ struct AlignOptions {
   /// others are re-spread between these anchors, in order): one point on the polygon side in
   /// both patches beside the chain. 0 disables it.
   double rho_chain = 1.0;
+  /// Rounds of crossing-count refinement at the end (each over both maps): an unaligned
+  /// vertex moves onto a nearby vertex or edge of the other map when that lowers the
+  /// crossings of its edges with the other map's edges (counted exactly) minus the vertices
+  /// merged. 0 disables it.
+  int refine = 1;
   /// Aligned points are multiples of 2^-snap_bits (keep equal to OverlayOptions::snap_bits).
   int snap_bits = 32;
 };
@@ -66,6 +71,7 @@ struct AlignStats {
   int relaxed = 0;       ///< relaxation moves applied
   int on_edge_a = 0, on_edge_b = 0;  ///< A vertices placed on B edges, B vertices on A edges
   int edge_candidates = 0;           ///< (vertex, edge) pairs examined
+  int refined = 0;                   ///< moves of the crossing-count refinement
   double ms = 0;         ///< time of the stage for this patch
   /// matched / min(interior_a, interior_b) (1 when there is no interior vertex).
   double matched_ratio() const;
