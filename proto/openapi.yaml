@@ -255,8 +255,8 @@ paths:
   /api/v1/jobs/{id}/result.drc:
     parameters: [ { $ref: '#/components/parameters/JobId' }, { $ref: '#/components/parameters/Revision' } ]
     get:
-      summary: Every patch's Draco frame, concatenated in patch order
-      description: The binary stream frames of proto/stream-frames.md (envelope + Draco payload), one per patch, back to back.
+      summary: Every Draco frame of the revision, concatenated in patch order
+      description: The final binary stream frames of proto/stream-frames.md (envelope + Draco payload), back to back; a frame holds one patch or a batch of small consecutive patches (`--stream-batch-points`), each point tagged with `patch_id`.
       responses:
         '200':
           description: frames
@@ -289,8 +289,12 @@ paths:
       summary: WebSocket (Upgrade) with JSON progress events and binary Draco patch frames
       description: |
         Text messages are schemas/stream-event.schema.json; binary messages are the frames of
-        proto/stream-frames.md, each right after its `patch` event. A client that connects late gets
-        the finished patches first. Browsers cannot set headers on a WebSocket, so with `--token`
+        proto/stream-frames.md, each right after its `patch` event (whose `patches` names every
+        patch of a batched frame). Small finished patches are batched (`--stream-batch-points`,
+        default 4096 points, the rule of `polymorph morph --draco`); a batch that closes while the
+        overlay runs is sent at once as a preview (revision 0) and replaced by its final frame
+        (revision 1) when the job ends; the batches pending then are sent once, final. A client
+        that connects late gets the frames sent so far first (of a finished job: the final ones). Browsers cannot set headers on a WebSocket, so with `--token`
         the token may also be given as the query parameter `access_token`.
         The server closes the socket after the final event (1000), after `--ws-idle-timeout` seconds
         without traffic from the client (pings count), with 1009 when the client sends a message

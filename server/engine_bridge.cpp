@@ -26,6 +26,7 @@ struct MorphState {
   morph::TrajectoryWeights weights;
   morph::MorphAttributes attributes;
   int n_features = 0;
+  size_t batch_points = 4096;  ///< stream batching of this job's payloads (MorphCallbacks::batch_points)
 };
 
 namespace {
@@ -136,16 +137,32 @@ MorphOutput finish_morph(MorphState& st, const nlohmann::json& features, const M
   MorphOutput out;
   out.glb = exporter::write_morph_glb(merged, traj, glb_opt);
   const int total = static_cast<int>(st.result.decomposition.patches.size());
-  for (int p = 0; p < total; ++p) {
-    out.patch_payloads.push_back(exporter::encode_draco_patch(merged, traj, p, {}, glb_opt.attributes).bytes);
-    progress("export", double(p + 1) / total);
+  exporter::DracoPatchOptions dopt;
+  dopt.batch_points = st.batch_points;
+  const auto encoded = exporter::encode_draco_patches(merged, traj, dopt, glb_opt.attributes);
+  progress("export", 1.0);
+  size_t raw = 0, packed = 0, frame_bytes = 0;
+  for (const auto& e : encoded) {
+    raw += e.raw_bytes;
+    packed += e.bytes.size();
+    frame_bytes += 24 + e.bytes.size();
+    out.payloads.push_back({e.patches, e.bytes});
   }
+  out.patches_total = total;
   out.stats = st.result.stats;
   out.stats["timings_ms"]["trajectories"] = traj_ms;
   out.stats["timings_ms"]["export"] = steady_ms() - t0;
-  size_t drc = 0;
-  for (const auto& b : out.patch_payloads) drc += b.size();
-  out.stats["output"] = {{"glb_bytes", out.glb.size()}, {"draco_bytes", drc}};
+  // The same shape as `polymorph morph --draco` stats (output.draco), same raw formula.
+  out.stats["output"] = {{"glb_bytes", out.glb.size()},
+                         {"draco_bytes", packed},
+                         {"draco",
+                          {{"bytes", frame_bytes},
+                           {"payload_bytes", packed},
+                           {"raw_float32_bytes", raw},
+                           {"ratio", raw ? static_cast<double>(packed) / static_cast<double>(raw) : 0.0},
+                           {"frames", encoded.size()},
+                           {"patches", total},
+                           {"batch_points", st.batch_points}}}};
   return out;
 }
 
@@ -170,15 +187,34 @@ MorphOutput morph(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::js
   run.on_progress = [&](const std::string& stage, double f) {
     if (stage != "decompose" && cb.on_progress) cb.on_progress(stage, f);
   };
-  // While the overlay runs, each finished patch streams with straight-line trajectories; the
-  // final frames (real trajectories, attributes) follow when everything is done.
+  // While the overlay runs, finished patches are batched like the final payloads and each batch
+  // streams as soon as it closes, with straight-line trajectories over the final position step
+  // (the morph's box is the inputs' box); the final payloads (real trajectories, attributes)
+  // follow when everything is done, and the batches still pending then only go out as final.
+  auto box_side = [](const SurfaceMesh& m) {
+    if (m.n_vertices() == 0) return 0.0;
+    Vec3 lo = m.positions()[0], hi = lo;
+    for (const Vec3& p : m.positions()) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    return (hi - lo).maxCoeff();
+  };
+  exporter::DracoPatchOptions preview;
+  preview.position_range = std::max(box_side(d.mesh_a), box_side(d.mesh_b));
+  exporter::DracoBatcher batcher(cb.batch_points);
+  int overlaid = 0;
   run.on_patch_done = [&](int patch, const MergedMesh& so_far) {
-    if (!cb.on_patch) return;
-    morph::Trajectories straight = morph::straight_trajectories(so_far);
-    cb.on_patch(patch, total, exporter::encode_draco_patch(so_far, straight, patch).bytes);
+    ++overlaid;
+    if (cb.on_patch_done) cb.on_patch_done(overlaid, total);
+    if (!cb.on_frame) return;
+    const size_t points = exporter::draco_patch_points(so_far, patch);
+    if (points == 0) return;
+    auto closed = batcher.add(patch, points);
+    if (closed.empty()) return;
+    const morph::Trajectories straight = morph::straight_trajectories(so_far);
+    for (const auto& batch : closed) cb.on_frame(batch, total, exporter::encode_draco_batch(so_far, straight, batch, preview).bytes);
   };
   auto st = std::make_shared<MorphState>();
   st->n_features = static_cast<int>(spec.features.size());
+  st->batch_points = cb.batch_points;
   st->result = pipeline::run_decomposed(std::move(d), pipeline::PipelineOptions{}, run);
   nlohmann::json& stats = st->result.stats;
   stats["timings_ms"]["decompose"] = decompose_ms;

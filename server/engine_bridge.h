@@ -44,11 +44,26 @@ void check_features(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::
 nlohmann::json decompose(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features,
                          const std::atomic<bool>* cancel = nullptr);
 
+
+/// One Draco stream payload (proto/stream-frames.md) and the patches it holds (in patch order).
+struct StreamPayload {
+  std::vector<int> patches;
+  std::string bytes;
+};
+
 struct MorphCallbacks {
   std::function<void(const std::string& stage, double fraction)> on_progress;
-  /// A patch is finished: its Draco patch payload (proto/stream-frames.md) and the total count.
-  std::function<void(int patch, int total, std::string payload)> on_patch;
+  /// Patches finished during the overlay, batched by `batch_points`: a preview payload
+  /// (straight trajectories, no attributes) and the total patch count. Patches still pending
+  /// when the overlay ends are not previewed: their first payload is the final one.
+  std::function<void(const std::vector<int>& patches, int total, std::string payload)> on_frame;
+  /// How many patches the overlay has finished (previewed or pending).
+  std::function<void(int done, int total)> on_patch_done;
   const std::atomic<bool>* cancel = nullptr;
+  /// Small patches share one Draco payload while it holds at most this many points (the CLI's
+  /// `--draco` rule, exporter::DracoBatcher); a bigger patch is a payload of its own; 0: one
+  /// patch per payload. Kept in MorphState, so trajectory updates batch the same way.
+  size_t batch_points = 4096;
 };
 
 /// Engine state kept after a run so trajectories can be recomputed without the overlay.
@@ -56,7 +71,9 @@ struct MorphState;
 
 struct MorphOutput {
   std::string glb;                        ///< result.glb
-  std::vector<std::string> patch_payloads;  ///< final Draco payload per patch
+  /// Final Draco payloads, in patch order, batched like the live stream (same batches)
+  std::vector<StreamPayload> payloads;
+  int patches_total = 0;
   nlohmann::json stats;                   ///< the engine's stats JSON
   std::shared_ptr<MorphState> state;      ///< for retrajectory (may be null)
 };

@@ -39,6 +39,12 @@ double job_fraction(const std::string& stage, double f) {
   return -1;  // unknown stage: keep the previous overall value
 }
 
+/// The `patch` event announcing a binary frame (stream-event.schema.json#/$defs/Patch).
+nlohmann::json patch_event(const std::vector<int>& patches, int total, int revision, size_t bytes, bool replay) {
+  return {{"type", "patch"}, {"patch", patches.front()}, {"patches", patches}, {"patches_total", total},
+          {"revision", revision}, {"bytes", bytes}, {"replay", replay}};
+}
+
 }  // namespace
 
 nlohmann::json job_json(const JobRecord& j) {
@@ -193,17 +199,11 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
     auto it = live_.find(id);
     if (it != live_.end()) live = it->second;
   }
-  auto send_replay = [&](const JobRecord& rec, const std::vector<std::shared_ptr<const std::string>>& frames, int revision) {
-    long n = std::count_if(frames.begin(), frames.end(), [](const auto& f) { return f != nullptr; });
-    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", n}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-    int total = static_cast<int>(frames.size());
-    for (int p = 0; p < total; ++p) {
-      const auto& f = frames[static_cast<size_t>(p)];
-      if (!f) continue;
-      sink->send_text(nlohmann::json{{"type", "patch"}, {"patch", p}, {"patches_total", total}, {"revision", revision},
-                                     {"bytes", f->size()}, {"replay", true}}
-                          .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-      sink->send_binary(f);
+  auto send_replay = [&](const JobRecord& rec, const std::vector<Frame>& frames, int revision, int total) {
+    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", frames.size()}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    for (const Frame& f : frames) {
+      sink->send_text(patch_event(f.patches, total, revision, f.bytes->size(), true).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+      sink->send_binary(f.bytes);
     }
   };
   auto final_event = [](const JobRecord& rec) -> nlohmann::json {
@@ -215,7 +215,7 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   };
   if (live) {
     std::lock_guard<std::mutex> lock(live->mu);
-    send_replay(live->rec, live->frames, live->frames_revision);
+    send_replay(live->rec, live->frames, live->frames_revision, live->patches_total);
     if (is_terminal(live->rec.state)) {
       sink->send_text(final_event(live->rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
       sink->finish();
@@ -226,17 +226,16 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   }
   auto rec = store_.get_job(id);
   if (!rec) return false;
-  int revision = rec->revision;
-  std::vector<std::shared_ptr<const std::string>> frames;
-  for (const PatchFrameRecord& p : store_.patch_frames(id, revision)) {
+  const int revision = rec->revision;
+  std::vector<Frame> frames;
+  int total = rec->patches_total;
+  for (PatchFrameRecord& p : store_.patch_frames(id, revision)) {
     auto bytes = store_.get_blob(p.sha256);
-    if (!bytes || p.patch < 0) continue;
-    if (frames.size() <= static_cast<size_t>(p.patch)) frames.resize(static_cast<size_t>(p.patch) + 1);
-    frames[static_cast<size_t>(p.patch)] = std::make_shared<const std::string>(std::move(*bytes));
+    if (!bytes || p.patch < 0 || p.patches.empty()) continue;
+    total = std::max(total, p.patches.back() + 1);
+    frames.push_back({std::move(p.patches), std::make_shared<const std::string>(std::move(*bytes))});
   }
-  if (rec->patches_total > 0 && frames.size() < static_cast<size_t>(rec->patches_total))
-    frames.resize(static_cast<size_t>(rec->patches_total));
-  send_replay(*rec, frames, revision);
+  send_replay(*rec, frames, revision, std::max(total, 1));
   sink->send_text(final_event(*rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   sink->finish();
   return true;
@@ -276,11 +275,25 @@ void JobManager::publish_text(Live& live, const nlohmann::json& event) {
                    live.sinks.end());
 }
 
-void JobManager::publish_frame(Live& live, int patch, const std::shared_ptr<const std::string>& frame, bool replay) {
-  publish_text(live, {{"type", "patch"}, {"patch", patch}, {"patches_total", static_cast<int>(live.frames.size())},
-                      {"revision", live.frames_revision}, {"bytes", frame->size()}, {"replay", replay}});
+void JobManager::publish_frame(Live& live, const Frame& frame, bool replay) {
+  publish_text(live, patch_event(frame.patches, live.patches_total, live.frames_revision, frame.bytes->size(), replay));
   for (auto& w : live.sinks)
-    if (auto s = w.lock()) s->send_binary(frame);
+    if (auto s = w.lock()) s->send_binary(frame.bytes);
+}
+
+std::vector<JobManager::Frame> JobManager::store_result(const std::string& id, int revision, const MorphOutput& out,
+                                                        const nlohmann::json& trajectories) {
+  std::vector<Frame> frames;
+  std::string drc;
+  for (const StreamPayload& p : out.payloads) {
+    if (p.patches.empty()) throw Error(ErrorCode::kInternal, "engine gave a Draco payload without patches");
+    auto f = std::make_shared<const std::string>(encode_frame(p.patches.front(), out.patches_total, revision, p.bytes));
+    store_.put_patch_frame(id, revision, {p.patches.front(), store_.put_blob(*f), p.patches});
+    drc += *f;
+    frames.push_back({p.patches, std::move(f)});
+  }
+  store_.put_revision({id, revision, store_.put_blob(out.glb), store_.put_blob(drc), trajectories, now_rfc3339()});
+  return frames;
 }
 
 void JobManager::finish_sinks(Live& live, const nlohmann::json& final_event) {
@@ -304,6 +317,7 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
     live->rec.error = nullptr;
     live->frames.clear();
     live->frames_revision = 0;
+    live->patches_total = 0;
     persist(*live);
     publish_text(*live, {{"type", "progress"}, {"stage", "load"}, {"progress", 0.0}, {"job_progress", 0.0}});
   }
@@ -313,6 +327,7 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
     auto b = meshes_.get(live->rec.mesh_b);
     MorphCallbacks cb;
     cb.cancel = &live->cancel;
+    cb.batch_points = cfg_.stream_batch_points;
     cb.on_progress = [&](const std::string& stage, double f) {
       std::lock_guard<std::mutex> lock(live->mu);
       const double now = steady_ms();
@@ -331,51 +346,50 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
                              {"job_progress", live->rec.progress}});
       }
     };
-    cb.on_patch = [&](int patch, int total, std::string payload) {
-      if (patch < 0 || total <= 0 || patch >= total)
-        throw Error(ErrorCode::kInternal, "engine reported patch " + std::to_string(patch) + " of " + std::to_string(total));
-      auto frame = std::make_shared<const std::string>(encode_frame(patch, total, 0, payload));
-      std::string sha = store_.put_blob(*frame);
-      store_.put_patch_frame(id, 0, {patch, sha});
+    cb.on_patch_done = [&](int done, int total) {
       std::lock_guard<std::mutex> lock(live->mu);
-      if (live->frames.size() != static_cast<size_t>(total)) live->frames.resize(static_cast<size_t>(total));
-      live->frames[static_cast<size_t>(patch)] = frame;
       live->rec.patches_total = total;
-      live->rec.patches_done =
-          static_cast<int>(std::count_if(live->frames.begin(), live->frames.end(), [](const auto& f) { return f != nullptr; }));
+      live->rec.patches_done = done;
       persist(*live);
-      publish_frame(*live, patch, frame, false);
+    };
+    // A batch of finished patches (a preview: straight trajectories): stored for late
+    // subscribers and for a restart while the job runs, then sent.
+    cb.on_frame = [&](const std::vector<int>& patches, int total, std::string payload) {
+      if (patches.empty() || total <= 0 || patches.front() < 0 || patches.back() >= total)
+        throw Error(ErrorCode::kInternal, "engine reported a frame of " + std::to_string(patches.size()) + " patches of " + std::to_string(total));
+      Frame f{patches, std::make_shared<const std::string>(encode_frame(patches.front(), total, 0, payload))};
+      store_.put_patch_frame(id, 0, {patches.front(), store_.put_blob(*f.bytes), patches});
+      std::lock_guard<std::mutex> lock(live->mu);
+      live->patches_total = total;
+      live->frames.push_back(f);
+      publish_frame(*live, f, false);
     };
 
     MorphOutput out = morph(a->loaded.mesh, b->loaded.mesh, live->rec.features, cb);
 
     // The first result is revision 1: frames, result.drc, result.glb.
     const int rev = 1;
-    const int total = static_cast<int>(out.patch_payloads.size());
-    std::vector<std::shared_ptr<const std::string>> frames;
-    std::string drc;
-    for (int p = 0; p < total; ++p) {
-      auto f = std::make_shared<const std::string>(encode_frame(p, total, rev, out.patch_payloads[static_cast<size_t>(p)]));
-      store_.put_patch_frame(id, rev, {p, store_.put_blob(*f)});
-      drc += *f;
-      frames.push_back(std::move(f));
-    }
-    RevisionRecord r{id, rev, store_.put_blob(out.glb), store_.put_blob(drc), nullptr, now_rfc3339()};
-    store_.put_revision(r);
+    const int total = out.patches_total;
+    std::vector<Frame> frames = store_result(id, rev, out, nullptr);
+    store_.delete_patch_frames(id, 0);  // the previews are superseded
     remember_state(id, out.state);
 
     std::lock_guard<std::mutex> lock(live->mu);
     metrics_.observe_stage(live->rec.stage, steady_ms() - stage_started);
-    // Clients get the final frames when they differ from the ones streamed during the run.
-    bool same = live->frames.size() == frames.size();
-    for (size_t p = 0; same && p < frames.size(); ++p) {
-      const auto& old = live->frames[p];
-      same = old && old->size() == frames[p]->size() && old->compare(24, std::string::npos, *frames[p], 24, std::string::npos) == 0;
+    // Clients get every final frame that differs from the preview of the same batch, and the
+    // batches that were still pending when the overlay ended (sent once, final).
+    std::vector<const Frame*> to_send;
+    for (const Frame& f : frames) {
+      const bool same = std::any_of(live->frames.begin(), live->frames.end(), [&](const Frame& old) {
+        return old.patches == f.patches && old.bytes->size() == f.bytes->size() &&
+               old.bytes->compare(24, std::string::npos, *f.bytes, 24, std::string::npos) == 0;
+      });
+      if (!same) to_send.push_back(&f);
     }
     live->frames = frames;
     live->frames_revision = rev;
-    if (!same)
-      for (int p = 0; p < total; ++p) publish_frame(*live, p, frames[static_cast<size_t>(p)], false);
+    live->patches_total = total;
+    for (const Frame* f : to_send) publish_frame(*live, *f, false);
     live->rec.state = JobState::kDone;
     live->rec.revision = rev;
     live->rec.progress = 1.0;
@@ -450,20 +464,15 @@ JobRecord JobManager::update_trajectories(const std::string& id, const nlohmann:
     // Not in memory (restart, evicted): recompute the morph once to get the engine state back.
     auto a = meshes_.get(rec->mesh_a);
     auto b = meshes_.get(rec->mesh_b);
-    state = morph(a->loaded.mesh, b->loaded.mesh, rec->features, MorphCallbacks{}).state;
+    MorphCallbacks quiet;
+    quiet.batch_points = cfg_.stream_batch_points;
+    state = morph(a->loaded.mesh, b->loaded.mesh, rec->features, quiet).state;
     if (!state) throw Error(ErrorCode::kInternal, "the engine kept no state for trajectory updates");
     remember_state(id, state);
   }
   MorphOutput out = retrajectory(*state, features);
   const int rev = rec->revision + 1;
-  const int total = static_cast<int>(out.patch_payloads.size());
-  std::string drc;
-  for (int p = 0; p < total; ++p) {
-    std::string f = encode_frame(p, total, rev, out.patch_payloads[static_cast<size_t>(p)]);
-    store_.put_patch_frame(id, rev, {p, store_.put_blob(f)});
-    drc += f;
-  }
-  store_.put_revision({id, rev, store_.put_blob(out.glb), store_.put_blob(drc), body, now_rfc3339()});
+  store_result(id, rev, out, body);
   rec->features = features;
   rec->revision = rev;
   if (out.stats.is_object()) rec->stats = out.stats;

@@ -65,12 +65,18 @@ class JobManager {
   std::map<std::string, long> counts_by_state();
 
  private:
+  /// One binary frame of the stream: a Draco payload of one patch or of a batch of patches.
+  struct Frame {
+    std::vector<int> patches;                  ///< in patch order; patches.front() is the envelope's `patch`
+    std::shared_ptr<const std::string> bytes;  ///< envelope + payload
+  };
   struct Live {
     std::mutex mu;
     std::atomic<bool> cancel{false};
     JobRecord rec;
     int frames_revision = 0;
-    std::vector<std::shared_ptr<const std::string>> frames;  ///< by patch; null = not yet
+    int patches_total = 0;
+    std::vector<Frame> frames;  ///< sent so far, in patch order (what a late subscriber gets)
     std::vector<std::weak_ptr<StreamSink>> sinks;
     double last_event_ms = 0;
   };
@@ -79,9 +85,11 @@ class JobManager {
   void run_job(const std::shared_ptr<Live>& live);
   /// Sends to every sink (live->mu held); drops dead ones.
   void publish_text(Live& live, const nlohmann::json& event);
-  void publish_frame(Live& live, int patch, const std::shared_ptr<const std::string>& frame, bool replay);
+  void publish_frame(Live& live, const Frame& frame, bool replay);
   void finish_sinks(Live& live, const nlohmann::json& final_event);
   void persist(Live& live);  ///< live->mu held
+  /// Encodes and stores the final frames of `revision` and the revision record; returns the frames.
+  std::vector<Frame> store_result(const std::string& id, int revision, const MorphOutput& out, const nlohmann::json& trajectories);
   void remember_state(const std::string& id, std::shared_ptr<MorphState> st);
   std::shared_ptr<MorphState> recall_state(const std::string& id);
 

@@ -198,7 +198,14 @@ class SqliteStore final : public Store {
       PRIMARY KEY(job_id, revision)))");
     exec(R"(CREATE TABLE IF NOT EXISTS patch_frames(
       job_id TEXT NOT NULL REFERENCES jobs(id), revision INTEGER NOT NULL, patch INTEGER NOT NULL,
-      sha256 TEXT NOT NULL, PRIMARY KEY(job_id, revision, patch)))");
+      sha256 TEXT NOT NULL, patches TEXT NOT NULL DEFAULT '', PRIMARY KEY(job_id, revision, patch)))");
+    {
+      // Data dirs from before batched frames: add the column (empty = the frame holds `patch` only).
+      bool has_patches = false;
+      Stmt cols(db_, "PRAGMA table_info(patch_frames)");
+      while (cols.step()) has_patches = has_patches || cols.text(1) == "patches";
+      if (!has_patches) exec("ALTER TABLE patch_frames ADD COLUMN patches TEXT NOT NULL DEFAULT ''");
+    }
     Stmt s(db_, "SELECT COALESCE(MAX(seq), 0) FROM (SELECT seq FROM meshes UNION ALL SELECT seq FROM jobs)");
     if (s.step()) seq_ = s.i64(0);
   }
@@ -303,17 +310,26 @@ class SqliteStore final : public Store {
 
   void put_patch_frame(const std::string& job_id, int revision, const PatchFrameRecord& p) override {
     std::lock_guard<std::mutex> lock(mu_);
-    Stmt s(db_, "INSERT OR REPLACE INTO patch_frames(job_id,revision,patch,sha256) VALUES(?,?,?,?)");
-    s.bind(1, job_id).bind(2, revision).bind(3, p.patch).bind(4, p.sha256);
+    Stmt s(db_, "INSERT OR REPLACE INTO patch_frames(job_id,revision,patch,sha256,patches) VALUES(?,?,?,?,?)");
+    const bool single = p.patches.empty() || (p.patches.size() == 1 && p.patches[0] == p.patch);
+    s.bind(1, job_id).bind(2, revision).bind(3, p.patch).bind(4, p.sha256).bind(5, single ? std::string() : nlohmann::json(p.patches).dump());
     s.step();
   }
 
   std::vector<PatchFrameRecord> patch_frames(const std::string& job_id, int revision) override {
     std::lock_guard<std::mutex> lock(mu_);
-    Stmt s(db_, "SELECT patch,sha256 FROM patch_frames WHERE job_id=? AND revision=? ORDER BY patch");
+    Stmt s(db_, "SELECT patch,sha256,patches FROM patch_frames WHERE job_id=? AND revision=? ORDER BY patch");
     s.bind(1, job_id).bind(2, revision);
     std::vector<PatchFrameRecord> out;
-    while (s.step()) out.push_back({static_cast<int>(s.i64(0)), s.text(1)});
+    while (s.step()) {
+      PatchFrameRecord r{static_cast<int>(s.i64(0)), s.text(1), {}};
+      const nlohmann::json list = parse_json_column(s.text(2));
+      if (list.is_array())
+        for (const auto& p : list)
+          if (p.is_number_integer()) r.patches.push_back(p.get<int>());
+      if (r.patches.empty()) r.patches = {r.patch};
+      out.push_back(std::move(r));
+    }
     return out;
   }
 

@@ -57,8 +57,9 @@ struct RevisionRecord {
 };
 
 struct PatchFrameRecord {
-  int patch = 0;
+  int patch = 0;                   ///< the frame's first patch (the envelope's `patch`)
   std::string sha256;              ///< blob of the binary frame (envelope + payload)
+  std::vector<int> patches{};      ///< every patch of a batched frame, in order; empty = {patch}
 };
 
 class Store {
@@ -84,7 +85,7 @@ class Store {
   virtual std::optional<RevisionRecord> get_revision(const std::string& job_id, int revision) = 0;
 
   virtual void put_patch_frame(const std::string& job_id, int revision, const PatchFrameRecord& p) = 0;
-  /// Patch frames of one revision, by patch index.
+  /// Frames of one revision, by first patch (a batched frame is one record naming its patches).
   virtual std::vector<PatchFrameRecord> patch_frames(const std::string& job_id, int revision) = 0;
   virtual void delete_patch_frames(const std::string& job_id, int revision) = 0;
 };

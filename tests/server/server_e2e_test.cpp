@@ -9,7 +9,11 @@
 
 #include "glb_check.h"
 #include "harness.h"
+#include "polymorph/export/draco.h"
+#include "polymorph/features/feature_spec.h"
 #include "polymorph/io/load.h"
+#include "polymorph/morph/trajectory.h"
+#include "polymorph/pipeline/pipeline.h"
 #include "schema_validator.h"
 
 namespace pt = polymorph::test;
@@ -93,11 +97,20 @@ json octahedral_features(const std::string& path_a, const std::string& path_b) {
   return f;
 }
 
+/// One binary frame as received, with the patches its `patch` event named.
+struct Received {
+  std::vector<int> patches;
+  pt::Frame frame;
+  std::string message;  ///< the whole binary message (envelope + payload)
+  bool replay = false;
+};
+
 /// Follows a job's stream to its end; checks every text message against the schema and the
 /// binary frames against their announcing patch events.
 struct StreamResult {
   std::vector<json> events;
-  std::map<int, pt::Frame> final_frames;  ///< newest frame per patch
+  std::vector<Received> frames;                ///< every binary frame, in order
+  std::map<int, pt::Frame> final_frames;       ///< newest frame holding each patch
   std::string last_type;
 };
 
@@ -112,8 +125,8 @@ StreamResult follow(int port, const std::string& job_id) {
       json e = json::parse(m.data);
       EXPECT_TRUE(valid(e, "stream-event.schema.json"));
       if (r.events.empty()) {
-    EXPECT_EQ(e["type"], "hello");
-  }
+        EXPECT_EQ(e["type"], "hello");
+      }
       r.events.push_back(e);
       r.last_type = e["type"];
       if (e["type"] == "patch") pending = e;
@@ -126,13 +139,41 @@ StreamResult follow(int port, const std::string& job_id) {
       EXPECT_EQ(frames[0].patch, pending["patch"].get<int>());
       EXPECT_EQ(frames[0].revision, pending["revision"].get<int>());
       EXPECT_EQ(frames[0].patches_total, pending["patches_total"].get<int>());
-      auto& slot = r.final_frames[frames[0].patch];
-      if (frames[0].revision >= slot.revision) slot = frames[0];
+      const auto patches = pending["patches"].get<std::vector<int>>();
+      EXPECT_FALSE(patches.empty());
+      if (!patches.empty()) {
+        EXPECT_EQ(patches.front(), frames[0].patch);
+      }
+      for (int p : patches) {
+        auto& slot = r.final_frames[p];
+        if (frames[0].revision >= slot.revision) slot = frames[0];
+      }
+      r.frames.push_back({patches, frames[0], m.data, pending["replay"].get<bool>()});
       pending = nullptr;
     }
   }
   EXPECT_EQ(ws.close_reason(), 1000);
   return r;
+}
+
+/// The patches of each result.drc frame, read from its payload (patch_id of a batch).
+std::vector<std::vector<int>> drc_patches(const std::vector<pt::Frame>& frames) {
+  std::vector<std::vector<int>> out;
+  for (const auto& f : frames) out.push_back(polymorph::exporter::decode_draco_patch(f.payload).patches);
+  return out;
+}
+
+/// Every patch 0..total-1 exactly once over the frames.
+::testing::AssertionResult covers_each_patch_once(const std::vector<std::vector<int>>& frames, int total) {
+  std::vector<int> seen(static_cast<size_t>(std::max(total, 0)), 0);
+  for (const auto& f : frames)
+    for (int p : f) {
+      if (p < 0 || p >= total) return ::testing::AssertionFailure() << "patch " << p << " outside 0.." << total - 1;
+      ++seen[static_cast<size_t>(p)];
+    }
+  for (int p = 0; p < total; ++p)
+    if (seen[static_cast<size_t>(p)] != 1) return ::testing::AssertionFailure() << "patch " << p << " in " << seen[static_cast<size_t>(p)] << " frames";
+  return ::testing::AssertionSuccess();
 }
 
 json wait_job(int port, const std::string& id, int seconds = 300) {
@@ -388,14 +429,23 @@ TEST(Daemon, MorphSpotBlubStreamedRestartedAndKilled) {
   auto drc = pt::get(port, "/api/v1/jobs/" + id + "/result.drc");
   ASSERT_EQ(drc.status, 200u);
   auto frames = pt::parse_frames(drc.body);
-  ASSERT_EQ(static_cast<int>(frames.size()), total);
+  EXPECT_TRUE(covers_each_patch_once(drc_patches(frames), total));
+  {
+    const json& draco = job["stats"]["output"]["draco"];
+    size_t payload = 0;
+    for (const auto& f : frames) payload += f.payload.size();
+    EXPECT_EQ(draco["payload_bytes"].get<size_t>(), payload);
+    EXPECT_EQ(draco["frames"].get<size_t>(), frames.size());
+    std::printf("spot/blub stream: %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", frames.size(), payload,
+                draco["raw_float32_bytes"].get<size_t>(), draco["ratio"].get<double>());
+  }
   for (const auto& f : frames) EXPECT_EQ(f.payload, s.final_frames[f.patch].payload) << "patch " << f.patch;
 
-  // a late joiner gets every finished patch, then done
+  // a late joiner gets every finished patch (result.drc's frames), then done
   StreamResult late = follow(port, id);
   EXPECT_EQ(late.last_type, "done");
   EXPECT_EQ(static_cast<int>(late.final_frames.size()), total);
-  EXPECT_EQ(late.events[0]["replay"], total);
+  EXPECT_EQ(late.events[0]["replay"], frames.size());
   expect_error(pt::http_call(port, http::verb::delete_, "/api/v1/jobs/" + id), 409, "conflict");
   EXPECT_TRUE(job["stats"]["invariants"].is_object()) << job["stats"].dump();
 
@@ -445,6 +495,229 @@ TEST(Daemon, MorphSpotBlubStreamedRestartedAndKilled) {
   auto glb2 = pt::get(port, "/api/v1/jobs/" + id2 + "/result.glb");
   ASSERT_EQ(glb2.status, 200u);
   check_result_glb(glb2.body, kSpot, kBlub);
+}
+
+namespace {
+
+/// The job's merged mesh and trajectories, recomputed in this process with the engine (the same
+/// calls polymorphd makes: decompose + run_decomposed with default options, then the trajectories
+/// of the feature file).
+struct Reference {
+  polymorph::MergedMesh merged;
+  polymorph::morph::Trajectories traj;
+  double step = 0;  ///< the stream's position step: largest box side at A or B / (2^12 - 1)
+};
+
+Reference reference_morph(const std::string& path_a, const std::string& path_b, const json& features) {
+  auto a = polymorph::io::load_mesh_file(path_a).mesh;
+  auto b = polymorph::io::load_mesh_file(path_b).mesh;
+  polymorph::FeatureSpec spec = polymorph::parse_features(features);
+  Reference r;
+  r.merged = polymorph::pipeline::run(a, b, spec).merged;
+  r.traj = polymorph::morph::compute_trajectories(
+      r.merged, polymorph::morph::parse_trajectory_settings(features, static_cast<int>(spec.features.size())),
+      polymorph::morph::parse_weight_options(features));
+  auto side = [](const std::vector<polymorph::Vec3>& p) {
+    polymorph::Vec3 lo = p[0], hi = p[0];
+    for (const auto& x : p) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    return (hi - lo).maxCoeff();
+  };
+  r.step = std::max(side(r.merged.pos_a), side(r.merged.pos_b)) / 4095.0;
+  return r;
+}
+
+/// Raw float32 size of a decoded payload, the formula of `polymorph morph --draco` stats
+/// (DracoPatch::raw_bytes): uint32 indices + every stored attribute as float32 / uint32, without
+/// the batch's own patch_id.
+size_t raw_float32_bytes(const polymorph::exporter::DecodedDracoPatch& d) {
+  size_t comps = 0;
+  for (const auto& [name, id] : d.unique_ids)
+    if (name != "patch_id") comps += d.attributes.at(name).empty() ? 0 : d.attributes.at(name)[0].size();
+  return d.faces.size() * 3 * 4 + d.points * comps * 4;
+}
+
+/// Decodes one streamed frame and checks it against the reference: the patches it names, each
+/// patch's faces (as merged vertex triples, same orientation) equal to the merged faces of that
+/// patch, and A/B positions (and the control points and time windows of a final frame; straight
+/// lines for a preview) within the quantization error. Returns the payload's raw float32 size.
+size_t check_frame_against(const Reference& ref, const Received& rx) {
+  namespace ex = polymorph::exporter;
+  const ex::DecodedDracoPatch d = ex::decode_draco_patch(rx.frame.payload);
+  EXPECT_EQ(d.patches, rx.patches) << "frame of patch " << rx.frame.patch;
+  for (const char* name : {"position_a", "position_b", "control_1", "control_2", "timing", "vertex_id"})
+    EXPECT_TRUE(d.attributes.count(name)) << name;
+  if (::testing::Test::HasFailure()) return 0;
+  const bool final_frame = rx.frame.revision > 0;
+  if (final_frame) {
+    EXPECT_TRUE(d.attributes.count("normal_a") && d.attributes.count("normal_b"));
+  }
+  const auto& vid = d.attributes.at("vertex_id");
+  const auto* pid = d.attributes.count("patch_id") ? &d.attributes.at("patch_id") : nullptr;
+  const double R = ref.step * 4095.0;
+  const double tol_pos = 0.5 * ref.step + 1e-6 * R, tol_ctrl = ref.step + 1e-6 * R;
+  double worst_a = 0, worst_b = 0, worst_c = 0, worst_t = 0;
+  for (size_t i = 0; i < d.points; ++i) {
+    const auto v = static_cast<size_t>(vid[i][0]);
+    EXPECT_LT(v, ref.merged.n_vertices());
+    if (v >= ref.merged.n_vertices()) return 0;
+    const polymorph::Vec3 p1 = final_frame ? ref.traj.p1[v] : (2.0 * ref.merged.pos_a[v] + ref.merged.pos_b[v]) / 3.0;
+    const polymorph::Vec3 p2 = final_frame ? ref.traj.p2[v] : (ref.merged.pos_a[v] + 2.0 * ref.merged.pos_b[v]) / 3.0;
+    for (int c = 0; c < 3; ++c) {
+      const auto ci = static_cast<size_t>(c);
+      worst_a = std::max(worst_a, std::abs(d.attributes.at("position_a")[i][ci] - ref.merged.pos_a[v][c]));
+      worst_b = std::max(worst_b, std::abs(d.attributes.at("position_b")[i][ci] - ref.merged.pos_b[v][c]));
+      worst_c = std::max(worst_c, std::abs(d.attributes.at("control_1")[i][ci] - p1[c]));
+      worst_c = std::max(worst_c, std::abs(d.attributes.at("control_2")[i][ci] - p2[c]));
+    }
+    const double start = final_frame ? ref.traj.start[v] : 0.0, end = final_frame ? ref.traj.end[v] : 1.0;
+    worst_t = std::max({worst_t, std::abs(d.attributes.at("timing")[i][0] - start), std::abs(d.attributes.at("timing")[i][1] - end)});
+  }
+  EXPECT_LE(worst_a, tol_pos) << "position_a, frame of patch " << rx.frame.patch << " rev " << rx.frame.revision;
+  EXPECT_LE(worst_b, tol_pos) << "position_b, frame of patch " << rx.frame.patch << " rev " << rx.frame.revision;
+  EXPECT_LE(worst_c, tol_ctrl) << "control points, frame of patch " << rx.frame.patch << " rev " << rx.frame.revision;
+  EXPECT_LE(worst_t, 1.0 / 1023) << "timing, frame of patch " << rx.frame.patch << " rev " << rx.frame.revision;
+  // Connectivity, patch by patch: decoded faces as merged vertex triples rotated to start at the
+  // smallest id (orientation kept) against the merged faces of that patch.
+  auto canon = [](std::array<int, 3> f) {
+    while (f[0] > f[1] || f[0] > f[2]) f = {f[1], f[2], f[0]};
+    return f;
+  };
+  std::map<int, std::vector<std::array<int, 3>>> got, want;
+  for (const auto& f : d.faces) {
+    const int p = pid ? static_cast<int>((*pid)[static_cast<size_t>(f[0])][0]) : rx.frame.patch;
+    if (pid) {
+      EXPECT_EQ(static_cast<int>((*pid)[static_cast<size_t>(f[1])][0]), p);
+      EXPECT_EQ(static_cast<int>((*pid)[static_cast<size_t>(f[2])][0]), p);
+    }
+    got[p].push_back(canon({static_cast<int>(vid[static_cast<size_t>(f[0])][0]), static_cast<int>(vid[static_cast<size_t>(f[1])][0]),
+                            static_cast<int>(vid[static_cast<size_t>(f[2])][0])}));
+  }
+  for (int p : rx.patches)
+    for (size_t f = 0; f < ref.merged.n_faces(); ++f)
+      if (ref.merged.face_patch[f] == p) want[p].push_back(canon(ref.merged.faces[f]));
+  for (auto* m : {&got, &want})
+    for (auto& [p, faces] : *m) std::sort(faces.begin(), faces.end());
+  EXPECT_EQ(got.size(), rx.patches.size());
+  for (int p : rx.patches) EXPECT_TRUE(got[p] == want[p]) << "faces of patch " << p << ": " << got[p].size() << " streamed, " << want[p].size() << " merged";
+  return raw_float32_bytes(d);
+}
+
+/// The batches DracoBatcher forms over the reference's patches (what the server must send).
+std::vector<std::vector<int>> expected_batches(const polymorph::MergedMesh& m, int total, size_t batch_points) {
+  polymorph::exporter::DracoBatcher batcher(batch_points);
+  std::vector<std::vector<int>> out;
+  for (int p = 0; p < total; ++p)
+    for (auto& b : batcher.add(p, polymorph::exporter::draco_patch_points(m, p))) out.push_back(b);
+  if (auto last = batcher.finish(); !last.empty()) out.push_back(last);
+  return out;
+}
+
+}  // namespace
+
+// The paper's igloo-house case through polymorphd: the live stream is batched Draco format 2
+// (10 small patches -> one frame), every frame decodes to the merged mesh's connectivity and A/B
+// positions within the quantization, the streamed payload bytes are at most 15% of the same data
+// as raw float32 (the CLI's formula), and late subscribers (also after a restart) get the same
+// bytes. Then with a small --stream-batch-points: several frames, a patch batch previewed while
+// the overlay runs is replaced by its final frame, and replay still matches result.drc.
+TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
+  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
+  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
+  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  pt::TempDir dir;
+  const std::string data = dir.path() + "/data";
+  auto d = std::make_unique<pt::Daemon>(data);
+  if (!engine_caps(d->port())["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
+  int port = d->port();
+  json a = upload(port, igloo, "igloo"), b = upload(port, house, "house");
+  const json body = {{"mesh_a", a["id"]}, {"mesh_b", b["id"]}, {"features", features}};
+  const Reference ref = reference_morph(igloo, house, features);
+
+  auto sub = pt::post_json(port, "/api/v1/jobs", body);
+  ASSERT_EQ(sub.status, 202u) << sub.body;
+  const std::string id = sub.json()["id"];
+  StreamResult live = follow(port, id);
+  ASSERT_EQ(live.last_type, "done") << live.events.back().dump();
+  json job = wait_job(port, id);
+  ASSERT_EQ(job["state"], "done");
+  const int total = job["patches"]["total"];
+  EXPECT_EQ(total, 10);
+  ASSERT_EQ(job["stats"]["merged"]["vertices"].get<size_t>(), ref.merged.n_vertices()) << "the reference is another merged mesh";
+  ASSERT_EQ(job["stats"]["merged"]["faces"].get<size_t>(), ref.merged.n_faces());
+
+  size_t streamed = 0, raw = 0;
+  std::vector<std::vector<int>> final_batches;
+  for (const Received& rx : live.frames) {
+    const size_t r = check_frame_against(ref, rx);
+    streamed += rx.frame.payload.size();
+    if (rx.frame.revision == 1) {
+      raw += r;
+      final_batches.push_back(rx.patches);
+    }
+  }
+  EXPECT_TRUE(covers_each_patch_once(final_batches, total));
+  EXPECT_EQ(final_batches, expected_batches(ref.merged, total, 4096));
+  EXPECT_EQ(final_batches.size(), 1u) << "10 small patches of about 3k points fit in one batch";
+  const json& draco = job["stats"]["output"]["draco"];
+  EXPECT_EQ(draco["raw_float32_bytes"].get<size_t>(), raw);
+  EXPECT_EQ(draco["frames"].get<size_t>(), final_batches.size());
+  const double ratio = raw ? static_cast<double>(streamed) / static_cast<double>(raw) : 1.0;
+  std::printf("igloo-house stream: %zu frames (%zu final), %zu payload bytes, raw float32 %zu, ratio %.4f\n", live.frames.size(),
+              final_batches.size(), streamed, raw, ratio);
+  EXPECT_LE(ratio, 0.15) << "every byte the live subscriber got, against the raw float32 of the result";
+
+  // result.drc and late subscribers (now and after a restart) get the final frames' exact bytes
+  std::string final_bytes;
+  for (const Received& rx : live.frames)
+    if (rx.frame.revision == 1) final_bytes += rx.message;
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body, final_bytes);
+  auto replayed = [&](int at_port) {
+    StreamResult late = follow(at_port, id);
+    EXPECT_EQ(late.last_type, "done");
+    EXPECT_EQ(late.events[0]["replay"], final_batches.size());
+    std::string bytes;
+    for (const Received& rx : late.frames) {
+      EXPECT_TRUE(rx.replay);
+      bytes += rx.message;
+    }
+    return bytes;
+  };
+  EXPECT_EQ(replayed(port), final_bytes);
+  d.reset();
+  d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--stream-batch-points", "300"});
+  port = d->port();
+  EXPECT_EQ(replayed(port), final_bytes) << "replay after a restart";
+
+  // small batches: several frames; previews (revision 0) of batches closed during the overlay
+  auto sub2 = pt::post_json(port, "/api/v1/jobs", body);
+  ASSERT_EQ(sub2.status, 202u) << sub2.body;
+  const std::string id2 = sub2.json()["id"];
+  StreamResult live2 = follow(port, id2);
+  ASSERT_EQ(live2.last_type, "done");
+  std::vector<std::vector<int>> batches2, previews;
+  std::string final2;
+  for (const Received& rx : live2.frames) {
+    check_frame_against(ref, rx);
+    if (rx.frame.revision == 0) previews.push_back(rx.patches);
+    else {
+      batches2.push_back(rx.patches);
+      final2 += rx.message;
+    }
+  }
+  const auto want2 = expected_batches(ref.merged, total, 300);
+  EXPECT_GT(want2.size(), 2u);
+  EXPECT_EQ(batches2.size() + previews.size(), live2.frames.size());
+  for (const auto& p : previews) EXPECT_TRUE(std::find(want2.begin(), want2.end(), p) != want2.end()) << "a preview is one of the batches";
+  // final frames: every batch not previewed, plus the previewed ones again (now with the real
+  // trajectories and normals), in patch order
+  EXPECT_TRUE(covers_each_patch_once(batches2, total));
+  EXPECT_EQ(batches2, want2);
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id2 + "/result.drc").body, final2);
+  StreamResult late2 = follow(port, id2);
+  std::string replay2;
+  for (const Received& rx : late2.frames) replay2 += rx.message;
+  EXPECT_EQ(replay2, final2);
+  std::printf("igloo-house, --stream-batch-points 300: %zu previews, %zu final frames\n", previews.size(), batches2.size());
 }
 
 TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {

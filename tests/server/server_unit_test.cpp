@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+
+#include <sqlite3.h>
 #include <set>
 #include <thread>
 
@@ -110,6 +112,7 @@ TEST(Store, RecordsAndBlobsSurviveReopen) {
     store->put_revision({job_id, 2, blob_sha, blob_sha, json{{"trajectories", json::array()}}, ps::now_rfc3339()});
     store->put_patch_frame(job_id, 1, {1, blob_sha});
     store->put_patch_frame(job_id, 1, {0, blob_sha});
+    store->put_patch_frame(job_id, 1, {2, blob_sha, {2, 3, 4}});  // a batched frame
   }
   auto store = ps::open_sqlite_store(dir.path());
   EXPECT_EQ(store->get_blob(blob_sha).value_or(""), "hello blob");
@@ -127,13 +130,41 @@ TEST(Store, RecordsAndBlobsSurviveReopen) {
   EXPECT_EQ(store->get_revision(job_id, 1)->revision, 1);
   EXPECT_FALSE(store->get_revision(job_id, 3).has_value());
   auto frames = store->patch_frames(job_id, 1);
-  ASSERT_EQ(frames.size(), 2u);
+  ASSERT_EQ(frames.size(), 3u);
   EXPECT_EQ(frames[0].patch, 0);
+  EXPECT_EQ(frames[0].patches, std::vector<int>{0});
   EXPECT_EQ(frames[1].patch, 1);
+  EXPECT_EQ(frames[2].patch, 2);
+  EXPECT_EQ(frames[2].patches, (std::vector<int>{2, 3, 4}));
   store->delete_patch_frames(job_id, 1);
   EXPECT_TRUE(store->patch_frames(job_id, 1).empty());
   // No temp files left behind by the atomic writes.
   EXPECT_TRUE(std::filesystem::is_empty(std::filesystem::path(dir.path()) / "blobs" / "tmp"));
+}
+
+// A data dir written before batched frames (patch_frames without the `patches` column) opens,
+// its frames read as one patch each, and new batched frames are stored beside them.
+TEST(Store, OpensPatchFramesOfOlderDataDirs) {
+  pt::TempDir dir;
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir.path() + "/polymorph.db").c_str(), &db), SQLITE_OK);
+    const char* old_schema =
+        "CREATE TABLE patch_frames(job_id TEXT NOT NULL, revision INTEGER NOT NULL, patch INTEGER NOT NULL,"
+        " sha256 TEXT NOT NULL, PRIMARY KEY(job_id, revision, patch));"
+        "INSERT INTO patch_frames VALUES('j', 1, 0, 'aa'), ('j', 1, 1, 'bb');";
+    EXPECT_EQ(sqlite3_exec(db, old_schema, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
+  auto store = ps::open_sqlite_store(dir.path());
+  store->put_patch_frame("j", 2, {0, "cc", {0, 1}});
+  auto old = store->patch_frames("j", 1);
+  ASSERT_EQ(old.size(), 2u);
+  EXPECT_EQ(old[1].patches, std::vector<int>{1});
+  EXPECT_EQ(old[1].sha256, "bb");
+  auto batched = store->patch_frames("j", 2);
+  ASSERT_EQ(batched.size(), 1u);
+  EXPECT_EQ(batched[0].patches, (std::vector<int>{0, 1}));
 }
 
 TEST(Frames, EnvelopeRoundTrip) {

@@ -103,6 +103,21 @@ describe( 'StreamFrameParser', () => {
 
 	} );
 
+	it( 'PatchSet counts every patch of a batched frame', () => {
+
+		const set = new PatchSet();
+		// a preview batch of patches 0-2 (revision 0), a big patch 3 alone, then the final frames
+		expect( set.accept( { patch: 0, patches: [ 0, 1, 2 ], revision: 0, kind: 1, patchesTotal: 5 } ) ).toBe( true );
+		expect( set.accept( { patch: 3, patches: [ 3 ], revision: 0, kind: 1, patchesTotal: 5 } ) ).toBe( true );
+		expect( set.complete ).toBe( false );
+		expect( set.accept( { patch: 0, patches: [ 0, 1, 2 ], revision: 1, kind: 1, patchesTotal: 5 } ) ).toBe( true );
+		expect( set.accept( { patch: 3, patches: [ 3, 4 ], revision: 1, kind: 1, patchesTotal: 5 } ) ).toBe( true );
+		expect( set.complete ).toBe( true );
+		expect( [ ...set.patches.values() ].every( ( f ) => f.revision === 1 ) ).toBe( true );
+		expect( set.accept( { patch: 0, patches: [ 0, 1, 2 ], revision: 0, kind: 1, patchesTotal: 5 } ) ).toBe( false );
+
+	} );
+
 } );
 
 describe( 'JobStream', () => {
@@ -123,7 +138,25 @@ describe( 'JobStream', () => {
 		stream.handleMessage( JSON.stringify( { type: 'done', job: { id: 'j', state: 'done' } } ) );
 		expect( seen.map( ( s ) => s[ 0 ] ) ).toEqual( [ 'hello', 'progress', 'patch', 'frame', 'patch', 'error', 'frame', 'error', 'done' ] );
 		expect( seen[ 5 ][ 1 ].message ).toMatch( /JobStream: frame of patch 1 .* announced patch 0/ );
+		expect( seen[ 3 ][ 1 ].patches ).toEqual( [ 1 ] ); // an event without `patches` (older servers)
 		expect( stream.finished ).toBe( true );
+
+	} );
+
+	it( 'gives a batched frame the patches its event names', () => {
+
+		const stream = new JobStream( 'ws://x' );
+		const frames = [];
+		stream.on( 'frame', ( f ) => frames.push( f ) ).on( 'error', ( e ) => {
+
+			throw e;
+
+		} );
+		stream.handleMessage( JSON.stringify( { type: 'patch', patch: 2, patches: [ 2, 3, 4 ], patches_total: 5, revision: 1, bytes: 26, replay: true } ) );
+		stream.handleMessage( StreamFrameParser.encode( { patch: 2, patchesTotal: 5, revision: 1 }, new Uint8Array( 2 ) ).buffer );
+		expect( frames.length ).toBe( 1 );
+		expect( frames[ 0 ].patches ).toEqual( [ 2, 3, 4 ] );
+		expect( frames[ 0 ].patch ).toBe( 2 );
 
 	} );
 

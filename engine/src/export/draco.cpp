@@ -56,6 +56,7 @@ namespace {
 // per patch), with a "patch_id" attribute when there are several.
 DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, const std::vector<int>& patches,
                           const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
+  if (patches.empty()) throw Error(ErrorCode::kInvalidArgument, "Draco export: a payload needs at least one patch");
   const int patch = patches.front();
   const size_t n = m.n_vertices();
   if (tr.size() != n || tr.start.size() != n)
@@ -113,7 +114,8 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   // One absolute step for the whole morph: position_bits over the merged mesh's box (A and B),
   // so a small patch needs fewer bits than a big one for the same precision.
-  const double step = std::max(box_range(tr.p0), box_range(tr.p3)) / (std::ldexp(1.0, opt.position_bits) - 1.0);
+  const double range = opt.position_range > 0.0 ? opt.position_range : std::max(box_range(tr.p0), box_range(tr.p3));
+  const double step = range / (std::ldexp(1.0, opt.position_bits) - 1.0);
   const int bits_a = bits_for_step(box_range(p0), step), bits_b = bits_for_step(box_range(p3), step);
   auto vec3_attr = [&](const std::string& name, draco::GeometryAttribute::Type type, int bits, auto&& get) {
     AttrSpec s{name, type, 3, bits, {}, {}};
@@ -246,38 +248,68 @@ DracoPatch encode_draco_patch(const MergedMesh& m, const morph::Trajectories& tr
   return encode_payload(m, tr, {patch}, opt, at);
 }
 
+std::vector<std::vector<int>> DracoBatcher::add(int patch, size_t points) {
+  std::vector<std::vector<int>> closed;
+  if (!pending_.empty() && (batch_points_ == 0 || pending_points_ + points > batch_points_)) closed.push_back(finish());
+  pending_.push_back(patch);
+  pending_points_ += points;
+  if (batch_points_ == 0 || pending_points_ >= batch_points_) closed.push_back(finish());
+  return closed;
+}
+
+std::vector<int> DracoBatcher::finish() {
+  std::vector<int> out = std::move(pending_);
+  pending_.clear();
+  pending_points_ = 0;
+  return out;
+}
+
+size_t draco_patch_points(const MergedMesh& m, int patch) {
+  std::vector<char> seen(m.n_vertices(), 0);
+  size_t points = 0;
+  for (size_t f = 0; f < m.faces.size() && f < m.face_patch.size(); ++f) {
+    if (m.face_patch[f] != patch) continue;
+    for (int v : m.faces[f])
+      if (v >= 0 && static_cast<size_t>(v) < seen.size() && !seen[static_cast<size_t>(v)]) {
+        seen[static_cast<size_t>(v)] = 1;
+        ++points;
+      }
+  }
+  return points;
+}
+
+DracoPatch encode_draco_batch(const MergedMesh& m, const morph::Trajectories& tr, const std::vector<int>& patches,
+                              const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
+  return encode_payload(m, tr, patches, opt, at);
+}
+
 std::vector<DracoPatch> encode_draco_patches(const MergedMesh& m, const morph::Trajectories& tr,
                                              const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
   int n_patches = 0;
   for (int p : m.face_patch) n_patches = std::max(n_patches, p + 1);
-  // Points per patch (output vertices of its faces), to batch small patches.
-  std::vector<std::vector<size_t>> faces_of(static_cast<size_t>(n_patches));
-  for (size_t f = 0; f < m.face_patch.size(); ++f)
-    if (m.face_patch[f] >= 0) faces_of[static_cast<size_t>(m.face_patch[f])].push_back(f);
-  const auto& faces_out = at && at->faces.size() == m.faces.size() ? at->faces : m.faces;
-  std::vector<int> stamp(at ? at->size() : m.n_vertices(), -1);
-  std::vector<DracoPatch> out;
-  std::vector<int> batch;
-  size_t batch_points = 0;
-  auto flush = [&] {
-    if (!batch.empty()) out.push_back(encode_payload(m, tr, batch, opt, at));
-    batch.clear();
-    batch_points = 0;
-  };
+  // Points per patch (distinct merged vertices of its faces, as draco_patch_points), to batch
+  // small patches: one sort of (patch, vertex) pairs instead of a pass per patch.
+  std::vector<std::pair<int, int>> corners;
+  corners.reserve(3 * m.faces.size());
+  for (size_t f = 0; f < m.face_patch.size() && f < m.faces.size(); ++f)
+    if (m.face_patch[f] >= 0)
+      for (int v : m.faces[f])
+        if (v >= 0 && static_cast<size_t>(v) < m.n_vertices()) corners.emplace_back(m.face_patch[f], v);
+  std::sort(corners.begin(), corners.end());
+  corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+  std::vector<size_t> points(static_cast<size_t>(n_patches), 0);
+  for (const auto& c : corners) ++points[static_cast<size_t>(c.first)];
+  std::vector<std::vector<int>> batches;
+  DracoBatcher batcher(opt.batch_points);
   for (int p = 0; p < n_patches; ++p) {
-    if (faces_of[static_cast<size_t>(p)].empty()) continue;
-    size_t points = 0;
-    for (size_t f : faces_of[static_cast<size_t>(p)])
-      for (int o : faces_out[f])
-        if (o >= 0 && static_cast<size_t>(o) < stamp.size() && stamp[static_cast<size_t>(o)] != p) {
-          stamp[static_cast<size_t>(o)] = p;
-          ++points;
-        }
-    if (opt.batch_points == 0 || (!batch.empty() && batch_points + points > opt.batch_points)) flush();
-    batch.push_back(p);
-    batch_points += points;
+    const size_t q = points[static_cast<size_t>(p)];
+    if (q == 0) continue;
+    for (auto& b : batcher.add(p, q)) batches.push_back(std::move(b));
   }
-  flush();
+  if (auto last = batcher.finish(); !last.empty()) batches.push_back(std::move(last));
+  std::vector<DracoPatch> out;
+  out.reserve(batches.size());
+  for (const auto& b : batches) out.push_back(encode_payload(m, tr, b, opt, at));
   return out;
 }
 

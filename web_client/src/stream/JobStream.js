@@ -1,6 +1,7 @@
 // Follows a job over WS /api/v1/jobs/{id}/stream: JSON events (hello, progress, patch, done,
 // failed, canceled; proto/schemas/stream-event.schema.json) and binary Draco patch frames, each
-// right after its `patch` event. Listeners:
+// right after its `patch` event; a frame carries `patches`, the patches its event named (a
+// batched frame holds several). Listeners:
 //   stream.on( 'hello' | 'progress' | 'patch' | 'frame' | 'done' | 'failed' | 'canceled' | 'error' | 'close', fn )
 
 import { StreamFrameParser } from './StreamFrameParser.js';
@@ -115,6 +116,9 @@ export class JobStream {
 
 		}
 
+		// A batched frame holds several patches; its `patch` event names them (the envelope only
+		// has the first). Without an announcement the frame stands for its first patch.
+		frame.patches = announced && Array.isArray( announced.patches ) && announced.patches.length ? announced.patches.slice() : [ frame.patch ];
 		this._emit( 'frame', frame );
 
 	}

@@ -127,7 +127,9 @@ function _bytes( data ) {
 
 /**
  * Keeps the newest revision of every patch: a frame with a higher revision replaces the old one,
- * an older or equal one is ignored. accept() returns true when the frame was taken.
+ * an older or equal one is ignored. A batched frame (frame.patches, from its `patch` event: several
+ * patches in one payload) counts for each of its patches. accept() returns true when the frame was
+ * taken for at least one patch.
  */
 export class PatchSet {
 
@@ -142,10 +144,17 @@ export class PatchSet {
 
 		if ( frame.kind !== FRAME_KIND_DRACO_PATCH ) return false;
 		this.total = frame.patchesTotal;
-		const old = this.patches.get( frame.patch );
-		if ( old && old.revision > frame.revision ) return false;
-		this.patches.set( frame.patch, frame );
-		return true;
+		let taken = false;
+		for ( const patch of ( frame.patches && frame.patches.length ? frame.patches : [ frame.patch ] ) ) {
+
+			const old = this.patches.get( patch );
+			if ( old && old.revision > frame.revision ) continue;
+			this.patches.set( patch, frame );
+			taken = true;
+
+		}
+
+		return taken;
 
 	}
 

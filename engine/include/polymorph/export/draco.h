@@ -27,6 +27,10 @@ struct DracoPatchOptions {
   /// position_b get the fewest bits whose step over the patch's own box is at most that; the control
   /// point offsets likewise.
   int position_bits = 12;   ///< 1/4095 of the morph's size (Draco's and gltf-pipeline's own default is 11)
+  /// > 0: the morph's size for that step (largest side of the merged box at A or at B), for
+  /// payloads of a partial merged mesh (the server's live stream) that must use the final step;
+  /// 0: taken from the trajectories' p0 and p3.
+  double position_range = 0.0;
   int timing_bits = 10;     ///< timing (start, end)
   int normal_bits = 10;     ///< normal_a, normal_b (octahedral)
   int uv_bits = 12;         ///< uv_a, uv_b
@@ -50,11 +54,39 @@ struct DracoPatch {
   nlohmann::json header;      ///< {"patch", "patches", "format", "vertices", "faces", "attributes": {name: unique id}, "quantization": {name: bits}}
 };
 
+/// The batching rule of encode_draco_patches, fed one finished patch at a time (in patch order), so
+/// a live stream forms the same batches: a patch whose points would push the pending batch over
+/// batch_points closes it first; a batch that reaches batch_points closes at once (a patch bigger
+/// than that leaves alone as soon as it is added); batch_points 0 closes every patch alone.
+class DracoBatcher {
+ public:
+  explicit DracoBatcher(size_t batch_points) : batch_points_(batch_points) {}
+  /// Adds a finished patch with `points` points; returns the batches that closed (0, 1 or 2).
+  std::vector<std::vector<int>> add(int patch, size_t points);
+  /// The pending batch (empty when none), which is then closed.
+  std::vector<int> finish();
+  size_t pending_points() const { return pending_points_; }
+
+ private:
+  size_t batch_points_;
+  std::vector<int> pending_;
+  size_t pending_points_ = 0;
+};
+
+/// Points a patch's payload has: the distinct merged vertices of the faces with face_patch == patch
+/// (what DracoBatcher counts; a chain vertex counts once in each patch beside it).
+size_t draco_patch_points(const MergedMesh& mesh, int patch);
+
 /// Encodes the faces with face_patch == patch. \throw Error kInvalidArgument (no such patch,
 /// inconsistent sizes), kExportFailed (Draco refused).
 DracoPatch encode_draco_patch(const MergedMesh& mesh, const morph::Trajectories& trajectories, int patch,
                               const DracoPatchOptions& opt = {}, const morph::MorphAttributes* attributes = nullptr);
-/// Every patch, in patch order (patches without faces are skipped), batched by opt.batch_points.
+/// One payload of several patches (a batch, with "patch_id"; one patch: as encode_draco_patch).
+/// \throw Error kInvalidArgument (empty list, a patch without faces), kExportFailed.
+DracoPatch encode_draco_batch(const MergedMesh& mesh, const morph::Trajectories& trajectories, const std::vector<int>& patches,
+                              const DracoPatchOptions& opt = {}, const morph::MorphAttributes* attributes = nullptr);
+/// Every patch, in patch order (patches without faces are skipped), batched by opt.batch_points
+/// with DracoBatcher over draco_patch_points.
 std::vector<DracoPatch> encode_draco_patches(const MergedMesh& mesh, const morph::Trajectories& trajectories,
                                              const DracoPatchOptions& opt = {},
                                              const morph::MorphAttributes* attributes = nullptr);
