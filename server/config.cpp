@@ -28,6 +28,8 @@ usage: polymorphd [options]
   --ws-idle-timeout S      seconds a WebSocket may stay silent (default 60)
   --ws-queue-limit BYTES   bytes waiting to be sent to one WebSocket client; a slower reader
                            is closed with 1008 (default 67108864)
+  --align METHOD           alignment of the two patch maps before the overlay: vertices
+                           (default, as polymorph morph) or none
   --stream-batch-points N  finished patches share one Draco stream frame while it holds at
                            most N points; a bigger patch is sent alone at once; 0 = one patch
                            per frame (default 4096, as polymorph morph --draco)
@@ -61,6 +63,10 @@ ServerConfig parse_config(const std::vector<std::string>& args) {
       {"--request-timeout", [&](auto& f, auto& v) { c.request_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
       {"--work-timeout", [&](auto& f, auto& v) { c.work_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
       {"--ws-idle-timeout", [&](auto& f, auto& v) { c.ws_idle_timeout_s = static_cast<int>(to_long(f, v, 1, 86400)); }},
+      {"--align", [&](auto& f, auto& v) {
+         if (v != "vertices" && v != "none") throw UsageError{"option " + f + " needs vertices or none, got '" + v + "'"};
+         c.align = v;
+       }},
       {"--stream-batch-points", [&](auto& f, auto& v) { c.stream_batch_points = static_cast<size_t>(to_long(f, v, 0, 1L << 30)); }},
       {"--ws-queue-limit", [&](auto& f, auto& v) { c.ws_queue_limit = static_cast<size_t>(to_long(f, v, 1024, 1L << 34)); }},
   };

@@ -25,6 +25,7 @@ struct ServerConfig {
   int work_timeout_s = 120;              ///< a request's geometry work (408 when it waits/takes longer)
   int ws_idle_timeout_s = 60;            ///< WebSocket without traffic from the client
   size_t ws_queue_limit = 64u << 20;     ///< bytes waiting to be sent on one WebSocket (close 1008 above)
+  std::string align = "vertices";        ///< alignment of the patch maps before the overlay: vertices | none
   size_t stream_batch_points = 4096;     ///< small patches share a stream frame up to this many points (0: one patch per frame)
   bool log = true;                       ///< one line per request on stderr
 };

@@ -215,7 +215,9 @@ MorphOutput morph(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::js
   auto st = std::make_shared<MorphState>();
   st->n_features = static_cast<int>(spec.features.size());
   st->batch_points = cb.batch_points;
-  st->result = pipeline::run_decomposed(std::move(d), pipeline::PipelineOptions{}, run);
+  pipeline::PipelineOptions popt;
+  popt.align.method = parse_align_method(cb.align);
+  st->result = pipeline::run_decomposed(std::move(d), popt, run);
   nlohmann::json& stats = st->result.stats;
   stats["timings_ms"]["decompose"] = decompose_ms;
   stats["timings_ms"]["total"] = steady_ms() - t0;

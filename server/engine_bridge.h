@@ -64,6 +64,8 @@ struct MorphCallbacks {
   /// `--draco` rule, exporter::DracoBatcher); a bigger patch is a payload of its own; 0: one
   /// patch per payload. Kept in MorphState, so trajectory updates batch the same way.
   size_t batch_points = 4096;
+  /// Alignment of the patch maps before the overlay (param/align.h names: "vertices", "none").
+  std::string align = "vertices";
 };
 
 /// Engine state kept after a run so trajectories can be recomputed without the overlay.

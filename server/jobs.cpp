@@ -26,7 +26,7 @@ nlohmann::json error_body(const Error& e) {
 /// Share of the whole job per engine stage, in pipeline order.
 const std::vector<std::pair<std::string, double>>& stage_weights() {
   static const std::vector<std::pair<std::string, double>> w = {
-      {"load", 0.02}, {"decompose", 0.18}, {"map", 0.25}, {"overlay", 0.35}, {"trajectories", 0.1}, {"export", 0.1}};
+      {"load", 0.02}, {"decompose", 0.18}, {"map", 0.22}, {"align", 0.03}, {"overlay", 0.35}, {"trajectories", 0.1}, {"export", 0.1}};
   return w;
 }
 
@@ -328,6 +328,7 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
     MorphCallbacks cb;
     cb.cancel = &live->cancel;
     cb.batch_points = cfg_.stream_batch_points;
+    cb.align = cfg_.align;
     cb.on_progress = [&](const std::string& stage, double f) {
       std::lock_guard<std::mutex> lock(live->mu);
       const double now = steady_ms();
@@ -466,6 +467,7 @@ JobRecord JobManager::update_trajectories(const std::string& id, const nlohmann:
     auto b = meshes_.get(rec->mesh_b);
     MorphCallbacks quiet;
     quiet.batch_points = cfg_.stream_batch_points;
+    quiet.align = cfg_.align;
     state = morph(a->loaded.mesh, b->loaded.mesh, rec->features, quiet).state;
     if (!state) throw Error(ErrorCode::kInternal, "the engine kept no state for trajectory updates");
     remember_state(id, state);

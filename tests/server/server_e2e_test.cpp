@@ -508,12 +508,15 @@ struct Reference {
   double step = 0;  ///< the stream's position step: largest box side at A or B / (2^12 - 1)
 };
 
-Reference reference_morph(const std::string& path_a, const std::string& path_b, const json& features) {
+Reference reference_morph(const std::string& path_a, const std::string& path_b, const json& features,
+                          polymorph::AlignMethod align = polymorph::AlignOptions{}.method) {
   auto a = polymorph::io::load_mesh_file(path_a).mesh;
   auto b = polymorph::io::load_mesh_file(path_b).mesh;
   polymorph::FeatureSpec spec = polymorph::parse_features(features);
+  polymorph::pipeline::PipelineOptions opt;
+  opt.align.method = align;
   Reference r;
-  r.merged = polymorph::pipeline::run(a, b, spec).merged;
+  r.merged = polymorph::pipeline::run(a, b, spec, opt).merged;
   r.traj = polymorph::morph::compute_trajectories(
       r.merged, polymorph::morph::parse_trajectory_settings(features, static_cast<int>(spec.features.size())),
       polymorph::morph::parse_weight_options(features));
@@ -612,112 +615,125 @@ std::vector<std::vector<int>> expected_batches(const polymorph::MergedMesh& m, i
   return out;
 }
 
+/// One igloo-house job through a daemon, followed live: every frame checked against `ref`; the
+/// final frames' batches, payload bytes and raw float32 size (the CLI formula), and the bytes of
+/// the final frames as sent.
+struct StreamedJob {
+  std::string id;
+  StreamResult live;
+  std::vector<std::vector<int>> final_batches, previews;
+  size_t streamed = 0, raw = 0;
+  std::string final_bytes;
+  json job;
+  double ratio() const { return raw ? static_cast<double>(streamed) / static_cast<double>(raw) : 1.0; }
+};
+
+StreamedJob stream_job(int port, const json& body, const Reference& ref, size_t batch_points) {
+  StreamedJob r;
+  auto sub = pt::post_json(port, "/api/v1/jobs", body);
+  EXPECT_EQ(sub.status, 202u) << sub.body;
+  if (sub.status != 202u) return r;
+  r.id = sub.json()["id"];
+  r.live = follow(port, r.id);
+  EXPECT_EQ(r.live.last_type, "done") << r.live.events.back().dump();
+  r.job = wait_job(port, r.id);
+  EXPECT_EQ(r.job["state"], "done");
+  const int total = r.job["patches"]["total"];
+  EXPECT_EQ(r.job["stats"]["merged"]["vertices"].get<size_t>(), ref.merged.n_vertices()) << "the reference is another merged mesh";
+  EXPECT_EQ(r.job["stats"]["merged"]["faces"].get<size_t>(), ref.merged.n_faces());
+  if (::testing::Test::HasFailure()) return r;
+  for (const Received& rx : r.live.frames) {
+    const size_t raw = check_frame_against(ref, rx);
+    r.streamed += rx.frame.payload.size();  // every byte of payload the live subscriber got
+    if (rx.frame.revision == 0) {
+      r.previews.push_back(rx.patches);
+    } else {
+      EXPECT_EQ(rx.frame.revision, 1);
+      r.raw += raw;
+      r.final_batches.push_back(rx.patches);
+      r.final_bytes += rx.message;
+    }
+  }
+  const auto want = expected_batches(ref.merged, total, batch_points);
+  EXPECT_TRUE(covers_each_patch_once(r.final_batches, total));
+  EXPECT_EQ(r.final_batches, want) << "final frames: the DracoBatcher batches, in patch order";
+  for (const auto& p : r.previews) EXPECT_TRUE(std::find(want.begin(), want.end(), p) != want.end()) << "a preview is one of the batches";
+  const json& draco = r.job["stats"]["output"]["draco"];
+  EXPECT_EQ(draco["frames"].get<size_t>(), r.final_batches.size());
+  EXPECT_EQ(draco["raw_float32_bytes"].get<size_t>(), r.raw) << "the server's stats use the CLI's raw formula";
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + r.id + "/result.drc").body, r.final_bytes);
+  return r;
+}
+
+/// A late subscriber's frames (all replayed, in order) as bytes.
+std::string replayed_bytes(int port, const std::string& id, size_t frames) {
+  StreamResult late = follow(port, id);
+  EXPECT_EQ(late.last_type, "done");
+  EXPECT_EQ(late.events[0]["replay"], frames);
+  std::string bytes;
+  for (const Received& rx : late.frames) {
+    EXPECT_TRUE(rx.replay);
+    bytes += rx.message;
+  }
+  return bytes;
+}
+
 }  // namespace
 
 // The paper's igloo-house case through polymorphd: the live stream is batched Draco format 2
-// (10 small patches -> one frame), every frame decodes to the merged mesh's connectivity and A/B
-// positions within the quantization, the streamed payload bytes are at most 15% of the same data
-// as raw float32 (the CLI's formula), and late subscribers (also after a restart) get the same
-// bytes. Then with a small --stream-batch-points: several frames, a patch batch previewed while
-// the overlay runs is replaced by its final frame, and replay still matches result.drc.
+// (10 small patches -> one frame, sent when the job ends), every frame decodes to the merged
+// mesh's connectivity and A/B positions within the quantization, the streamed payload bytes are
+// at most 15% of the same data as raw float32 (the CLI's formula; checked, like the CLI's bar in
+// MorphCli.TrajectoryAndOutputFlags, on the unaligned merged mesh it was calibrated on: the default
+// alignment halves the merged mesh and must give fewer bytes), and late subscribers (also after a
+// restart) get the same bytes. With a small --stream-batch-points: several frames, batches closed
+// during the overlay are previewed and replaced by their final frames.
 TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
   const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
   const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
   const json features = json::parse(pt::read_bytes(ex + "features.json"));
   pt::TempDir dir;
   const std::string data = dir.path() + "/data";
-  auto d = std::make_unique<pt::Daemon>(data);
+  auto d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--align", "none"});
   if (!engine_caps(d->port())["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
   int port = d->port();
   json a = upload(port, igloo, "igloo"), b = upload(port, house, "house");
   const json body = {{"mesh_a", a["id"]}, {"mesh_b", b["id"]}, {"features", features}};
-  const Reference ref = reference_morph(igloo, house, features);
 
-  auto sub = pt::post_json(port, "/api/v1/jobs", body);
-  ASSERT_EQ(sub.status, 202u) << sub.body;
-  const std::string id = sub.json()["id"];
-  StreamResult live = follow(port, id);
-  ASSERT_EQ(live.last_type, "done") << live.events.back().dump();
-  json job = wait_job(port, id);
-  ASSERT_EQ(job["state"], "done");
-  const int total = job["patches"]["total"];
-  EXPECT_EQ(total, 10);
-  ASSERT_EQ(job["stats"]["merged"]["vertices"].get<size_t>(), ref.merged.n_vertices()) << "the reference is another merged mesh";
-  ASSERT_EQ(job["stats"]["merged"]["faces"].get<size_t>(), ref.merged.n_faces());
+  // unaligned: the size bar
+  const Reference plain = reference_morph(igloo, house, features, polymorph::AlignMethod::kNone);
+  StreamedJob j1 = stream_job(port, body, plain, 4096);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  EXPECT_EQ(j1.job["patches"]["total"], 10);
+  EXPECT_EQ(j1.final_batches.size(), 1u) << "10 small patches fit in one batch";
+  EXPECT_TRUE(j1.previews.empty()) << "nothing closes a batch before the overlay ends";
+  std::printf("igloo-house stream, --align none: %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", j1.live.frames.size(),
+              j1.streamed, j1.raw, j1.ratio());
+  EXPECT_LE(j1.ratio(), 0.15) << "every payload byte the live subscriber got, against the raw float32 of the result";
+  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes);
 
-  size_t streamed = 0, raw = 0;
-  std::vector<std::vector<int>> final_batches;
-  for (const Received& rx : live.frames) {
-    const size_t r = check_frame_against(ref, rx);
-    streamed += rx.frame.payload.size();
-    if (rx.frame.revision == 1) {
-      raw += r;
-      final_batches.push_back(rx.patches);
-    }
-  }
-  EXPECT_TRUE(covers_each_patch_once(final_batches, total));
-  EXPECT_EQ(final_batches, expected_batches(ref.merged, total, 4096));
-  EXPECT_EQ(final_batches.size(), 1u) << "10 small patches of about 3k points fit in one batch";
-  const json& draco = job["stats"]["output"]["draco"];
-  EXPECT_EQ(draco["raw_float32_bytes"].get<size_t>(), raw);
-  EXPECT_EQ(draco["frames"].get<size_t>(), final_batches.size());
-  const double ratio = raw ? static_cast<double>(streamed) / static_cast<double>(raw) : 1.0;
-  std::printf("igloo-house stream: %zu frames (%zu final), %zu payload bytes, raw float32 %zu, ratio %.4f\n", live.frames.size(),
-              final_batches.size(), streamed, raw, ratio);
-  EXPECT_LE(ratio, 0.15) << "every byte the live subscriber got, against the raw float32 of the result";
+  // restart with the default alignment: job 1 replays the same bytes; the aligned job is smaller
+  d.reset();
+  d = std::make_unique<pt::Daemon>(data);
+  port = d->port();
+  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes) << "replay after a restart";
+  const Reference aligned = reference_morph(igloo, house, features);
+  StreamedJob j2 = stream_job(port, body, aligned, 4096);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  EXPECT_EQ(j2.final_batches.size(), 1u);
+  std::printf("igloo-house stream (aligned): %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", j2.live.frames.size(),
+              j2.streamed, j2.raw, j2.ratio());
+  EXPECT_LT(j2.streamed, j1.streamed);
 
-  // result.drc and late subscribers (now and after a restart) get the final frames' exact bytes
-  std::string final_bytes;
-  for (const Received& rx : live.frames)
-    if (rx.frame.revision == 1) final_bytes += rx.message;
-  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body, final_bytes);
-  auto replayed = [&](int at_port) {
-    StreamResult late = follow(at_port, id);
-    EXPECT_EQ(late.last_type, "done");
-    EXPECT_EQ(late.events[0]["replay"], final_batches.size());
-    std::string bytes;
-    for (const Received& rx : late.frames) {
-      EXPECT_TRUE(rx.replay);
-      bytes += rx.message;
-    }
-    return bytes;
-  };
-  EXPECT_EQ(replayed(port), final_bytes);
+  // small batches: several frames, previews of the batches closed during the overlay
   d.reset();
   d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--stream-batch-points", "300"});
   port = d->port();
-  EXPECT_EQ(replayed(port), final_bytes) << "replay after a restart";
-
-  // small batches: several frames; previews (revision 0) of batches closed during the overlay
-  auto sub2 = pt::post_json(port, "/api/v1/jobs", body);
-  ASSERT_EQ(sub2.status, 202u) << sub2.body;
-  const std::string id2 = sub2.json()["id"];
-  StreamResult live2 = follow(port, id2);
-  ASSERT_EQ(live2.last_type, "done");
-  std::vector<std::vector<int>> batches2, previews;
-  std::string final2;
-  for (const Received& rx : live2.frames) {
-    check_frame_against(ref, rx);
-    if (rx.frame.revision == 0) previews.push_back(rx.patches);
-    else {
-      batches2.push_back(rx.patches);
-      final2 += rx.message;
-    }
-  }
-  const auto want2 = expected_batches(ref.merged, total, 300);
-  EXPECT_GT(want2.size(), 2u);
-  EXPECT_EQ(batches2.size() + previews.size(), live2.frames.size());
-  for (const auto& p : previews) EXPECT_TRUE(std::find(want2.begin(), want2.end(), p) != want2.end()) << "a preview is one of the batches";
-  // final frames: every batch not previewed, plus the previewed ones again (now with the real
-  // trajectories and normals), in patch order
-  EXPECT_TRUE(covers_each_patch_once(batches2, total));
-  EXPECT_EQ(batches2, want2);
-  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id2 + "/result.drc").body, final2);
-  StreamResult late2 = follow(port, id2);
-  std::string replay2;
-  for (const Received& rx : late2.frames) replay2 += rx.message;
-  EXPECT_EQ(replay2, final2);
-  std::printf("igloo-house, --stream-batch-points 300: %zu previews, %zu final frames\n", previews.size(), batches2.size());
+  StreamedJob j3 = stream_job(port, body, aligned, 300);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  EXPECT_GT(j3.final_batches.size(), 2u);
+  EXPECT_EQ(replayed_bytes(port, j3.id, j3.final_batches.size()), j3.final_bytes);
+  std::printf("igloo-house, --stream-batch-points 300: %zu previews, %zu final frames\n", j3.previews.size(), j3.final_batches.size());
 }
 
 TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {

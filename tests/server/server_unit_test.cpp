@@ -12,6 +12,7 @@
 #include "glb_check.h"
 #include "harness.h"
 #include "jobs.h"
+#include "polymorph/export/draco.h"
 #include "polymorph/io/load.h"
 #include "routes.h"
 #include "schema_validator.h"
@@ -165,6 +166,28 @@ TEST(Store, OpensPatchFramesOfOlderDataDirs) {
   auto batched = store->patch_frames("j", 2);
   ASSERT_EQ(batched.size(), 1u);
   EXPECT_EQ(batched[0].patches, (std::vector<int>{0, 1}));
+}
+
+// The stream's batching rule (exporter::DracoBatcher, shared with polymorph morph --draco):
+// a patch that would overflow the pending batch closes it; a batch reaching the limit closes at
+// once (a big patch leaves alone as soon as it is done); 0 = one patch per batch.
+TEST(Frames, DracoBatcherRule) {
+  using Batches = std::vector<std::vector<int>>;
+  polymorph::exporter::DracoBatcher b(4096);
+  EXPECT_EQ(b.add(0, 100), Batches{});
+  EXPECT_EQ(b.add(1, 5000), (Batches{{0}, {1}}));
+  EXPECT_EQ(b.add(2, 3000), Batches{});
+  EXPECT_EQ(b.add(3, 1000), Batches{});
+  EXPECT_EQ(b.pending_points(), 4000u);
+  EXPECT_EQ(b.add(4, 96), (Batches{{2, 3, 4}}));  // exactly the limit
+  EXPECT_EQ(b.add(5, 4096), (Batches{{5}}));
+  EXPECT_EQ(b.add(6, 10), Batches{});
+  EXPECT_EQ(b.finish(), std::vector<int>{6});
+  EXPECT_TRUE(b.finish().empty());
+  polymorph::exporter::DracoBatcher one(0);
+  EXPECT_EQ(one.add(0, 3), (Batches{{0}}));
+  EXPECT_EQ(one.add(1, 3), (Batches{{1}}));
+  EXPECT_TRUE(one.finish().empty());
 }
 
 TEST(Frames, EnvelopeRoundTrip) {

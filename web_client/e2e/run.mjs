@@ -369,10 +369,13 @@ async function main() {
 			patches: window.polymorph.morph.patches.size,
 			faces: window.polymorph.morph.faceCount,
 			events: window.polymorph.events.map( ( e ) => e.type ),
+			// patches named by the `patch` events (a batched frame names several)
+			streamed: [ ...new Set( window.polymorph.events.filter( ( e ) => e.type === 'patch' ).flatMap( ( e ) => e.patches || [ e.patch ] ) ) ].length,
+			frames: window.polymorph.events.filter( ( e ) => e.type === 'patch' ).length,
 			label: document.getElementById( 'progress-label' ).textContent,
 		} ) );
 		if ( ! check( 'job done', job.state === 'done', JSON.stringify( { state: job.state, error: job.error, ms: Date.now() - t0 } ) ) ) return finish();
-		check( 'every patch streamed and shown', job.patches === 8 && job.events.filter( ( e ) => e === 'patch' ).length >= 8, job.patches + ' patches, ' + job.faces + ' triangles' );
+		check( 'every patch streamed and shown', job.patches === 8 && job.streamed === 8, job.patches + ' patches in ' + job.frames + ' frames, ' + job.faces + ' triangles' );
 		check( 'progress events with stage names', job.events.includes( 'progress' ) && job.events.includes( 'hello' ), job.events.filter( ( e ) => e !== 'patch' ).slice( 0, 8 ).join( ',' ) + ' … ' + job.label );
 
 		// Scrub the timeline through the UI and compare frames.

@@ -192,6 +192,7 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   out.raw_bytes = faces.size() * 3 * sizeof(std::uint32_t);
   nlohmann::json ids = nlohmann::json::object(), quant = nlohmann::json::object();
   std::vector<std::pair<int, int>> quantize;  // attribute id, bits
+  int normal_b_id = -1;
   for (const auto& s : specs) {
     draco::GeometryAttribute ga;
     const bool is_int = s.bits == 0;
@@ -199,6 +200,7 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
             static_cast<std::int64_t>((is_int ? sizeof(std::uint32_t) : sizeof(float)) * static_cast<size_t>(s.comps)), 0);
     const int id = dm.AddAttribute(ga, true, static_cast<std::uint32_t>(nl));
     if (id < 0) throw Error(ErrorCode::kExportFailed, "Draco export: cannot add attribute " + s.name);
+    if (s.name == "normal_b") normal_b_id = id;
     draco::PointAttribute* pa = dm.attribute(id);
     for (size_t i = 0; i < nl; ++i) {
       const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
@@ -225,6 +227,14 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   draco::ExpertEncoder enc(dm);
   for (auto [id, bits] : quantize) enc.SetAttributeQuantization(id, bits);
+  // Draco predicts a NORMAL attribute from the mesh's POSITION attribute (position_a): right for
+  // normal_a; normal_b belongs to the shape at B, which that geometry does not predict, and the
+  // parallelogram prediction does worse on octahedral normals than plain differences along the
+  // traversal (igloo-house: 2% smaller payloads), so normal_b uses differences.
+  if (normal_b_id >= 0) {
+    const draco::Status ps = enc.SetAttributePredictionScheme(normal_b_id, draco::PREDICTION_DIFFERENCE);
+    if (!ps.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: normal_b prediction: " + ps.error_msg_string());
+  }
   enc.SetSpeedOptions(opt.encoding_speed, opt.decoding_speed);
   enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
   draco::EncoderBuffer buf;
