@@ -8,14 +8,49 @@ namespace polymorph::io {
 
 namespace {
 
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+
 std::string_view next_token(std::string_view& s) {
+  const char* p = s.data();
+  const char* const e = p + s.size();
+  while (p < e && is_blank(*p)) ++p;
+  const char* q = p;
+  while (q < e && !is_blank(*q)) ++q;
+  s = std::string_view(q, static_cast<size_t>(e - q));
+  return std::string_view(p, static_cast<size_t>(q - p));
+}
+
+// A face corner "v", "v/t", "v//n" or "v/t/n" of plain decimal indices that are in range:
+// the common case, parsed without the general path. False when the token needs that path
+// (signs, relative or out-of-range indices, other characters, errors).
+struct FastCorner { long v, t, n; };
+bool fast_corner(std::string_view tok, size_t nv, size_t nt, size_t nn, FastCorner& c) {
+  long part[3] = {-1, -1, -1};
+  int np = 0;
   size_t i = 0;
-  while (i < s.size() && (s[i] == ' ' || s[i] == '\t' || s[i] == '\r')) ++i;
-  size_t j = i;
-  while (j < s.size() && s[j] != ' ' && s[j] != '\t' && s[j] != '\r') ++j;
-  std::string_view tok = s.substr(i, j - i);
-  s.remove_prefix(j);
-  return tok;
+  const size_t limit[3] = {nv, nt, nn};
+  while (true) {
+    if (np == 3) return false;
+    size_t digits = 0;
+    long x = 0;
+    while (i < tok.size() && tok[i] >= '0' && tok[i] <= '9') {
+      if (++digits > 15) return false;
+      x = 10 * x + (tok[i] - '0');
+      ++i;
+    }
+    if (digits) {
+      if (x == 0 || static_cast<size_t>(x) > limit[np]) return false;
+      part[np] = x - 1;
+    } else if (np == 0) {
+      return false;
+    }
+    ++np;
+    if (i == tok.size()) break;
+    if (tok[i] != '/') return false;
+    ++i;
+  }
+  c = {part[0], part[1], part[2]};
+  return true;
 }
 
 double parse_double(std::string_view tok, size_t line) {
@@ -89,6 +124,13 @@ MeshData read_obj(std::string_view text) {
     } else if (tag == "f") {
       poly.clear();
       for (auto tok = next_token(rest); !tok.empty(); tok = next_token(rest)) {
+        FastCorner fc;
+        if (fast_corner(tok, out.positions.size(), uvs.size(), normals.size(), fc)) {
+          any_uv |= fc.t >= 0;
+          any_normal |= fc.n >= 0;
+          poly.push_back({fc.v, fc.t, fc.n});
+          continue;
+        }
         std::string_view parts[3];
         int np = 0;
         size_t start = 0;
