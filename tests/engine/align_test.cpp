@@ -15,6 +15,7 @@
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
+#include "polymorph/overlay/overlay.h"
 #include "polymorph/param/align.h"
 #include "polymorph/param/map_patches.h"
 #include "polymorph/pipeline/pipeline.h"
@@ -264,8 +265,15 @@ TEST(Align, VerticesPlacedOnEdgesAreExactlyOnThem) {
   for (PatchMap& m : maps) {
     const AlignStats st = align_patch(d, m);
     placed += st.on_edge_a + st.on_edge_b;
-    // Count interior vertices of one map lying exactly inside an edge of the other.
-    auto on_edges = [](const MappedPatchSide& s, const MappedPatchSide& t) {
+    // Count interior vertices of one map lying exactly inside an edge of the other, with the
+    // other map's border vertices where the overlay puts them (on its 2^-32 grid).
+    auto on_edges = [&m](const MappedPatchSide& s, MappedPatchSide t) {
+      int prev = -1;
+      for (size_t k = 0; k < t.boundary.size(); ++k) {
+        t.uv[static_cast<size_t>(t.boundary[k])] =
+            overlay_border_point(m, t.boundary_side[k], t.boundary_chain_t[k], t.boundary_side[k] != prev, 32);
+        prev = t.boundary_side[k];
+      }
       std::vector<char> sb(s.uv.size(), 0);
       for (int v : s.boundary) sb[static_cast<size_t>(v)] = 1;
       int n = 0;

@@ -169,6 +169,13 @@ Vec2 snap(const Vec2& p, int bits) {
               std::ldexp(std::nearbyint(std::ldexp(p.y(), bits)), -bits));
 }
 
+Vec2 snapped_side_point(const PatchMap& map, int sd, double s, bool is_corner, int snap_bits) {
+  const size_t n_sides = map.corners.size();
+  const Vec2 c0 = snap(map.corners[static_cast<size_t>(sd)], snap_bits);
+  const Vec2 c1 = snap(map.corners[(static_cast<size_t>(sd) + 1) % n_sides], snap_bits);
+  return is_corner ? c0 : snap(Vec2(c0 + s * (c1 - c0)), snap_bits);
+}
+
 Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* which, int snap_bits) {
   Tri2 T;
   T.name = "patch " + std::to_string(map.patch) + " mesh " + which;
@@ -206,9 +213,7 @@ Tri2 build_tri(const PatchMap& map, const MappedPatchSide& side, const char* whi
     if (!is_corner && !(s > prev_s && s < 1.0))
       fail(T.name + ": boundary vertex " + std::to_string(v) + " (entry " + std::to_string(k) + ") is out of order on side " +
            std::to_string(sd) + " (parameter " + std::to_string(t) + ")");
-    const Vec2 c0 = snap(map.corners[static_cast<size_t>(sd)], snap_bits);
-    const Vec2 c1 = snap(map.corners[static_cast<size_t>((sd + 1) % n_sides)], snap_bits);
-    const Vec2 snapped = is_corner ? c0 : snap(Vec2(c0 + s * (c1 - c0)), snap_bits);
+    const Vec2 snapped = snapped_side_point(map, sd, s, is_corner, snap_bits);
     if ((snapped - side.uv[static_cast<size_t>(v)]).norm() > 1e-6)
       fail(T.name + ": boundary vertex " + std::to_string(v) + " is not on polygon side " + std::to_string(sd) +
            " at its chain parameter");
@@ -776,6 +781,11 @@ Vec2 side_point(const PatchMap& map, int side, double t) {
   const Vec2& c1 = map.corners[(static_cast<size_t>(side) + 1) % n];
   const double s = side_param(ps, t);
   return s == 0.0 ? c0 : Vec2(c0 + s * (c1 - c0));
+}
+
+Vec2 overlay_border_point(const PatchMap& map, int side, double t, bool corner, int snap_bits) {
+  return snapped_side_point(map, side, corner ? 0.0 : side_param(map.sides[static_cast<size_t>(side)], t), corner,
+                            std::clamp(snap_bits, 0, 60));
 }
 
 PlanarOverlay overlay_patch(const PatchMap& map, const OverlayOptions& opt) {

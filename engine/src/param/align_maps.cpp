@@ -18,6 +18,7 @@
 #include <tuple>
 
 #include "polymorph/core/error.h"
+#include "polymorph/overlay/overlay.h"
 #include "polymorph/param/map_patches.h"
 
 namespace polymorph {
@@ -55,7 +56,8 @@ Vec2 snap(const Vec2& p, int bits) {
 class SideState {
  public:
   /// Interior points go on the 2^-grid_bits grid; the overlay rounds to 2^-snap_bits.
-  SideState(MappedPatchSide& s, int grid_bits, int snap_bits) : s_(s), bits_(grid_bits) {
+  /// `map` (may be null) gives the border points exactly as the overlay computes them.
+  SideState(MappedPatchSide& s, const PatchMap* map, int grid_bits, int snap_bits) : s_(s), bits_(grid_bits) {
     const size_t n = s.uv.size();
     boundary_.assign(n, 0);
     for (int v : s.boundary) boundary_[static_cast<size_t>(v)] = 1;
@@ -73,6 +75,16 @@ class SideState {
     boundary_snapped_ = s.uv;
     for (size_t v = 0; v < n; ++v)
       if (boundary_[v]) boundary_snapped_[v] = snap(s.uv[v], snap_bits);
+    if (map && snap_bits > 0 && s.boundary_side.size() == s.boundary.size() && s.boundary_chain_t.size() == s.boundary.size()) {
+      int prev = -1;
+      for (size_t k = 0; k < s.boundary.size(); ++k) {
+        const int sd = s.boundary_side[k];
+        if (sd < 0 || sd >= static_cast<int>(map->sides.size())) break;
+        boundary_snapped_[static_cast<size_t>(s.boundary[k])] = overlay_border_point(*map, sd, s.boundary_chain_t[k], sd != prev, snap_bits);
+        prev = sd;
+      }
+      exact_border_ = true;
+    }
     // Mean incident edge length in the plane (each edge seen from both of its triangles).
     scale_.assign(n, 0.0);
     std::vector<int> cnt(n, 0);
@@ -101,6 +113,9 @@ class SideState {
   int grid_bits() const { return bits_; }
   bool on_grid(int v) const { return bits_ > 0 && snap(uv(v), bits_) == uv(v); }
   const std::vector<std::array<int, 3>>& triangles() const { return s_.triangles; }
+  /// Border vertex v where the overlay puts it (when known exactly).
+  bool exact_border() const { return exact_border_; }
+  const Vec2& border_point(int v) const { return boundary_snapped_[static_cast<size_t>(v)]; }
   /// Neighbours of interior vertex v (after build_relaxation_weights).
   std::pair<const int*, const int*> neighbours(int v) const {
     return {nb_.data() + nb_start_[static_cast<size_t>(v)], nb_.data() + nb_start_[static_cast<size_t>(v) + 1]};
@@ -217,6 +232,7 @@ class SideState {
   std::vector<char> boundary_, matched_, pinned_;
   std::vector<int> tri_start_, tri_list_;
   std::vector<Vec2> boundary_snapped_;
+  bool exact_border_ = false;
   std::vector<double> scale_;
   std::vector<int> nb_start_, nb_;
   std::vector<double> nbw_;
@@ -336,7 +352,26 @@ struct EdgeCandidate {
   int x, u, w;
 };
 
-/// Candidates (x, edge u-w) for vertices x of S onto edges of T whose ends are grid points.
+/// A point of the 2^-grid grid nearest to p among those congruent to the border point b
+/// (their difference a multiple of 2^-grid): then b + k/16 (p' - b) is exact on the overlay's
+/// grid for every k. Exact arithmetic: p and b are on the overlay's grid.
+Vec2 congruent_point(const Vec2& p, const Vec2& b, int grid) {
+  const Vec2 d = p - b;
+  return b + Vec2(std::ldexp(std::nearbyint(std::ldexp(d.x(), grid)), -grid), std::ldexp(std::nearbyint(std::ldexp(d.y(), grid)), -grid));
+}
+
+/// An edge from a border vertex to an interior vertex that a vertex of the other map can be
+/// put on exactly: the border point is known as the overlay computes it, and the interior end
+/// is free to move onto a congruent grid point (or already is one).
+bool fan_edge_usable(const SideState& T, int u, int w) {
+  if (!T.exact_border() || T.boundary(u) == T.boundary(w)) return false;
+  const int b = T.boundary(u) ? u : w, in = T.boundary(u) ? w : u;
+  if (!T.pinned(in)) return true;
+  return congruent_point(T.uv(in), T.border_point(b), T.grid_bits()) == T.uv(in);
+}
+
+/// Candidates (x, edge u-w) for vertices x of S onto edges of T whose ends are grid points
+/// (interior edges) or that are usable fan edges (fan_edge_usable).
 std::vector<EdgeCandidate> edge_candidates(const SideState& S, const SideState& T, double rho) {
   std::vector<std::array<int, 2>> edges;
   double len_sum = 0;
@@ -344,7 +379,7 @@ std::vector<EdgeCandidate> edge_candidates(const SideState& S, const SideState& 
     for (int k = 0; k < 3; ++k) {
       const int u = t[static_cast<size_t>(k)], w = t[static_cast<size_t>((k + 1) % 3)];
       if (u > w || (T.boundary(u) && T.boundary(w))) continue;  // each edge once; no polygon sides
-      if (!T.on_grid(u) || !T.on_grid(w)) continue;
+      if (!fan_edge_usable(T, u, w) && (T.boundary(u) || T.boundary(w) || !T.on_grid(u) || !T.on_grid(w))) continue;
       edges.push_back({u, w});
       len_sum += (T.uv(u) - T.uv(w)).norm();
     }
@@ -427,11 +462,36 @@ int edge_pass(SideState& A, SideState& B, const AlignOptions& opt, AlignStats& s
     SideState& S = it.side == 0 ? A : B;
     SideState& T = it.side == 0 ? B : A;
     const EdgeCandidate& c = it.c;
-    if (S.pinned(c.x) || !T.on_grid(c.u) || !T.on_grid(c.w)) continue;
-    const Vec2 p = edge_point(S.uv(c.x), T.uv(c.u), T.uv(c.w));
+    if (S.pinned(c.x)) continue;
+    Vec2 pu, pw;
+    int adjust = -1;  // interior end of a fan edge to move onto a congruent grid point
+    Vec2 adjusted = Vec2::Zero();
+    if (!T.boundary(c.u) && !T.boundary(c.w)) {
+      if (!T.on_grid(c.u) || !T.on_grid(c.w)) continue;
+      pu = T.uv(c.u);
+      pw = T.uv(c.w);
+    } else {
+      if (!fan_edge_usable(T, c.u, c.w)) continue;
+      const int b = T.boundary(c.u) ? c.u : c.w, in = T.boundary(c.u) ? c.w : c.u;
+      pu = T.border_point(b);
+      pw = congruent_point(T.uv(in), pu, T.grid_bits());
+      if (pw != T.uv(in)) {
+        if (!T.valid_at(in, pw)) {
+          ++st.rejected;
+          continue;
+        }
+        adjust = in;
+        adjusted = pw;
+      }
+    }
+    const Vec2 p = edge_point(S.uv(c.x), pu, pw);
     if ((p - S.uv(c.x)).norm() >= opt.rho_edge * S.scale(c.x) || !S.valid_at(c.x, p)) {
       ++st.rejected;
       continue;
+    }
+    if (adjust >= 0) {
+      T.move(adjust, adjusted);
+      ++(it.side == 0 ? st.moved_b : st.moved_a);
     }
     S.move(c.x, p);
     S.pin(c.x);
@@ -560,7 +620,7 @@ int refine_pass(SideState& S, SideState& T, const AlignOptions& opt, AlignStats&
     });
     if (opt.snap_bits > kEdgeStepBits)
       grid.in_box(Vec2(px.x() - r, px.y() - r), Vec2(px.x() + r, px.y() + r), [&](int u, int w) {
-        if (!T.on_grid(u) || !T.on_grid(w)) return;
+        if (T.boundary(u) || T.boundary(w) || !T.on_grid(u) || !T.on_grid(w)) return;
         const Vec2 p = edge_point(px, T.uv(u), T.uv(w));
         const double d = (p - px).norm();
         if (d < r) options.push_back({d, p, -1, u, w});
@@ -608,7 +668,7 @@ int refine_pass(SideState& S, SideState& T, const AlignOptions& opt, AlignStats&
 bool align_move_is_valid(const MappedPatchSide& side, int v, const Vec2& p, int snap_bits) {
   if (v < 0 || v >= static_cast<int>(side.uv.size())) return false;
   MappedPatchSide copy = side;
-  const SideState s(copy, snap_bits, snap_bits);
+  const SideState s(copy, nullptr, snap_bits, snap_bits);
   return !s.boundary(v) && s.valid_at(v, p);
 }
 
@@ -618,7 +678,7 @@ AlignStats align_maps(PatchMap& map, const AlignOptions& opt) {
   // Interior points on a grid 2^kEdgeStepBits times coarser than the overlay's, so that
   // points at 1/2^kEdgeStepBits steps of an edge are on the overlay's grid.
   const int grid = opt.snap_bits > kEdgeStepBits ? opt.snap_bits - kEdgeStepBits : opt.snap_bits;
-  SideState A(map.a, grid, opt.snap_bits), B(map.b, grid, opt.snap_bits);
+  SideState A(map.a, &map, grid, opt.snap_bits), B(map.b, &map, grid, opt.snap_bits);
   st.interior_a = A.interior();
   st.interior_b = B.interior();
   if (opt.method == AlignMethod::kNone || st.interior_a == 0 || st.interior_b == 0) {

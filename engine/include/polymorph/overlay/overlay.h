@@ -71,6 +71,11 @@ struct PlanarOverlay {
 /// both inputs is snapped to, so equal parameters give identical points).
 Vec2 side_point(const PatchMap& map, int side, double t);
 
+/// Where overlay_patch puts a border vertex (polygon side `side`, chain parameter t, a corner
+/// or not) when it snaps to the 2^-snap_bits grid: identical doubles (alignment uses it to put
+/// points exactly on edges that end at the border).
+Vec2 overlay_border_point(const PatchMap& map, int side, double t, bool corner, int snap_bits);
+
 /// Overlays the two triangulations of `map`.
 /// \pre map.a and map.b triangulate the convex polygon map.corners, counter-clockwise, with
 ///      their boundary loops on the polygon sides (as produced by map_patch).
