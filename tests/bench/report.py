@@ -154,6 +154,17 @@ def markdown(doc, runs, memory):
             memory["faces_a"], memory["faces_b"], memory["peak_rss_mb"], memory["wall_s"],
             "%.2f s" % memory["cpu_s"] if "cpu_s" in memory else "-", "yes" if ok else "NO"))
     lines += peer_bars(runs)
+    if memory and memory.get("timings_ms"):
+        wall, cpu = memory["timings_ms"], memory.get("cpu_ms") or {}
+        order = ["load", "decompose", "map", "align", "overlay", "check", "trajectory_weights", "trajectories", "export"]
+        stages = [k for k in order if k in wall] + sorted(k for k in wall if k not in order and k != "total")
+        lines += ["", "### The memory case by stage", "",
+                  "`polymorph morph` on the 2 x ~200k case (%d merged vertices, %d merged faces); load average before the run %s. "
+                  "Each cell is `wall (CPU of the whole process)` in ms, from the stats' timings_ms and cpu_ms." % (
+                      memory.get("merged_vertices") or 0, memory.get("merged_faces") or 0,
+                      ", ".join("%.2f" % x for x in memory.get("loadavg_before", [])) or "-"), "",
+                  "| " + " | ".join(stages) + " |", "|" + "---:|" * len(stages),
+                  "| " + " | ".join("%.0f (%s)" % (wall[k], "%.0f" % cpu[k] if k in cpu else "-") for k in stages) + " |"]
     lines += peer_section(runs)
     lines += ["", "![time vs size](time_vs_size.svg)", ""]
     return "\n".join(lines)
