@@ -384,9 +384,9 @@ TEST(MorphCli, TrajectoryAndOutputFlags) {
   EXPECT_EQ(faces, stats["merged"]["faces"].get<size_t>());
   // The paper's small example: its ten small patches share a frame, within the size bar.
   // The bar (Draco <= 15% of raw float32) is calibrated on the unaligned merged mesh: the
-  // default alignment (param/align.h) halves the merged mesh and shrinks the stream by about
-  // 40% in bytes, but raw float32 shrinks more, so the ratio is checked on an --align none run
-  // and the aligned stream must be smaller than that one in bytes.
+  // default alignment (param/align.h) shrinks the merged mesh to about a third and the stream
+  // in bytes, but raw float32 shrinks more, so the ratio is checked on an --align none run and
+  // the aligned stream must be smaller than that one in bytes.
   std::printf("igloo-house draco: %s\n", stats["output"]["draco"].dump().c_str());
   {
     int st_none = 0;

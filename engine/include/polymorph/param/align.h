@@ -3,13 +3,32 @@
 //
 // The A and B maps of a patch are two unrelated convex-combination maps; overlaying them gives
 // about (2/pi) L_A L_B / S edge crossings (Buffon), a merged mesh of 4-8x the input size. Any
-// bijective map is a valid correspondence, so the stage below moves interior vertices of one
-// map onto nearby interior vertices of the other: an aligned pair becomes one merged "both"
-// vertex, and an A edge and a B edge whose ends are aligned pairs coincide exactly (a
-// collinear overlap, no crossing). Every move is validated with the exact orientation
-// predicate on all triangles around the moved vertex, the polygon boundary never moves, so
-// each map stays a bijection onto the polygon. Aligned points are put on the overlay's
-// snapping grid (OverlayOptions::snap_bits) so that they stay identical doubles there.
+// bijective map is a valid correspondence, so the stage below makes the two maps related:
+//  1. align_chain_parameters (before mapping): chain vertices of A and B with nearby
+//     parameters get one common parameter, so they are one border point in both patches.
+//  2. align_patch (after mapping, per patch): interior A vertices are moved onto nearby
+//     interior B vertices (or both to their midpoint), closest pairs first; relaxation sweeps
+//     let the unmatched vertices follow and matching runs again. An aligned pair becomes one
+//     merged "both" vertex, and an A edge and a B edge whose ends are aligned pairs coincide
+//     exactly (a collinear overlap, no crossing).
+//  3. Vertices left over go exactly onto a nearby edge of the other map (the overlay splits the
+//     edge there instead of crossing it next to the vertex), and a crossing-count refinement
+//     moves a vertex onto a nearby vertex or edge of the other map when that lowers the exact
+//     number of crossings of its edges.
+// Every move is validated with the exact orientation predicate on all triangles around the
+// moved vertex and the polygon boundary never moves in step 2-3, so each map stays a bijection
+// onto the polygon. Aligned points are exact doubles on the overlay's snapping grid
+// (OverlayOptions::snap_bits); interior points sit on a 16x coarser grid so that the
+// 1/16-steps of an edge between them are on the overlay's grid and exactly on the edge.
+//
+// Measured (merged faces / input faces, area mapping, octahedral nets; --align none ->
+// vertices): spot/blub dec300 5.40 -> 3.55, dec600 6.22 -> 4.39, spot/fish low 8.02 -> 5.89,
+// sphere/fish 4.75 -> 2.39, bunny/penguin 6.99 -> 4.64, 2 x 200k blobs 4.38 -> 0.95,
+// igloo/house 3.87 -> 1.30. Area distortion of the maps grows (e.g. 0.68 -> 0.81 on spot/blub
+// dec300, 0.09 -> 0.31 on the blobs): vertices move by up to rho edge lengths. Decimated
+// meshes keep long slivers in different directions in the two maps, and their patches differ
+// in density: crossings between such edge families are not removed by moving vertices by less
+// than an edge length.
 
 #include <string>
 #include <string_view>

@@ -47,7 +47,8 @@ struct MappingOptions {
 /// Parameters are forward (0 at chain.from, 1 at chain.to). `knots` are exact parameters that
 /// are polygon corners of the patches with fewer than 3 chains; between consecutive knots the
 /// parameter is proportional to arc length on each mesh, so a knot has the same parameter on
-/// A and on B exactly.
+/// A and on B exactly. (align_chain_parameters in param/align.h may then give chain vertices of
+/// A and B one common parameter, re-spreading the others piecewise linearly in order.)
 struct ChainParam {
   std::vector<double> knots;               ///< sorted; front 0, back 1
   std::vector<int> knot_index_a, knot_index_b;  ///< index into path_a / path_b per knot
