@@ -1,11 +1,11 @@
 // Large allocations of the CLI. Its big buffers (merged mesh arrays, trajectories, the .glb)
-// are fresh memory written once, so much of their cost is page faults. Every allocation of at
-// least kLarge bytes gets its own mapping (a fixed mmap threshold: no dynamic threshold that
-// moves such blocks into the heap) and a transparent-huge-page hint, so it faults once per
-// 2 MiB instead of once per 4 KiB. On the 2 x 200k case: ~30% fewer page faults, ~5% less CPU.
+// are mostly fresh memory written once, so much of their cost is page faults. Every
+// allocation of at least kLarge bytes gets a transparent-huge-page hint, so the fresh parts
+// fault once per 2 MiB instead of once per 4 KiB. glibc's dynamic mmap threshold is left alone:
+// freed blocks below its 32 MiB cap are reused from the heap without new faults or zeroing
+// (a fixed 4 MiB threshold, tried too, made every such block a fresh mapping the kernel has to
+// clear). On the 2 x 200k case: ~180k -> ~49k page faults, user + sys ~5.8 s -> ~3.8 s.
 // Not under AddressSanitizer, which brings its own operator new.
-
-#include <malloc.h>
 
 #include <cstdlib>
 #include <new>
@@ -26,8 +26,6 @@
 namespace {
 
 constexpr std::size_t kLarge = std::size_t{4} << 20;
-
-[[maybe_unused]] const bool g_mmap_threshold = [] { return mallopt(M_MMAP_THRESHOLD, static_cast<int>(kLarge)) == 1; }();
 
 void* allocate(std::size_t n) {
   if (n == 0) n = 1;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -201,9 +202,15 @@ std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double
   // Per-thread buffers, reused from patch to patch.
   struct Scratch {
     std::vector<int> local, verts, mark, order, rank;
-    std::vector<size_t> adj_off, fill, g_off;
-    std::vector<int> adj_to, g_to;
-    std::vector<double> adj_len, g_len, dist;
+    std::vector<size_t> adj_off, fill;
+    std::vector<int> adj_to;
+    std::vector<double> adj_len, dist;
+    struct Arc {
+      double len;
+      int to;
+    };
+    std::vector<std::uint32_t> g_off;  // renumbered graph: arcs of u at g_arc[g_off[u] .. g_off[u + 1])
+    std::vector<Arc> g_arc;
     std::vector<std::pair<double, int>> heap;
   };
   auto do_patch = [&](int p, Scratch& sc) {
@@ -279,7 +286,12 @@ std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double
       // touch neighbouring memory (sc.rank: old local index -> new).
       sc.order.clear();
       sc.rank.assign(nl, -1);
-      for (size_t s0 = 0; s0 < nl; ++s0) {
+      // Starting from the first feature, so its Dijkstra front below follows the new order.
+      size_t first_feature = 0;
+      while (first_feature < nl && at_or(m.feature, static_cast<size_t>(verts[first_feature])) < 0) ++first_feature;
+      if (first_feature == nl) first_feature = 0;
+      for (size_t t0 = 0; t0 < nl; ++t0) {
+        const size_t s0 = t0 == 0 ? first_feature : (t0 <= first_feature ? t0 - 1 : t0);
         if (sc.rank[s0] >= 0) continue;
         sc.rank[s0] = static_cast<int>(sc.order.size());
         sc.order.push_back(static_cast<int>(s0));
@@ -294,15 +306,13 @@ std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double
         }
       }
       sc.g_off.resize(nl + 1);
-      sc.g_to.resize(w_at);
-      sc.g_len.resize(w_at);
+      sc.g_arc.resize(w_at);
       sc.g_off[0] = 0;
       for (size_t u = 0; u < nl; ++u) {
         const auto old = static_cast<size_t>(sc.order[u]);
-        size_t at = sc.g_off[u];
+        std::uint32_t at = sc.g_off[u];
         for (size_t k = sc.adj_off[old]; k < sc.adj_off[old + 1]; ++k, ++at) {
-          sc.g_to[at] = sc.rank[static_cast<size_t>(sc.adj_to[k])];
-          sc.g_len[at] = sc.adj_len[k];
+          sc.g_arc[at] = {sc.adj_len[k], sc.rank[static_cast<size_t>(sc.adj_to[k])]};
         }
         sc.g_off[u + 1] = at;
       }
@@ -325,9 +335,11 @@ std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double
           const auto [d, u] = heap.back();
           heap.pop_back();
           if (d > dist[static_cast<size_t>(u)]) continue;
-          for (size_t k = sc.g_off[static_cast<size_t>(u)]; k < sc.g_off[static_cast<size_t>(u) + 1]; ++k) {
-            const int w = sc.g_to[k];
-            const double nd = d + sc.g_len[k];
+          const auto* arc = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u)];
+          const auto* arc_end = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u) + 1];
+          for (; arc != arc_end; ++arc) {
+            const int w = arc->to;
+            const double nd = d + arc->len;
             if (nd < dist[static_cast<size_t>(w)]) {
               dist[static_cast<size_t>(w)] = nd;
               heap.emplace_back(nd, w);
