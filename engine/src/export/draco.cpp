@@ -140,11 +140,20 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   vec3_attr("position_b", draco::GeometryAttribute::GENERIC, bits_b, [&](size_t o) { return tr.p3[merged_of(o)]; });
   {
-    AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, opt.timing_bits, {}, {}};
+    // Like positions, one absolute step: 1 / (2^timing_bits - 1) of the morph's duration, so the
+    // usual narrow windows (start in [0, 0.25], say) need fewer bits for the same precision.
+    // Draco quantizes both components over their larger range.
+    AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, 0, {}, {}};
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
     for (size_t o : verts) {
-      s.values.push_back(static_cast<float>(tr.start[merged_of(o)]));
-      s.values.push_back(static_cast<float>(tr.end[merged_of(o)]));
+      const double t[2] = {tr.start[merged_of(o)], tr.end[merged_of(o)]};
+      for (int c = 0; c < 2; ++c) {
+        s.values.push_back(static_cast<float>(t[c]));
+        lo[c] = std::min(lo[c], t[c]);
+        hi[c] = std::max(hi[c], t[c]);
+      }
     }
+    s.bits = bits_for_step(std::max(hi[0] - lo[0], hi[1] - lo[1]), 1.0 / (std::ldexp(1.0, opt.timing_bits) - 1.0));
     specs.push_back(std::move(s));
   }
   if (at && at->has_normals()) {
@@ -192,7 +201,7 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   out.raw_bytes = faces.size() * 3 * sizeof(std::uint32_t);
   nlohmann::json ids = nlohmann::json::object(), quant = nlohmann::json::object();
   std::vector<std::pair<int, int>> quantize;  // attribute id, bits
-  int normal_b_id = -1;
+  int normal_b_id = -1, vertex_id_id = -1;
   for (const auto& s : specs) {
     draco::GeometryAttribute ga;
     const bool is_int = s.bits == 0;
@@ -201,6 +210,7 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
     const int id = dm.AddAttribute(ga, true, static_cast<std::uint32_t>(nl));
     if (id < 0) throw Error(ErrorCode::kExportFailed, "Draco export: cannot add attribute " + s.name);
     if (s.name == "normal_b") normal_b_id = id;
+    if (s.name == "vertex_id") vertex_id_id = id;
     draco::PointAttribute* pa = dm.attribute(id);
     for (size_t i = 0; i < nl; ++i) {
       const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
@@ -234,6 +244,12 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   if (normal_b_id >= 0) {
     const draco::Status ps = enc.SetAttributePredictionScheme(normal_b_id, draco::PREDICTION_DIFFERENCE);
     if (!ps.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: normal_b prediction: " + ps.error_msg_string());
+  }
+  // vertex_id: merged indices of one patch are numbered together, so the difference to the
+  // previous point in Draco's traversal is cheaper than a parallelogram guess.
+  if (vertex_id_id >= 0) {
+    const draco::Status ps = enc.SetAttributePredictionScheme(vertex_id_id, draco::PREDICTION_DIFFERENCE);
+    if (!ps.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: vertex_id prediction: " + ps.error_msg_string());
   }
   enc.SetSpeedOptions(opt.encoding_speed, opt.decoding_speed);
   enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);

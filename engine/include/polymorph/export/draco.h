@@ -31,7 +31,7 @@ struct DracoPatchOptions {
   /// payloads of a partial merged mesh (the server's live stream) that must use the final step;
   /// 0: taken from the trajectories' p0 and p3.
   double position_range = 0.0;
-  int timing_bits = 10;     ///< timing (start, end)
+  int timing_bits = 10;     ///< timing (start, end): step 1/(2^bits - 1) of the duration, fewest bits over the payload's range
   int normal_bits = 10;     ///< normal_a, normal_b (octahedral)
   int uv_bits = 12;         ///< uv_a, uv_b
   int color_bits = 8;       ///< color_a, color_b
