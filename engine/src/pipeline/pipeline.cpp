@@ -147,11 +147,13 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   t0 = Clock::now();
   c0 = process_cpu_ms();
   std::vector<AlignStats> align_stats(static_cast<size_t>(n));
-  if (options.align.method != AlignMethod::kNone) {
+  AlignOptions align = options.align;
+  align.snap_bits = options.overlay.snap_bits;  // aligned points on the overlay's own grid
+  if (align.method != AlignMethod::kNone) {
     progress(run, "align", 0.0);
     ordered_parallel(
         n, options.threads, run,
-        [&](int p) { align_stats[static_cast<size_t>(p)] = align_patch(d, maps[static_cast<size_t>(p)], options.align); },
+        [&](int p) { align_stats[static_cast<size_t>(p)] = align_patch(d, maps[static_cast<size_t>(p)], align); },
         [&](int p) { progress(run, "align", static_cast<double>(p + 1) / n); });
   }
   timings["align"] = ms_since(t0);
@@ -229,7 +231,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   }
   st["patches"] = n;
   st["mapping"] = std::string(mapping_method_name(options.mapping.method));
-  st["align"] = align_stats_json(align_stats, options.align, chain_align);
+  st["align"] = align_stats_json(align_stats, align, chain_align);
   int finest_snap = 64;
   for (const PlanarOverlayStats& ov : overlay_stats) finest_snap = std::min(finest_snap, ov.snap_bits);
   st["overlay_snap_bits"] = n > 0 ? finest_snap : options.overlay.snap_bits;

@@ -75,7 +75,8 @@ struct AlignOptions {
   /// crossings of its edges with the other map's edges (counted exactly) minus the vertices
   /// merged. 0 disables it.
   int refine = 1;
-  /// Aligned points are multiples of 2^-snap_bits (keep equal to OverlayOptions::snap_bits).
+  /// Aligned points are multiples of 2^-snap_bits (keep equal to OverlayOptions::snap_bits;
+  /// the pipeline sets it from PipelineOptions::overlay).
   int snap_bits = 32;
 };
 
