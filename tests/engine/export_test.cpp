@@ -595,10 +595,12 @@ TEST(GltfTexture, FindsTheDucksEmbeddedImage) {
 }
 
 // The Duck (a glb with its own texture and UVs) into spot (OBJ with UVs, its texture given by
-// --texture-b): the .glb keeps both images and both UV sets, B fades in over A.
+// --texture-b): the .glb keeps both images and both UV sets, B fades in over A. Spot is its
+// 372-triangle control mesh (the same UV layout of spot_texture.png as the 5856-face spot), which
+// halves the merged mesh (27k instead of 54k faces): the morph under ASan took most of the test.
 TEST(MorphCli, GltfTexturesCrossFade) {
   const std::string duck = test::shared_data("gltf/khronos/Duck.glb");
-  const std::string spot = test::shared_data("genus0/medium/spot_triangulated.obj");
+  const std::string spot = test::shared_data("genus0/small/spot_control_mesh.obj");
   const std::string spot_png = test::shared_data("textures/spot_texture.png");
   const CliMorph r = run_cli_morph(duck, spot, "--texture-b '" + spot_png + "'", "fade");
   ASSERT_EQ(r.status, 0) << r.output;
@@ -658,10 +660,11 @@ TEST(MorphCli, GltfTexturesCrossFade) {
   EXPECT_EQ(report["errors"], 0) << report.dump(1);
 }
 
-// One image for both sides: one textured primitive whose UVs interpolate from A's to B's.
+// One image for both sides: one textured primitive whose UVs interpolate from A's to B's (B is
+// spot's small control mesh, as above).
 TEST(MorphCli, SharedTextureInterpolatesUvs) {
   const std::string spot_png = test::shared_data("textures/spot_texture.png");
-  const CliMorph r = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/medium/spot_triangulated.obj"),
+  const CliMorph r = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/small/spot_control_mesh.obj"),
                                    "--texture-a '" + spot_png + "' --texture-b '" + spot_png + "'", "shared");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_EQ(r.stats["output"]["textures"]["mode"], "shared");
@@ -674,7 +677,7 @@ TEST(MorphCli, SharedTextureInterpolatesUvs) {
   const auto report = test::validate_gltf(r.glb, "duck_spot_shared");
   EXPECT_EQ(report["errors"], 0) << report.dump(1);
   // A texture that is not an image is bad input.
-  const CliMorph bad = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/medium/spot_triangulated.obj"),
+  const CliMorph bad = run_cli_morph(test::shared_data("gltf/khronos/Duck.glb"), test::shared_data("genus0/small/spot_control_mesh.obj"),
                                      "--texture-b '" + test::shared_data("MANIFEST.tsv") + "'", "bad");
   EXPECT_EQ(bad.status, 2) << bad.output;
 }
