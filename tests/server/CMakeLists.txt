@@ -10,5 +10,15 @@ foreach(name server_unit_test server_e2e_test server_bad_input_test server_fuzz_
     POLYMORPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     POLYMORPHD="$<TARGET_FILE:polymorphd>")
   add_dependencies(${name} polymorphd)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)
+  if(name STREQUAL "server_bad_input_test")
+    # The bad-input corpus (Corpus/*: ~80 cases) shares one daemon with a done job, made once per
+    # process: one ctest test runs it in one process (as one ctest process per case, it started
+    # a daemon, uploaded and morphed for every case: minutes under ASan). The other cases of this
+    # executable are discovered one by one as usual.
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-Corpus/*" PROPERTIES LABELS server TIMEOUT 600)
+    add_test(NAME server_bad_input_corpus COMMAND ${name} --gtest_filter=Corpus/*)
+    set_tests_properties(server_bad_input_corpus PROPERTIES LABELS server TIMEOUT 600)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)
+  endif()
 endforeach()

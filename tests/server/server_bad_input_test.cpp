@@ -32,11 +32,13 @@ pt::SchemaSet& schemas() {
 pt::Headers auth() { return {{"Authorization", "Bearer " + kToken}}; }
 
 /// The daemon and the ids every case may refer to: {A} spot, {B} blub (both genus 0), {G} bob
-/// (genus 1), {J} a done job spot -> blub, {Q} a well-formed id of nothing.
+/// (genus 1), {J} a done job spot -> blub, {Q} a well-formed id of nothing. ctest runs every case
+/// in its own process, so bob and the job (a whole morph: most of a case's time under ASan) are
+/// made only for the cases that use them.
 struct Env {
   pt::TempDir dir;
   std::unique_ptr<pt::Daemon> daemon;
-  std::string a, b, g, job;
+  std::string a, b;
 
   Env() {
     daemon = std::make_unique<pt::Daemon>(
@@ -44,19 +46,6 @@ struct Env {
                                                        "1000", "--request-timeout", "2", "--quiet"});
     a = upload(kData + "/genus0/small/spot_dec300.obj");
     b = upload(kData + "/genus0/small/blub_dec300.obj");
-    g = upload(kData + "/genus1/small/bob_dec300.obj");
-    json body = {{"mesh_a", a}, {"mesh_b", b},
-                 {"features", json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"))}};
-    auto r = pt::post_json(port(), "/api/v1/jobs", body, auth());
-    if (r.status != 202) throw std::runtime_error("job submit failed: " + r.body);
-    job = r.json()["id"];
-    for (int i = 0; i < 1200; ++i) {
-      auto s = pt::get(port(), "/api/v1/jobs/" + job, auth()).json();
-      if (s["state"] == "done") return;
-      if (s["state"] == "failed" || s["state"] == "canceled") throw std::runtime_error("job did not finish: " + s.dump());
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    throw std::runtime_error("job did not finish in 120 s");
   }
   int port() const { return daemon->port(); }
   std::string upload(const std::string& path) {
@@ -64,12 +53,41 @@ struct Env {
     if (r.status != 201) throw std::runtime_error("upload of " + path + " failed: " + r.body);
     return r.json()["id"];
   }
-  std::string expand(std::string s) const {
-    for (auto [k, v] : {std::pair<std::string, std::string>{"{A}", a}, {"{B}", b}, {"{G}", g}, {"{J}", job}, {"{Q}", kUnknownId}})
+  const std::string& genus1() {
+    if (g_.empty()) g_ = upload(kData + "/genus1/small/bob_dec300.obj");
+    return g_;
+  }
+  /// A done job spot -> blub (submitted and waited for on first use).
+  const std::string& done_job() {
+    if (!job_.empty()) return job_;
+    json body = {{"mesh_a", a}, {"mesh_b", b},
+                 {"features", json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"))}};
+    auto r = pt::post_json(port(), "/api/v1/jobs", body, auth());
+    if (r.status != 202) throw std::runtime_error("job submit failed: " + r.body);
+    const std::string id = r.json()["id"];
+    for (int i = 0; i < 1200; ++i) {
+      auto s = pt::get(port(), "/api/v1/jobs/" + id, auth()).json();
+      if (s["state"] == "done") return job_ = id;
+      if (s["state"] == "failed" || s["state"] == "canceled") throw std::runtime_error("job did not finish: " + s.dump());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    throw std::runtime_error("job did not finish in 120 s");
+  }
+  std::string expand(std::string s) {
+    const std::pair<std::string, std::function<std::string()>> keys[] = {
+        {"{A}", [&] { return a; }}, {"{B}", [&] { return b; }}, {"{G}", [&] { return genus1(); }},
+        {"{J}", [&] { return done_job(); }}, {"{Q}", [] { return kUnknownId; }}};
+    for (const auto& [k, get] : keys) {
+      if (s.find(k) == std::string::npos) continue;
+      const std::string v = get();
       for (size_t at = s.find(k); at != std::string::npos; at = s.find(k, at + v.size())) s.replace(at, k.size(), v);
+    }
     return s;
   }
   size_t mesh_count() const { return pt::get(port(), "/api/v1/meshes", auth()).json()["meshes"].size(); }
+
+ private:
+  std::string g_, job_;
 };
 
 Env& env() {
@@ -241,9 +259,11 @@ TEST_P(ApiBadInput, GetsItsDocumentedErrorAndTheServerStaysUp) {
   if (c.auth == 1) h = auth();
   if (c.auth == -1) h = {{"Authorization", "Bearer nope"}};
   if (c.auth == 2) h = {{"Authorization", "Basic czNjcmV0"}};
+  // Placeholders first: {G} uploads bob on first use.
+  const std::string target = e.expand(c.target), body = e.expand(c.body), names = e.expand(c.names);
   const size_t meshes_before = e.mesh_count();
-  auto r = pt::http_call(e.port(), c.verb, e.expand(c.target), e.expand(c.body), c.content_type, h);
-  expect_error(r, c.status, c.code, e.expand(c.names));
+  auto r = pt::http_call(e.port(), c.verb, target, body, c.content_type, h);
+  expect_error(r, c.status, c.code, names);
   if (c.status == 405) {
     EXPECT_FALSE(r.header("allow").empty());
   }
@@ -358,8 +378,8 @@ TEST(WebSocketMisuse, UpgradeOnAMeshRouteIsNotFound) {
 }
 
 TEST(WebSocketMisuse, UpgradeWithoutTokenIsUnauthorized) {
-  expect_error(refused_upgrade("/api/v1/jobs/" + env().job + "/stream", {}), 401, "unauthorized", "Bearer");
-  expect_error(refused_upgrade("/api/v1/jobs/" + env().job + "/stream?access_token=nope", {}), 401, "unauthorized", "token");
+  expect_error(refused_upgrade("/api/v1/jobs/" + env().done_job() + "/stream", {}), 401, "unauthorized", "Bearer");
+  expect_error(refused_upgrade("/api/v1/jobs/" + env().done_job() + "/stream?access_token=nope", {}), 401, "unauthorized", "token");
   expect_still_serving();
 }
 
@@ -370,13 +390,14 @@ TEST(WebSocketMisuse, UpgradeOnAnUnknownJobIsNotFound) {
 }
 
 TEST(WebSocketMisuse, OversizedAndGarbageClientMessagesCloseOnlyThatStream) {
+  const std::string job = env().done_job();  // before connecting: the server drops idle connections
   for (int round = 0; round < 2; ++round) {
     pt::net::io_context ioc;
     pt::websocket::stream<pt::tcp::socket> ws(ioc);
     ws.next_layer().connect(pt::tcp::endpoint(pt::net::ip::make_address("127.0.0.1"), static_cast<unsigned short>(env().port())));
     pt::set_socket_timeouts(ws.next_layer(), 30);
     ws.set_option(pt::websocket::stream_base::decorator([](pt::websocket::request_type& req) { req.set("Authorization", "Bearer " + kToken); }));
-    ws.handshake("127.0.0.1", "/api/v1/jobs/" + env().job + "/stream");
+    ws.handshake("127.0.0.1", "/api/v1/jobs/" + job + "/stream");
     pt::beast::error_code ec;
     if (round == 0) {
       ws.binary(true);

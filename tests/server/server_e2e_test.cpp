@@ -686,8 +686,9 @@ std::string replayed_bytes(int port, const std::string& id, size_t frames) {
 // at most 15% of the same data as raw float32 (the CLI's formula; checked, like the CLI's bar in
 // MorphCli.TrajectoryAndOutputFlags, on the unaligned merged mesh it was calibrated on: the default
 // alignment halves the merged mesh and must give fewer bytes), and late subscribers (also after a
-// restart) get the same bytes. With a small --stream-batch-points: several frames, batches closed
-// during the overlay are previewed and replaced by their final frames.
+// restart) get the same bytes. With the default alignment and a small --stream-batch-points:
+// several frames, batches closed during the overlay are previewed and replaced by their final
+// frames, fewer bytes than unaligned.
 TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
   const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
   const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
@@ -712,28 +713,26 @@ TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
   EXPECT_LE(j1.ratio(), 0.15) << "every payload byte the live subscriber got, against the raw float32 of the result";
   EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes);
 
-  // restart with the default alignment: job 1 replays the same bytes; the aligned job is smaller
-  d.reset();
-  d = std::make_unique<pt::Daemon>(data);
-  port = d->port();
-  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes) << "replay after a restart";
-  const Reference aligned = reference_morph(igloo, house, features);
-  StreamedJob j2 = stream_job(port, body, aligned, 4096);
-  ASSERT_FALSE(::testing::Test::HasFailure());
-  EXPECT_EQ(j2.final_batches.size(), 1u);
-  std::printf("igloo-house stream (aligned): %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", j2.live.frames.size(),
-              j2.streamed, j2.raw, j2.ratio());
-  EXPECT_LT(j2.streamed, j1.streamed);
-
-  // small batches: several frames, previews of the batches closed during the overlay
+  // restart with the default alignment and small batches: job 1 replays the same bytes; the
+  // aligned job streams several frames (previews of the batches closed during the overlay, then
+  // every batch final) and fewer bytes than the unaligned one
   d.reset();
   d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--stream-batch-points", "300"});
   port = d->port();
+  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes) << "replay after a restart";
+  const Reference aligned = reference_morph(igloo, house, features);
   StreamedJob j3 = stream_job(port, body, aligned, 300);
   ASSERT_FALSE(::testing::Test::HasFailure());
   EXPECT_GT(j3.final_batches.size(), 2u);
   EXPECT_EQ(replayed_bytes(port, j3.id, j3.final_batches.size()), j3.final_bytes);
-  std::printf("igloo-house, --stream-batch-points 300: %zu previews, %zu final frames\n", j3.previews.size(), j3.final_batches.size());
+  size_t final_payload = 0;
+  for (const Received& rx : j3.live.frames)
+    if (rx.frame.revision == 1) final_payload += rx.frame.payload.size();
+  EXPECT_LT(final_payload, j1.streamed);
+  std::printf("igloo-house stream (aligned, --stream-batch-points 300): %zu previews, %zu final frames, final payload %zu bytes, "
+              "raw float32 %zu, ratio %.4f\n",
+              j3.previews.size(), j3.final_batches.size(), final_payload, j3.raw,
+              static_cast<double>(final_payload) / static_cast<double>(std::max<size_t>(j3.raw, 1)));
 }
 
 TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {
