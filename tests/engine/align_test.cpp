@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 
 #include "fixtures.h"
+#include "merged_checks.h"
 #include "net_cases.h"
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/io/gltf.h"
@@ -27,14 +28,7 @@ namespace {
 
 SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
 
-/// The real pairs of the feature-net issue with their octahedral nets (as in param_test).
-const std::vector<std::pair<std::string, std::string>> kRealPairs = {
-    {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
-    {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"},
-    {"genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj"},
-    {"genus0/small/sphere.obj", "genus0/small/fish_low_resolution.obj"},
-    {"genus0/medium/bunny.obj", "genus0/medium/penguin.obj"},
-};
+const auto& kRealPairs = kRealOctahedralPairs;
 
 /// Square polygon (corners 0..3 on the unit circle) with interior vertices 4 = (-0.2, 0) and
 /// 5 = (0.2, 0).
@@ -67,20 +61,6 @@ int exact_flips(const MappedPatchSide& s) {
   return f;
 }
 
-void expect_invariants(const pipeline::MorphResult& r) {
-  const MergedInvariants& inv = r.invariants;
-  EXPECT_TRUE(inv.ok()) << inv.problem;
-  EXPECT_TRUE(inv.manifold);
-  EXPECT_TRUE(inv.closed);
-  EXPECT_EQ(inv.components, 1);
-  EXPECT_EQ(inv.genus, inv.expected_genus);
-  EXPECT_LT(inv.area_error_a, 1e-9);
-  EXPECT_LT(inv.area_error_b, 1e-9);
-  EXPECT_EQ(inv.missing_vertices_a, 0);
-  EXPECT_EQ(inv.missing_vertices_b, 0);
-  EXPECT_EQ(inv.flips_2d, 0);
-  EXPECT_EQ(r.stats["flips"].get<int>(), 0);
-}
 
 }  // namespace
 
@@ -310,8 +290,8 @@ TEST(Align, RealPairsKeepEveryInvariantAndShrinkTheMergedMesh) {
     none.align.method = AlignMethod::kNone;
     const auto r0 = pipeline::run(a, b, spec, none);
     const auto r1 = pipeline::run(a, b, spec, aligned);
-    expect_invariants(r0);
-    expect_invariants(r1);
+    expect_merged_invariants(r0);
+    expect_merged_invariants(r1);
     EXPECT_EQ(r0.stats["align"]["method"], "none");
     EXPECT_EQ(r0.stats["align"]["matched"].get<int>(), 0);
     EXPECT_EQ(r1.stats["align"]["method"], "vertices");
@@ -330,7 +310,7 @@ TEST(Align, RealPairsKeepEveryInvariantAndShrinkTheMergedMesh) {
 TEST(Align, SelfMergeStaysTheMesh) {
   const SurfaceMesh a = load("genus0/small/spot_dec300.obj");
   const auto r = pipeline::run(a, a, parse_features(octahedral_net(a, a)));
-  expect_invariants(r);
+  expect_merged_invariants(r);
   EXPECT_EQ(r.stats["merged"]["crossings"].get<int>(), 0);
   EXPECT_EQ(r.merged.n_faces(), r.decomposition.mesh_a.n_faces());
   EXPECT_EQ(r.merged.n_vertices(), r.decomposition.mesh_a.n_vertices());

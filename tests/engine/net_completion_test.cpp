@@ -3,6 +3,7 @@
 #include <set>
 
 #include "fixtures.h"
+#include "merged_checks.h"
 #include "polymorph/features/net_completion.h"
 #include "polymorph/io/load.h"
 #include "polymorph/pipeline/pipeline.h"
@@ -322,21 +323,6 @@ void expect_same_disk_patches(const Decomposition& d) {
   }
 }
 
-void expect_merged_invariants(const pipeline::MorphResult& r, int genus) {
-  const MergedInvariants& inv = r.invariants;
-  EXPECT_TRUE(inv.ok()) << inv.problem;
-  EXPECT_TRUE(inv.closed);
-  EXPECT_TRUE(inv.manifold);
-  EXPECT_EQ(inv.components, 1);
-  EXPECT_EQ(inv.genus, genus);
-  EXPECT_EQ(inv.expected_genus, genus);
-  EXPECT_LT(inv.area_error_a, 1e-9);
-  EXPECT_LT(inv.area_error_b, 1e-9);
-  EXPECT_EQ(inv.missing_vertices_a, 0);
-  EXPECT_EQ(inv.missing_vertices_b, 0);
-  EXPECT_EQ(inv.flips_2d, 0);
-  EXPECT_EQ(r.stats["flips"].get<int>(), 0);
-}
 
 struct Genus1Case {
   int pair;  // index into kGenus1Pairs

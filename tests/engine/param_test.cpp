@@ -339,14 +339,7 @@ double summed_distortion(const std::vector<PatchMap>& maps) {
 
 SurfaceMesh load(const std::string& rel) { return io::load_mesh_file(shared_data(rel)).mesh; }
 
-/// The real pairs of the feature-net issue, decomposed by their octahedral nets.
-const std::vector<std::pair<std::string, std::string>> kRealPairs = {
-    {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
-    {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"},
-    {"genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj"},
-    {"genus0/small/sphere.obj", "genus0/small/fish_low_resolution.obj"},
-    {"genus0/medium/bunny.obj", "genus0/medium/penguin.obj"},
-};
+const auto& kRealPairs = kRealOctahedralPairs;
 
 Decomposition real_decomposition(const std::pair<std::string, std::string>& pair) {
   const SurfaceMesh a = load(pair.first), b = load(pair.second);

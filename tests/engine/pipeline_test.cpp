@@ -13,6 +13,7 @@
 #include <set>
 
 #include "fixtures.h"
+#include "merged_checks.h"
 #include "net_cases.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
@@ -171,18 +172,7 @@ Decomposition torus_grid_decomposition(int nu_a, int nv_a, int nu_b, int nv_b) {
 }
 
 void expect_invariants(const pipeline::MorphResult& r) {
-  const MergedInvariants& inv = r.invariants;
-  EXPECT_TRUE(inv.ok()) << inv.problem;
-  EXPECT_TRUE(inv.manifold);
-  EXPECT_TRUE(inv.closed);
-  EXPECT_EQ(inv.components, 1);
-  EXPECT_EQ(inv.genus, inv.expected_genus);
-  EXPECT_LT(inv.area_error_a, 1e-9);
-  EXPECT_LT(inv.area_error_b, 1e-9);
-  EXPECT_EQ(inv.missing_vertices_a, 0);
-  EXPECT_EQ(inv.missing_vertices_b, 0);
-  EXPECT_EQ(inv.flips_2d, 0);
-  EXPECT_EQ(r.stats["flips"].get<int>(), 0);
+  expect_merged_invariants(r);
   // Every merged vertex's points on A and B are where its barycentric coordinates say.
   const MergedMesh& m = r.merged;
   for (size_t v = 0; v < m.n_vertices(); ++v) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <string>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -17,6 +18,15 @@
 #include "polymorph/mesh/surface_mesh.h"
 
 namespace polymorph::test {
+
+/// The real pairs of the feature-net issue, decomposed by their octahedral nets (octahedral_net).
+inline const std::vector<std::pair<std::string, std::string>> kRealOctahedralPairs = {
+    {"genus0/small/spot_dec300.obj", "genus0/small/blub_dec300.obj"},
+    {"genus0/small/spot_dec600.obj", "genus0/small/blub_dec600.obj"},
+    {"genus0/small/spot_low_resolution.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/small/sphere.obj", "genus0/small/fish_low_resolution.obj"},
+    {"genus0/medium/bunny.obj", "genus0/medium/penguin.obj"},
+};
 
 /// Octahedral net: features = the vertex farthest along +-x, +-y, +-z from the bounding-box
 /// centre of each mesh, given as 3D points; chains = the 12 octahedron edges.
