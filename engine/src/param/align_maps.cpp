@@ -628,7 +628,10 @@ int refine_pass(SideState& S, SideState& T, const AlignOptions& opt, AlignStats&
     if (options.empty()) continue;
     std::sort(options.begin(), options.end(), [](const Option& a, const Option& b) { return a.d < b.d; });
     if (options.size() > 8) options.resize(8);
-    const auto [nb0, nb1] = S.neighbours(x);
+    // Plain variables, not a structured binding: clang 14 (the fuzz preset) cannot capture those.
+    const std::pair<const int*, const int*> nb = S.neighbours(x);
+    const int* const nb0 = nb.first;
+    const int* const nb1 = nb.second;
     auto cost = [&](const Vec2& p) {
       int c = 0;
       for (const int* y = nb0; y != nb1; ++y) c += grid.crossings(p, S.uv(*y));
