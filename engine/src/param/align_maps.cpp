@@ -716,11 +716,7 @@ AlignStats align_patch(const Decomposition& d, PatchMap& map, const AlignOptions
   AlignStats st = align_maps(map, opt);
   if (opt.method == AlignMethod::kNone) return st;
   auto refresh = [&](const SurfaceMesh& mesh, const MappedPatchSide& side, PatchMapStats& ps, char name) {
-    const int iterations = ps.iterations;
-    const bool from_uniform = ps.started_from_uniform;
-    ps = mapping_stats(mesh, side);
-    ps.iterations = iterations;
-    ps.started_from_uniform = from_uniform;
+    refresh_mapping_stats(mesh, side, ps);
     if (ps.flips > 0)
       throw Error(ErrorCode::kMappingFailed,
                   "patch " + std::to_string(map.patch) + " (mesh " + std::string(1, name) + "): alignment left " +

@@ -506,11 +506,7 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
       stats.iterations = accepted;
     }
   }
-  const int iterations = stats.iterations;
-  const bool from_uniform = stats.started_from_uniform;
-  stats = mapping_stats(mesh, s);
-  stats.iterations = iterations;
-  stats.started_from_uniform = from_uniform;
+  refresh_mapping_stats(mesh, s, stats);
   if (stats.flips > 0)
     throw Error(ErrorCode::kMappingFailed,
                 at + ": " + std::to_string(stats.flips) + " inverted or zero-area triangles in the plane",
@@ -519,6 +515,14 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
 }
 
 }  // namespace
+
+void refresh_mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side, PatchMapStats& stats) {
+  const int iterations = stats.iterations;
+  const bool from_uniform = stats.started_from_uniform;
+  stats = mapping_stats(mesh, side);
+  stats.iterations = iterations;
+  stats.started_from_uniform = from_uniform;
+}
 
 PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side) {
   PatchMapStats st;

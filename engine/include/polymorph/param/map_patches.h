@@ -86,6 +86,10 @@ std::vector<PatchMap> map_patches(Decomposition& d, const MappingOptions& opt = 
 /// area distortion (their log ratio is undefined).
 PatchMapStats mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side);
 
+/// Recomputes flips and distortions of `stats` for `side` (after its uv changed), keeping what
+/// the solver recorded (iterations, started_from_uniform).
+void refresh_mapping_stats(const SurfaceMesh& mesh, const MappedPatchSide& side, PatchMapStats& stats);
+
 /// Stats of a whole mapping as JSON:
 /// {"method": "area", "flips": 0, "area_distortion": mean over patch sides,
 ///  "area_distortion_sum": sum over patch sides, "angle_distortion": mean over patch sides,
