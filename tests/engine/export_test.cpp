@@ -382,12 +382,12 @@ TEST(MorphCli, TrajectoryAndOutputFlags) {
   }
   EXPECT_EQ(frames, stats["output"]["draco"]["frames"].get<size_t>());
   EXPECT_EQ(faces, stats["merged"]["faces"].get<size_t>());
-  // The paper's small example: its ten small patches share a frame, within the size bar.
-  // The bar (Draco <= 15% of raw float32) is calibrated on the unaligned merged mesh: the
-  // default alignment (param/align.h) shrinks the merged mesh to about a third and the stream
-  // in bytes, but raw float32 shrinks more, so the ratio is checked on an --align none run and
-  // the aligned stream must be smaller than that one in bytes.
+  // The paper's small example: its ten small patches share a frame, within the size bar (Draco
+  // <= 15% of raw float32) with the default options; the unaligned merged mesh is about twice as
+  // big, costs more bytes and is within the bar too.
   std::printf("igloo-house draco: %s\n", stats["output"]["draco"].dump().c_str());
+  EXPECT_EQ(stats["output"]["draco"]["frames"].get<size_t>(), 1u);
+  EXPECT_LE(stats["output"]["draco"]["ratio"].get<double>(), 0.15);
   {
     int st_none = 0;
     const std::string none_cmd = std::string(POLYMORPH_CLI) + " morph " + ex + "igloo.obj " + ex + "house.obj --features " + ex +

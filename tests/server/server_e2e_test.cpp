@@ -683,53 +683,62 @@ std::string replayed_bytes(int port, const std::string& id, size_t frames) {
 // The paper's igloo-house case through polymorphd: the live stream is batched Draco format 2
 // (10 small patches -> one frame, sent when the job ends), every frame decodes to the merged
 // mesh's connectivity and A/B positions within the quantization, the streamed payload bytes are
-// at most 15% of the same data as raw float32 (the CLI's formula; checked, like the CLI's bar in
-// MorphCli.TrajectoryAndOutputFlags, on the unaligned merged mesh it was calibrated on: the default
-// alignment halves the merged mesh and must give fewer bytes), and late subscribers (also after a
-// restart) get the same bytes. With the default alignment and a small --stream-batch-points:
-// several frames, batches closed during the overlay are previewed and replaced by their final
-// frames, fewer bytes than unaligned.
+// at most 15% of the same data as raw float32 (the CLI's formula) with the default options, and
+// late subscribers (also after a restart) get the same bytes. Unaligned (--align none), the merged
+// mesh is about twice as big: more bytes, and within the bar too. With a small
+// --stream-batch-points: several frames, batches closed during the overlay are previewed and
+// replaced by their final frames.
 TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
   const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
   const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
   const json features = json::parse(pt::read_bytes(ex + "features.json"));
   pt::TempDir dir;
   const std::string data = dir.path() + "/data";
-  auto d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--align", "none"});
+  auto d = std::make_unique<pt::Daemon>(data);
   if (!engine_caps(d->port())["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
   int port = d->port();
   json a = upload(port, igloo, "igloo"), b = upload(port, house, "house");
   const json body = {{"mesh_a", a["id"]}, {"mesh_b", b["id"]}, {"features", features}};
 
-  // unaligned: the size bar
-  const Reference plain = reference_morph(igloo, house, features, polymorph::AlignMethod::kNone);
-  StreamedJob j1 = stream_job(port, body, plain, 4096);
+  // the defaults (alignment on, batches of up to 4096 points): the size bar
+  const Reference aligned = reference_morph(igloo, house, features);
+  StreamedJob j1 = stream_job(port, body, aligned, 4096);
   ASSERT_FALSE(::testing::Test::HasFailure());
   EXPECT_EQ(j1.job["patches"]["total"], 10);
   EXPECT_EQ(j1.final_batches.size(), 1u) << "10 small patches fit in one batch";
   EXPECT_TRUE(j1.previews.empty()) << "nothing closes a batch before the overlay ends";
-  std::printf("igloo-house stream, --align none: %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", j1.live.frames.size(),
+  std::printf("igloo-house stream: %zu frames, %zu payload bytes, raw float32 %zu, ratio %.4f\n", j1.live.frames.size(),
               j1.streamed, j1.raw, j1.ratio());
   EXPECT_LE(j1.ratio(), 0.15) << "every payload byte the live subscriber got, against the raw float32 of the result";
   EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes);
 
-  // restart with the default alignment and small batches: job 1 replays the same bytes; the
-  // aligned job streams several frames (previews of the batches closed during the overlay, then
-  // every batch final) and fewer bytes than the unaligned one
+  // restart without alignment: job 1 replays the same bytes; the bigger unaligned merged mesh
+  // streams more bytes, also within the bar
+  d.reset();
+  d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--align", "none"});
+  port = d->port();
+  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes) << "replay after a restart";
+  const Reference plain = reference_morph(igloo, house, features, polymorph::AlignMethod::kNone);
+  StreamedJob j2 = stream_job(port, body, plain, 4096);
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  EXPECT_EQ(j2.final_batches.size(), 1u);
+  std::printf("igloo-house stream, --align none: %zu payload bytes, raw float32 %zu, ratio %.4f\n", j2.streamed, j2.raw, j2.ratio());
+  EXPECT_LE(j2.ratio(), 0.15);
+  EXPECT_GT(j2.streamed, j1.streamed);
+
+  // small batches: several frames, previews replaced by final frames
   d.reset();
   d = std::make_unique<pt::Daemon>(data, std::vector<std::string>{"--stream-batch-points", "300"});
   port = d->port();
-  EXPECT_EQ(replayed_bytes(port, j1.id, j1.final_batches.size()), j1.final_bytes) << "replay after a restart";
-  const Reference aligned = reference_morph(igloo, house, features);
   StreamedJob j3 = stream_job(port, body, aligned, 300);
   ASSERT_FALSE(::testing::Test::HasFailure());
   EXPECT_GT(j3.final_batches.size(), 2u);
+  EXPECT_FALSE(j3.previews.empty());
   EXPECT_EQ(replayed_bytes(port, j3.id, j3.final_batches.size()), j3.final_bytes);
   size_t final_payload = 0;
   for (const Received& rx : j3.live.frames)
     if (rx.frame.revision == 1) final_payload += rx.frame.payload.size();
-  EXPECT_LT(final_payload, j1.streamed);
-  std::printf("igloo-house stream (aligned, --stream-batch-points 300): %zu previews, %zu final frames, final payload %zu bytes, "
+  std::printf("igloo-house stream (--stream-batch-points 300): %zu previews, %zu final frames, final payload %zu bytes, "
               "raw float32 %zu, ratio %.4f\n",
               j3.previews.size(), j3.final_batches.size(), final_payload, j3.raw,
               static_cast<double>(final_payload) / static_cast<double>(std::max<size_t>(j3.raw, 1)));

@@ -19,13 +19,21 @@ namespace {
 // 1: control_1/control_2 absolute. 2: control_1_offset/control_2_offset from the straight line.
 constexpr int kFormatVersion = 2;
 
+// What one value of an attribute belongs to. Values are stored once per merged vertex (or per
+// output vertex, for attributes split at seams), and Draco maps points to them: a chain vertex
+// that is a point in each patch of a batch, or a vertex split at a UV seam, then has one position
+// (the patches and seams stay joined in Draco's connectivity, which it builds from the position
+// values) and is coded once; only the attributes that differ there (patch_id, UV) have seams.
+enum class ValueOf { kMergedVertex, kOutputVertex, kPoint };
+
 struct AttrSpec {
   std::string name;
   draco::GeometryAttribute::Type type;
   int comps;
   int bits;  // 0: not quantized (integers)
-  std::vector<float> values;  // per local vertex, comps each
+  std::vector<float> values;  // per value (see `of`), comps each
   std::vector<std::uint32_t> ints;
+  ValueOf of = ValueOf::kMergedVertex;
 };
 
 // Largest side of the box of a list of points.
@@ -99,14 +107,28 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
      throw Error(ErrorCode::kInvalidArgument, "Draco export: patch " + std::to_string(pp) + " has no faces");
   }
   const size_t nl = verts.size();
+  // Value indices: each point's merged vertex and output vertex, numbered in order of first use.
+  std::vector<std::uint32_t> value_of_merged(nl), value_of_output(nl);
+  std::vector<size_t> merged_values, output_values;  // output vertex of each value's first point
+  {
+    std::vector<int> seen_merged(n, -1), seen_output(n_out, -1);
+    for (size_t i = 0; i < nl; ++i) {
+      const size_t o = verts[i], v = merged_of(o);
+      if (seen_merged[v] < 0) seen_merged[v] = static_cast<int>(merged_values.size()), merged_values.push_back(o);
+      if (seen_output[o] < 0) seen_output[o] = static_cast<int>(output_values.size()), output_values.push_back(o);
+      value_of_merged[i] = static_cast<std::uint32_t>(seen_merged[v]);
+      value_of_output[i] = static_cast<std::uint32_t>(seen_output[o]);
+    }
+  }
+  const size_t nm = merged_values.size();
 
   std::vector<AttrSpec> specs;
   // Control points as offsets from the straight line (zero for the default trajectories, smooth
   // blends of tangents otherwise): far fewer bytes than absolute positions. Their quantization
   // step is at most position_a's, so a reader gets P1, P2 back within about one position step.
-  std::vector<Vec3> p0(nl), p3(nl), off1(nl), off2(nl);
-  for (size_t i = 0; i < nl; ++i) {
-    const size_t v = merged_of(verts[i]);
+  std::vector<Vec3> p0(nm), p3(nm), off1(nm), off2(nm);
+  for (size_t i = 0; i < nm; ++i) {
+    const size_t v = merged_of(merged_values[i]);
     p0[i] = tr.p0[v];
     p3[i] = tr.p3[v];
     off1[i] = tr.p1[v] - (2.0 * p0[i] + p3[i]) / 3.0;
@@ -117,20 +139,21 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   const double range = opt.position_range > 0.0 ? opt.position_range : std::max(box_range(tr.p0), box_range(tr.p3));
   const double step = range / (std::ldexp(1.0, opt.position_bits) - 1.0);
   const int bits_a = bits_for_step(box_range(p0), step), bits_b = bits_for_step(box_range(p3), step);
-  auto vec3_attr = [&](const std::string& name, draco::GeometryAttribute::Type type, int bits, auto&& get) {
-    AttrSpec s{name, type, 3, bits, {}, {}};
-    s.values.reserve(nl * 3);
-    for (size_t o : verts) {
+  auto vec3_attr = [&](const std::string& name, draco::GeometryAttribute::Type type, int bits, ValueOf of, auto&& get) {
+    AttrSpec s{name, type, 3, bits, {}, {}, of};
+    const auto& outs = of == ValueOf::kMergedVertex ? merged_values : output_values;
+    s.values.reserve(outs.size() * 3);
+    for (size_t o : outs) {
       const Vec3 v = get(o);
       for (int c = 0; c < 3; ++c) s.values.push_back(static_cast<float>(v[c]));
     }
     specs.push_back(std::move(s));
   };
-  vec3_attr("position_a", draco::GeometryAttribute::POSITION, bits_a, [&](size_t o) { return tr.p0[merged_of(o)]; });
+  vec3_attr("position_a", draco::GeometryAttribute::POSITION, bits_a, ValueOf::kMergedVertex, [&](size_t o) { return tr.p0[merged_of(o)]; });
   {
     AttrSpec s1{"control_1_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off1), step), {}, {}};
     AttrSpec s2{"control_2_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off2), step), {}, {}};
-    for (size_t i = 0; i < nl; ++i)
+    for (size_t i = 0; i < nm; ++i)
       for (int c = 0; c < 3; ++c) {
         s1.values.push_back(static_cast<float>(off1[i][c]));
         s2.values.push_back(static_cast<float>(off2[i][c]));
@@ -138,14 +161,14 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
     specs.push_back(std::move(s1));
     specs.push_back(std::move(s2));
   }
-  vec3_attr("position_b", draco::GeometryAttribute::GENERIC, bits_b, [&](size_t o) { return tr.p3[merged_of(o)]; });
+  vec3_attr("position_b", draco::GeometryAttribute::GENERIC, bits_b, ValueOf::kMergedVertex, [&](size_t o) { return tr.p3[merged_of(o)]; });
   {
     // Like positions, one absolute step: 1 / (2^timing_bits - 1) of the morph's duration, so the
     // usual narrow windows (start in [0, 0.25], say) need fewer bits for the same precision.
     // Draco quantizes both components over their larger range.
     AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, 0, {}, {}};
     double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
-    for (size_t o : verts) {
+    for (size_t o : merged_values) {
       const double t[2] = {tr.start[merged_of(o)], tr.end[merged_of(o)]};
       for (int c = 0; c < 2; ++c) {
         s.values.push_back(static_cast<float>(t[c]));
@@ -157,13 +180,13 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
     specs.push_back(std::move(s));
   }
   if (at && at->has_normals()) {
-    vec3_attr("normal_a", draco::GeometryAttribute::NORMAL, opt.normal_bits, [&](size_t o) { return at->normal_a[o]; });
-    vec3_attr("normal_b", draco::GeometryAttribute::NORMAL, opt.normal_bits, [&](size_t o) { return at->normal_b[o]; });
+    vec3_attr("normal_a", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, [&](size_t o) { return at->normal_a[o]; });
+    vec3_attr("normal_b", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, [&](size_t o) { return at->normal_b[o]; });
   }
   if (at && at->has_uvs()) {
     for (int side = 0; side < 2; ++side) {
-      AttrSpec s{side ? "uv_b" : "uv_a", draco::GeometryAttribute::TEX_COORD, 2, opt.uv_bits, {}, {}};
-      for (size_t o : verts) {
+      AttrSpec s{side ? "uv_b" : "uv_a", draco::GeometryAttribute::TEX_COORD, 2, opt.uv_bits, {}, {}, ValueOf::kOutputVertex};
+      for (size_t o : output_values) {
         const Vec2 uv = side ? at->uv_b[o] : at->uv_a[o];
         s.values.push_back(static_cast<float>(uv[0]));
         s.values.push_back(static_cast<float>(uv[1]));
@@ -173,8 +196,8 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   if (at && at->has_colors()) {
     for (int side = 0; side < 2; ++side) {
-      AttrSpec s{side ? "color_b" : "color_a", draco::GeometryAttribute::COLOR, 4, opt.color_bits, {}, {}};
-      for (size_t o : verts) {
+      AttrSpec s{side ? "color_b" : "color_a", draco::GeometryAttribute::COLOR, 4, opt.color_bits, {}, {}, ValueOf::kOutputVertex};
+      for (size_t o : output_values) {
         const Vec4 c = side ? at->color_b[o] : at->color_a[o];
         for (int k = 0; k < 4; ++k) s.values.push_back(static_cast<float>(c[k]));
       }
@@ -183,10 +206,10 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   if (opt.vertex_ids) {
     AttrSpec s{"vertex_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, {}};
-    for (size_t o : verts) s.ints.push_back(static_cast<std::uint32_t>(merged_of(o)));
+    for (size_t o : merged_values) s.ints.push_back(static_cast<std::uint32_t>(merged_of(o)));
     specs.push_back(std::move(s));
   }
-  if (patches.size() > 1) specs.push_back({"patch_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, vert_patch});
+  if (patches.size() > 1) specs.push_back({"patch_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, vert_patch, ValueOf::kPoint});
 
   draco::Mesh dm;
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(nl));
@@ -207,15 +230,21 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
     const bool is_int = s.bits == 0;
     ga.Init(s.type, nullptr, static_cast<std::uint8_t>(s.comps), is_int ? draco::DT_UINT32 : draco::DT_FLOAT32, false,
             static_cast<std::int64_t>((is_int ? sizeof(std::uint32_t) : sizeof(float)) * static_cast<size_t>(s.comps)), 0);
-    const int id = dm.AddAttribute(ga, true, static_cast<std::uint32_t>(nl));
+    const size_t n_values = is_int ? s.ints.size() : s.values.size() / static_cast<size_t>(s.comps);
+    const int id = dm.AddAttribute(ga, s.of == ValueOf::kPoint, static_cast<std::uint32_t>(n_values));
     if (id < 0) throw Error(ErrorCode::kExportFailed, "Draco export: cannot add attribute " + s.name);
     if (s.name == "normal_b") normal_b_id = id;
     if (s.name == "vertex_id") vertex_id_id = id;
     draco::PointAttribute* pa = dm.attribute(id);
-    for (size_t i = 0; i < nl; ++i) {
+    for (size_t i = 0; i < n_values; ++i) {
       const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
       if (is_int) pa->SetAttributeValue(avi, &s.ints[i]);
       else pa->SetAttributeValue(avi, &s.values[i * static_cast<size_t>(s.comps)]);
+    }
+    if (s.of != ValueOf::kPoint) {
+      const auto& value_of = s.of == ValueOf::kMergedVertex ? value_of_merged : value_of_output;
+      for (size_t i = 0; i < nl; ++i)
+        pa->SetPointMapEntry(draco::PointIndex(static_cast<std::uint32_t>(i)), draco::AttributeValueIndex(value_of[i]));
     }
     auto md = std::make_unique<draco::AttributeMetadata>();
     md->AddEntryString("name", s.name);
