@@ -239,10 +239,9 @@ std::vector<int> NetSession::routing_order() const {
 }
 
 void NetSession::route_on(MeshNet& net, int c, const Rotation* target) {
-  const bool eager = options_.routing == Routing::kConsistent;
-  if (net.route(c, target, eager)) return;
-  // Local refinement: split every edge that joins two net vertices outside the net, retry.
-  if (net.split_all_chords() > 0 && net.route(c, target, eager)) return;
+  // The search splits the chords its path needs; failing that, split every chord and retry.
+  if (net.route(c, target, false)) return;
+  if (net.split_all_chords() > 0 && net.route(c, target, false)) return;
   std::string why = target ? "no free path between its ends leaves and enters them between the chains the net order puts beside it"
                            : "its ends lie in different regions of the chains routed before it";
   throw Error(ErrorCode::kRoutingFailed, chain_name(c) + " cannot be routed on mesh " + net.name() + ": " + why,
@@ -342,7 +341,7 @@ void NetSession::straighten(int c) {
   for (MeshNet* net : {a_.get(), b_.get()}) {
     const std::vector<Vertex> old = net->path(c);
     net->unroute(c);
-    if (!net->route(c, &target_, true)) net->embed(c, old, true);
+    if (!net->route(c, &target_, false)) net->embed(c, old, false);
   }
   ++chain_version_[static_cast<size_t>(c)];
 }
@@ -579,6 +578,8 @@ Decomposition NetSession::decomposition() {
   out.warnings = warnings_;
   out.added_vertices_a = a_->added_vertices();
   out.added_vertices_b = b_->added_vertices();
+  out.input_faces_a = a_->initial_faces();
+  out.input_faces_b = b_->initial_faces();
   return out;
 }
 

@@ -29,6 +29,7 @@ MeshNet::MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std
       paths_(ends_.size()), name_(std::move(name)), cocycle_(std::move(cocycle)) {
   POLYMORPH_CHECK(cocycle_.empty() || cocycle_.size() == mesh_.n_edges(), "cocycle has the wrong number of edges");
   initial_vertices_ = mesh_.n_vertices();
+  initial_faces_ = mesh_.n_faces();
   grow_marks();
   for (Vertex f : features_) vmark_[static_cast<size_t>(f.idx())] = kFeature;
   // Edges between two features are chords from the start.
@@ -127,7 +128,8 @@ Rotation MeshNet::rotation() const {
   return r;
 }
 
-std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation* target) const {
+std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation* target, bool chords,
+                                           std::vector<Edge>* gap_chords) const {
   const Vertex v = features_[static_cast<size_t>(feature)];
   const std::vector<Halfedge> outs = mesh_.outgoing(v);
   const size_t n = outs.size();
@@ -137,13 +139,33 @@ std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation
     darts[k] = dart_at(v, outs[k]);
     any = any || darts[k] >= 0;
   }
-  auto free_edge = [&](size_t k) {
-    return darts[k] < 0 && vmark_[static_cast<size_t>(mesh_.to_vertex(outs[k]).idx())] == kFree;
+  auto free_edge = [&](size_t k) {  // outside the net, to a free vertex (or, with `chords`, any vertex)
+    return darts[k] < 0 && (chords || vmark_[static_cast<size_t>(mesh_.to_vertex(outs[k]).idx())] == kFree);
+  };
+  // The face between spokes k and k + 1 (either one's face, by orientation) and its edge
+  // opposite the feature, when that edge is a chord: splitting it gives the feature a new spoke
+  // in that gap.
+  auto gap = [&](size_t k) {
+    if (!gap_chords || n < 2) return;
+    const size_t k1 = (k + 1) % n;
+    for (Halfedge h : {outs[k], outs[k1]}) {
+      if (mesh_.is_boundary(h)) continue;
+      const Halfedge other = SurfaceMesh::opposite(mesh_.prev(h));  // the face's other spoke
+      if (other != (h == outs[k] ? outs[k1] : outs[k])) continue;
+      const Halfedge across = mesh_.next(h);
+      const Edge e = SurfaceMesh::edge(across);
+      if (emark_[static_cast<size_t>(e.idx())] < 0 && vmark_[static_cast<size_t>(mesh_.from_vertex(across).idx())] != kFree &&
+          vmark_[static_cast<size_t>(mesh_.to_vertex(across).idx())] != kFree)
+        gap_chords->push_back(e);
+      return;
+    }
   };
   std::vector<Halfedge> res;
   if (!target || !any) {
-    for (size_t k = 0; k < n; ++k)
+    for (size_t k = 0; k < n; ++k) {
       if (free_edge(k)) res.push_back(outs[k]);
+      gap(k);
+    }
     return res;
   }
   const std::vector<int>& t = (*target)[static_cast<size_t>(feature)];
@@ -159,11 +181,13 @@ std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation
   for (size_t s = 1; s < m && kp < 0; ++s) kp = slot_of(t[(p + m - s) % m]);
   for (size_t s = 1; s < m && ks < 0; ++s) ks = slot_of(t[(p + s) % m]);
   POLYMORPH_CHECK(kp >= 0 && ks >= 0, "embedded chains at feature " + std::to_string(feature) + " are not in the target rotation");
-  // Halfedges strictly counter-clockwise after kp and before ks.
+  // Halfedges strictly counter-clockwise after kp and before ks (and the gaps from kp to ks).
+  gap(static_cast<size_t>(kp));
   for (size_t s = 1; s < n; ++s) {
     const size_t k = (static_cast<size_t>(kp) + s) % n;
     if (static_cast<int>(k) == ks) break;
     if (free_edge(k)) res.push_back(outs[k]);
+    gap(k);
   }
   return res;
 }
@@ -172,9 +196,23 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
   POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is already routed");
   const auto [fa, fb] = ends_[static_cast<size_t>(c)];
   const Vertex s = features_[static_cast<size_t>(fa)], g = features_[static_cast<size_t>(fb)];
-  const auto out_s = allowed_out(fa, dart_of(c, false), target);
-  const auto out_g = allowed_out(fb, dart_of(c, true), target);
-  if (out_s.empty() || out_g.empty()) return false;
+  // Graph of the search: the free vertices, and one node per chord (an edge outside the net
+  // between two net vertices) standing for the vertex that splitting the chord at its midpoint
+  // would create. Such a node is adjacent to the free apexes of the chord's two faces, to the
+  // chords it shares a face with and, at the ends, where the chord leaves a feature in an allowed
+  // slot. Only the chords the shortest path runs through are split: no eager refinement.
+  std::vector<Edge> gaps_s, gaps_g;
+  const auto out_s = allowed_out(fa, dart_of(c, false), target, true, &gaps_s);
+  const auto out_g = allowed_out(fb, dart_of(c, true), target, true, &gaps_g);
+  if ((out_s.empty() && gaps_s.empty()) || (out_g.empty() && gaps_g.empty())) return false;
+  const size_t nv = mesh_.n_vertices(), nodes = nv + mesh_.n_edges();
+  if (dist_.size() < nodes) {
+    dist_.resize(nodes);
+    parent_.resize(nodes);
+    stamp_.resize(nodes, 0);
+    closed_.resize(nodes, 0);
+    goal_.resize(nodes, 0);
+  }
   if (++query_ == 0) {
     std::fill(stamp_.begin(), stamp_.end(), 0u);
     std::fill(closed_.begin(), closed_.end(), 0u);
@@ -182,24 +220,52 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
     query_ = 1;
   }
   const unsigned q = query_;
-  for (Halfedge h : out_g) goal_[static_cast<size_t>(mesh_.to_vertex(h).idx())] = q;
+  auto is_free = [&](Vertex v) { return vmark_[static_cast<size_t>(v.idx())] == kFree; };
+  auto is_chord = [&](Edge e) {
+    const Halfedge h = SurfaceMesh::halfedge(e, 0);
+    return emark_[static_cast<size_t>(e.idx())] < 0 && !is_free(mesh_.to_vertex(h)) && !is_free(mesh_.from_vertex(h));
+  };
+  auto chord_node = [&](Edge e) { return static_cast<int>(nv) + e.idx(); };
+  auto node_of = [&](Halfedge out) {  // a feature's allowed halfedge -> node
+    const Vertex w = mesh_.to_vertex(out);
+    return is_free(w) ? w.idx() : chord_node(SurfaceMesh::edge(out));
+  };
+  // Passing a chord costs its length on top, so the search prefers existing free vertices and
+  // refines only where they leave no room.
+  auto chord_penalty = [&](Edge e) {
+    const Halfedge h = SurfaceMesh::halfedge(e, 0);
+    return (mesh_.position(mesh_.to_vertex(h)) - mesh_.position(mesh_.from_vertex(h))).norm();
+  };
+  auto where = [&](int node) -> Vec3 {
+    if (node < static_cast<int>(nv)) return mesh_.position(Vertex(node));
+    const Halfedge h = SurfaceMesh::halfedge(Edge(node - static_cast<int>(nv)), 0);
+    return 0.5 * (mesh_.position(mesh_.from_vertex(h)) + mesh_.position(mesh_.to_vertex(h)));
+  };
+  for (Halfedge h : out_g) goal_[static_cast<size_t>(node_of(h))] = q;
+  for (Edge e : gaps_g) goal_[static_cast<size_t>(chord_node(e))] = q;
   const Vec3 gp = mesh_.position(g);
-  auto heur = [&](Vertex v) { return (mesh_.position(v) - gp).norm(); };
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
-  auto relax = [&](Vertex w, double d, Vertex from) {
-    const size_t wi = static_cast<size_t>(w.idx());
+  auto relax = [&](int w, const Vec3& wp, double d, int from) {
+    const size_t wi = static_cast<size_t>(w);
     if (closed_[wi] == q) return;
     if (stamp_[wi] != q || d < dist_[wi]) {
       stamp_[wi] = q;
       dist_[wi] = d;
-      parent_[wi] = from.idx();
-      open.push({d + heur(w), w.idx()});
+      parent_[wi] = from;
+      open.push({d + (wp - gp).norm(), w});
     }
   };
   for (Halfedge h : out_s) {
-    const Vertex w = mesh_.to_vertex(h);
-    relax(w, (mesh_.position(w) - mesh_.position(s)).norm(), s);
+    const int w = node_of(h);
+    const Vec3 wp = where(w);
+    const double pen = w >= static_cast<int>(nv) ? chord_penalty(SurfaceMesh::edge(h)) : 0.0;
+    relax(w, wp, (wp - mesh_.position(s)).norm() + pen, s.idx());
+  }
+  for (Edge e : gaps_s) {
+    const int w = chord_node(e);
+    const Vec3 wp = where(w);
+    relax(w, wp, (wp - mesh_.position(s)).norm() + chord_penalty(e), s.idx());
   }
   bool reached = false;
   while (!open.empty()) {
@@ -208,27 +274,57 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
     const size_t vs = static_cast<size_t>(vi);
     if (closed_[vs] == q) continue;
     closed_[vs] = q;
-    const Vertex v(vi);
-    if (v == g) {
+    if (vi == g.idx()) {
       reached = true;
       break;
     }
     const double dv = dist_[vs];
-    if (goal_[vs] == q) relax(g, dv + (mesh_.position(v) - gp).norm(), v);
-    const Halfedge start = mesh_.halfedge(v);
-    Halfedge h = start;
-    do {
-      const Vertex w = mesh_.to_vertex(h);
-      if (vmark_[static_cast<size_t>(w.idx())] == kFree)
-        relax(w, dv + (mesh_.position(w) - mesh_.position(v)).norm(), v);
-      h = mesh_.next(SurfaceMesh::opposite(h));
-    } while (h != start);
+    const Vec3 vp = where(vi);
+    if (goal_[vs] == q) relax(g.idx(), gp, dv + (vp - gp).norm(), vi);
+    auto step = [&](int w) {
+      const Vec3 wp = where(w);
+      double d = dv + (wp - vp).norm();
+      if (w >= static_cast<int>(nv)) d += chord_penalty(Edge(w - static_cast<int>(nv)));
+      relax(w, wp, d, vi);
+    };
+    if (vi < static_cast<int>(nv)) {
+      const Halfedge start = mesh_.halfedge(Vertex(vi));
+      Halfedge h = start;
+      do {
+        const Vertex w = mesh_.to_vertex(h);
+        if (is_free(w)) step(w.idx());
+        if (!mesh_.is_boundary(h)) {
+          const Edge across = SurfaceMesh::edge(mesh_.next(h));  // the edge facing vi in this face
+          if (is_chord(across)) step(chord_node(across));
+        }
+        h = mesh_.next(SurfaceMesh::opposite(h));
+      } while (h != start);
+    } else {
+      const Halfedge h0 = SurfaceMesh::halfedge(Edge(vi - static_cast<int>(nv)), 0);
+      for (Halfedge h : {h0, SurfaceMesh::opposite(h0)}) {
+        if (mesh_.is_boundary(h)) continue;
+        const Vertex apex = mesh_.to_vertex(mesh_.next(h));
+        if (is_free(apex)) step(apex.idx());
+        for (Halfedge k : {mesh_.next(h), mesh_.prev(h)}) {
+          const Edge e = SurfaceMesh::edge(k);
+          if (is_chord(e)) step(chord_node(e));
+        }
+      }
+    }
   }
   if (!reached) return false;
+  std::vector<int> nodes_path;
+  for (int v = g.idx(); v != s.idx(); v = parent_[static_cast<size_t>(v)]) nodes_path.push_back(v);
+  nodes_path.push_back(s.idx());
+  std::reverse(nodes_path.begin(), nodes_path.end());
+  // Split the chords the path runs through, in path order (each midpoint is then adjacent to
+  // the path's previous and next node).
   std::vector<Vertex> p;
-  for (int v = g.idx(); v != s.idx(); v = parent_[static_cast<size_t>(v)]) p.push_back(Vertex(v));
-  p.push_back(s);
-  std::reverse(p.begin(), p.end());
+  p.reserve(nodes_path.size());
+  for (int node : nodes_path)
+    p.push_back(node < static_cast<int>(nv) ? Vertex(node) : split(Edge(node - static_cast<int>(nv)), 0.5));
+  for (size_t k = 0; k + 1 < p.size(); ++k)
+    if (!mesh_.find_edge(p[k], p[k + 1]).is_valid()) return false;  // a degenerate fan; the caller refines and retries
   embed(c, p, refine_after);
   return true;
 }

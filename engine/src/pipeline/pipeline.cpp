@@ -240,8 +240,17 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
                   {"crossings", crossings}};
   st["refined"] = {{"a", {{"vertices", d.mesh_a.n_vertices()}, {"faces", d.mesh_a.n_faces()}}},
                    {"b", {{"vertices", d.mesh_b.n_vertices()}, {"faces", d.mesh_b.n_faces()}}}};
-  const double input_faces = static_cast<double>(d.mesh_a.n_faces() + d.mesh_b.n_faces());
+  // Against the meshes as given (the bar: merged faces <= 3 x (A + B faces)); also against the
+  // refined meshes the overlay received (routing and mapping split some edges).
+  const double refined_faces = static_cast<double>(d.mesh_a.n_faces() + d.mesh_b.n_faces());
+  const double input_faces = d.input_faces_a > 0 && d.input_faces_b > 0
+                                 ? static_cast<double>(d.input_faces_a + d.input_faces_b)
+                                 : refined_faces;
   st["size_ratio"] = input_faces > 0 ? static_cast<double>(res.merged.n_faces()) / input_faces : 0.0;
+  st["size_ratio_refined"] = refined_faces > 0 ? static_cast<double>(res.merged.n_faces()) / refined_faces : 0.0;
+  st["mapping_splits"] = {{"chain_edges", plan.split_chain_edges},
+                          {"interior_edges", plan.split_interior_edges},
+                          {"faces", plan.split_faces}};
   st["flips"] = flips;
   st["area_distortion"] = weight > 0 ? ad_sum / weight : 0.0;
   st["angle_distortion"] = weight > 0 ? ang_sum / weight : 0.0;

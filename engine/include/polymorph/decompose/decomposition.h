@@ -47,6 +47,8 @@ struct Decomposition {
   std::vector<std::string> warnings;  ///< e.g. features that sit mirror-wise on B
   size_t added_vertices_a = 0;        ///< vertices routing added to mesh_a by splitting edges
   size_t added_vertices_b = 0;
+  size_t input_faces_a = 0;           ///< faces of the input meshes, before any refinement
+  size_t input_faces_b = 0;           ///< (0: not known; mesh_a / mesh_b are counted instead)
 };
 
 }  // namespace polymorph

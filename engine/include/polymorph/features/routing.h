@@ -3,10 +3,11 @@
 //
 // Darts: chain c traversed from its `from` feature is dart 2c, from its `to` feature dart 2c+1.
 // A rotation lists, per feature, the darts leaving it in counter-clockwise order (seen from
-// outside). Routing keeps the invariant that no mesh edge outside the net joins two net
-// vertices (such "chords" are split as soon as they appear), so inside every region of the net
-// the free vertices are connected and each corner of the region has a free neighbour: a chain
-// that must leave a feature between two given chains always finds a free edge there.
+// outside). A mesh edge outside the net that joins two net vertices is a "chord": it can block
+// a later chain (no free vertex between two chains, or none in the slot a chain must leave a
+// feature by). Routing searches free vertices and chord midpoints together and splits only the
+// chords its path runs through, so a mesh is refined only where a chain needs the room
+// (split_all_chords, the eager rule, stays available as a fallback).
 
 #include <array>
 #include <string>
@@ -48,11 +49,15 @@ class MeshNet {
   std::array<int, 2> path_class(int c) const;
   /// Vertices the routing added by splitting edges.
   size_t added_vertices() const { return mesh_.n_vertices() - initial_vertices_; }
+  /// Faces of the mesh as given, before any split.
+  size_t initial_faces() const { return initial_faces_; }
 
   /// Routes chain c as the shortest path through free vertices. With a target rotation, the
   /// chain leaves and enters each end between the embedded chains the target puts beside it.
-  /// With `refine_after`, chords along the new chain are split at once (keeps the invariant).
-  /// Returns false (and changes nothing) when no admissible path exists.
+  /// The path may run through chords, which are then split at their midpoints. With
+  /// `refine_after`, every chord along the new chain is split at once too (the eager rule).
+  /// Returns false when no admissible path exists (then it changed nothing, except in a rare
+  /// degenerate fan where the chords it split did not give a path: the caller refines and retries).
   bool route(int c, const Rotation* target, bool refine_after = true);
   /// Removes chain c from the mesh (its inner vertices become free again).
   void unroute(int c);
@@ -87,7 +92,11 @@ class MeshNet {
   void grow_marks();
   Vertex split(Edge e, double t);  // split_edge that keeps the cocycle
   void split_chords_along(const std::vector<Vertex>& path);
-  std::vector<Halfedge> allowed_out(int feature, int dart, const Rotation* target) const;
+  /// Halfedges out of `feature` outside the net in the slot the target rotation gives `dart`
+  /// (all of them without a target), to free vertices; with `chords` also the chords there.
+  /// `gap_chords` gets the chords facing the feature in the faces of that slot.
+  std::vector<Halfedge> allowed_out(int feature, int dart, const Rotation* target, bool chords = false,
+                                    std::vector<Edge>* gap_chords = nullptr) const;
   int dart_at(Vertex v, Halfedge h) const;  // dart of the net edge of h leaving feature vertex v
 
   SurfaceMesh mesh_;
@@ -98,6 +107,7 @@ class MeshNet {
   std::string name_;
   std::vector<std::array<int, 2>> cocycle_;
   size_t initial_vertices_ = 0;
+  size_t initial_faces_ = 0;
   // A* scratch, stamped per query.
   std::vector<double> dist_;
   std::vector<int> parent_;

@@ -132,7 +132,7 @@ struct MergedInvariants {
   double area_error_a = 1, area_error_b = 1;  ///< relative to the areas of d.mesh_a / d.mesh_b
   int missing_vertices_a = -1, missing_vertices_b = -1;
   int flips_2d = -1;            ///< merged triangles inverted or of zero area in their polygon
-  double size_ratio = 0;        ///< merged faces / (A faces + B faces)
+  double size_ratio = 0;        ///< merged faces / (A faces + B faces), the input meshes' (Decomposition::input_faces_*)
   std::string problem;          ///< first violated invariant, empty when all hold
   bool ok() const { return problem.empty(); }
 };

@@ -44,7 +44,9 @@ struct MorphResult {
   std::vector<PatchMap> maps;   ///< one per patch
   MergedMesh merged;
   MergedInvariants invariants;  ///< filled when PipelineOptions::check
-  /// {"patches", "merged": {"vertices", "faces", "crossings", "flips_2d"}, "size_ratio",
+  /// {"patches", "merged": {"vertices", "faces", "crossings", "flips_2d"}, "size_ratio" (merged
+  ///  faces / input faces of A and B), "size_ratio_refined" (/ faces after routing and mapping
+  ///  splits), "mapping_splits": {"chain_edges", "interior_edges", "faces"},
   ///  "flips", "area_error_a", "area_error_b", "area_distortion", "angle_distortion",
   ///  "mapping", "align": {...} (align_stats_json), "inputs": {...}, "invariants": {...}, "per_patch": [...],
   ///  "timings_ms": {"decompose", "map", "align", "overlay", "check", "total"},
