@@ -114,6 +114,40 @@ TEST(Decompose, RealOctahedralNetsSpotBlub) {
   for (size_t f = 0; f < d.rotation.size(); ++f) EXPECT_EQ(d.rotation[f].size(), 4u);
 }
 
+// Routing splits only the chords (edges outside the net between two net vertices) that a
+// chain's path runs through: on the real pairs, every vertex it added lies on a chain, except
+// the midpoints of input edges joining two features (split before routing), and the input
+// face counts are kept for the size ratio.
+TEST(Decompose, RoutingRefinesOnlyOnChainPaths) {
+  for (const auto& [fa, fb] : test::kRealOctahedralPairs) {
+    SCOPED_TRACE(fa + " <-> " + fb);
+    const SurfaceMesh a = load(fa), b = load(fb);
+    const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
+    expect_valid(d, 8);
+    EXPECT_EQ(d.input_faces_a, a.n_faces());
+    EXPECT_EQ(d.input_faces_b, b.n_faces());
+    for (int side = 0; side < 2; ++side) {
+      const SurfaceMesh& in = side ? b : a;
+      const SurfaceMesh& out = side ? d.mesh_b : d.mesh_a;
+      const auto& feats = side ? d.feature_b : d.feature_a;
+      std::vector<char> on_chain(out.n_vertices(), 0);
+      for (const Chain& c : d.chains)
+        for (Vertex v : side ? c.path_b : c.path_a) on_chain[static_cast<size_t>(v.idx())] = 1;
+      std::set<int> feature_set;
+      for (Vertex f : feats) feature_set.insert(f.idx());
+      size_t feature_edges = 0;  // input edges between two features
+      for (size_t e = 0; e < in.n_edges(); ++e) {
+        const Halfedge h = SurfaceMesh::halfedge(Edge(static_cast<int>(e)), 0);
+        feature_edges += feature_set.count(in.to_vertex(h).idx()) && feature_set.count(in.from_vertex(h).idx());
+      }
+      size_t off_chain = 0;
+      for (size_t v = in.n_vertices(); v < out.n_vertices(); ++v) off_chain += on_chain[v] ? 0 : 1;
+      EXPECT_LE(off_chain, feature_edges) << (side ? "B" : "A") << ": vertices added off the chains";
+      EXPECT_EQ(out.n_vertices() - in.n_vertices(), side ? d.added_vertices_b : d.added_vertices_a);
+    }
+  }
+}
+
 TEST(Decompose, SummaryJson) {
   const SurfaceMesh a = test::mesh_of(test::octahedron_data());
   const SurfaceMesh b = test::mesh_of(test::sphere_data(2));
