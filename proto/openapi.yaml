@@ -268,6 +268,9 @@ paths:
     parameters: [ { $ref: '#/components/parameters/JobId' } ]
     put:
       summary: New tangents/timing; recomputes trajectories only and makes a new revision
+      description: |
+        The new revision's frames (result.drc) are sent to the job's open `follow=true` streams
+        before this answers (proto/stream-frames.md, "Follow streams").
       requestBody:
         required: true
         content:
@@ -286,6 +289,16 @@ paths:
   /api/v1/jobs/{id}/stream:
     parameters: [ { $ref: '#/components/parameters/JobId' } ]
     get:
+      parameters:
+        - name: follow
+          in: query
+          required: false
+          description: |
+            `true` (or `1`): keep the socket open after `done`; every later revision of the job
+            (a trajectory update) is sent on it as its `patch` events and frames, then a
+            `revision` event (proto/stream-frames.md, "Follow streams"). `false`/`0`/absent: the
+            socket closes after the final event. Other values: 400 `invalid_argument`.
+          schema: { type: string, enum: ['true', 'false', '1', '0'] }
       summary: WebSocket (Upgrade) with JSON progress events and binary Draco patch frames
       description: |
         Text messages are schemas/stream-event.schema.json; binary messages are the frames of
@@ -296,7 +309,8 @@ paths:
         (revision 1) when the job ends; the batches pending then are sent once, final. A client
         that connects late gets the frames sent so far first (of a finished job: the final ones). Browsers cannot set headers on a WebSocket, so with `--token`
         the token may also be given as the query parameter `access_token`.
-        The server closes the socket after the final event (1000), after `--ws-idle-timeout` seconds
+        The server closes the socket after the final event (1000; a `follow=true` stream of a done
+        job stays open for revisions until the client closes it), after `--ws-idle-timeout` seconds
         without traffic from the client (pings count), with 1009 when the client sends a message
         over 64 KiB, and with 1008 (policy violation, reason "send queue over N bytes: client too
         slow") when more than `--ws-queue-limit` bytes (default 64 MiB) wait to be sent to it.

@@ -125,6 +125,11 @@ void JobManager::stop() {
   for (auto& t : threads_)
     if (t.joinable()) t.join();
   threads_.clear();
+  std::lock_guard<std::mutex> fl(follow_mu_);
+  for (auto& [id, list] : followers_)
+    for (auto& w : list)
+      if (auto s = w.lock()) s->finish();
+  followers_.clear();
 }
 
 JobRecord JobManager::submit(JobRecord rec) {
@@ -192,7 +197,7 @@ JobRecord JobManager::cancel(const std::string& id) {
   return live->rec;
 }
 
-bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink) {
+bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink, bool follow) {
   std::shared_ptr<Live> live;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -200,7 +205,8 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
     if (it != live_.end()) live = it->second;
   }
   auto send_replay = [&](const JobRecord& rec, const std::vector<Frame>& frames, int revision, int total) {
-    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", frames.size()}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    sink->send_text(nlohmann::json{{"type", "hello"}, {"job", job_json(rec)}, {"replay", frames.size()}, {"follow", follow}}
+                        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     for (const Frame& f : frames) {
       sink->send_text(patch_event(f.patches, total, revision, f.bytes->size(), true).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
       sink->send_binary(f.bytes);
@@ -215,15 +221,16 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   };
   if (live) {
     std::lock_guard<std::mutex> lock(live->mu);
-    send_replay(live->rec, live->frames, live->frames_revision, live->patches_total);
-    if (is_terminal(live->rec.state)) {
-      sink->send_text(final_event(live->rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-      sink->finish();
-    } else {
-      live->sinks.push_back(sink);
+    if (!is_terminal(live->rec.state)) {
+      send_replay(live->rec, live->frames, live->frames_revision, live->patches_total);
+      live->sinks.push_back({sink, follow});
+      return true;
     }
-    return true;
+    // It has just ended (its record and frames are stored): served below like any finished job,
+    // so a trajectory update that is already stored is not missed.
   }
+  // No revision is stored and published while a finished job's replay is read and sent.
+  std::lock_guard<std::mutex> fl(follow_mu_);
   auto rec = store_.get_job(id);
   if (!rec) return false;
   const int revision = rec->revision;
@@ -237,8 +244,47 @@ bool JobManager::subscribe(const std::string& id, const std::shared_ptr<StreamSi
   }
   send_replay(*rec, frames, revision, std::max(total, 1));
   sink->send_text(final_event(*rec).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
-  sink->finish();
+  if (follow && rec->state == JobState::kDone)
+    add_follower(id, sink);  // stays open for the revisions of trajectory updates
+  else
+    sink->finish();
   return true;
+}
+
+void JobManager::add_follower(const std::string& id, const std::shared_ptr<StreamSink>& sink) {
+  // Drop the followers that have gone (closed by the client, idle, 1008) of every job.
+  for (auto it = followers_.begin(); it != followers_.end();) {
+    auto& list = it->second;
+    list.erase(std::remove_if(list.begin(), list.end(), [](const std::weak_ptr<StreamSink>& w) { return w.expired(); }), list.end());
+    it = list.empty() ? followers_.erase(it) : std::next(it);
+  }
+  followers_[id].push_back(sink);
+}
+
+void JobManager::publish_revision(const std::string& id, int revision, int patches_total, const std::vector<Frame>& frames,
+                                  const JobRecord& rec) {
+  auto it = followers_.find(id);
+  if (it == followers_.end()) return;
+  std::vector<std::shared_ptr<StreamSink>> sinks;
+  for (auto& w : it->second)
+    if (auto s = w.lock()) sinks.push_back(std::move(s));
+  if (sinks.empty()) {
+    followers_.erase(it);
+    return;
+  }
+  std::vector<std::string> events;
+  for (const Frame& f : frames)
+    events.push_back(patch_event(f.patches, patches_total, revision, f.bytes->size(), false)
+                         .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+  const std::string done = nlohmann::json{{"type", "revision"}, {"revision", revision}, {"frames", frames.size()}, {"job", job_json(rec)}}
+                               .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  for (const auto& s : sinks) {
+    for (size_t i = 0; i < frames.size(); ++i) {
+      s->send_text(events[i]);
+      s->send_binary(frames[i].bytes);
+    }
+    s->send_text(done);
+  }
 }
 
 void JobManager::worker_loop() {
@@ -266,8 +312,8 @@ void JobManager::persist(Live& live) {
 void JobManager::publish_text(Live& live, const nlohmann::json& event) {
   std::string text = event.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   live.sinks.erase(std::remove_if(live.sinks.begin(), live.sinks.end(),
-                                  [&](const std::weak_ptr<StreamSink>& w) {
-                                    auto s = w.lock();
+                                  [&](const Subscriber& sub) {
+                                    auto s = sub.sink.lock();
                                     if (!s) return true;
                                     s->send_text(text);
                                     return false;
@@ -277,8 +323,8 @@ void JobManager::publish_text(Live& live, const nlohmann::json& event) {
 
 void JobManager::publish_frame(Live& live, const Frame& frame, bool replay) {
   publish_text(live, patch_event(frame.patches, live.patches_total, live.frames_revision, frame.bytes->size(), replay));
-  for (auto& w : live.sinks)
-    if (auto s = w.lock()) s->send_binary(frame.bytes);
+  for (auto& sub : live.sinks)
+    if (auto s = sub.sink.lock()) s->send_binary(frame.bytes);
 }
 
 std::vector<JobManager::Frame> JobManager::store_result(const std::string& id, int revision, const MorphOutput& out,
@@ -296,10 +342,17 @@ std::vector<JobManager::Frame> JobManager::store_result(const std::string& id, i
   return frames;
 }
 
-void JobManager::finish_sinks(Live& live, const nlohmann::json& final_event) {
+void JobManager::finish_sinks(Live& live, const nlohmann::json& final_event, bool keep_followers) {
   publish_text(live, final_event);
-  for (auto& w : live.sinks)
-    if (auto s = w.lock()) s->finish();
+  std::unique_lock<std::mutex> fl(follow_mu_, std::defer_lock);
+  if (keep_followers) fl.lock();
+  for (auto& sub : live.sinks)
+    if (auto s = sub.sink.lock()) {
+      if (keep_followers && sub.follow)
+        add_follower(live.rec.id, s);
+      else
+        s->finish();
+    }
   live.sinks.clear();
 }
 
@@ -398,7 +451,7 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
     live->rec.patches_done = total;
     live->rec.stats = out.stats.is_object() ? out.stats : nlohmann::json::object();
     persist(*live);
-    finish_sinks(*live, {{"type", "done"}, {"job", job_json(live->rec)}});
+    finish_sinks(*live, {{"type", "done"}, {"job", job_json(live->rec)}}, true);
   } catch (const Error& e) {
     std::lock_guard<std::mutex> lock(live->mu);
     const bool shutting_down = e.code() == ErrorCode::kCanceled && shutdown_.load();
@@ -409,8 +462,8 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
       live->rec.progress = 0;
       live->rec.patches_done = 0;
       persist(*live);
-      for (auto& w : live->sinks)
-        if (auto s = w.lock()) s->finish();
+      for (auto& sub : live->sinks)
+        if (auto s = sub.sink.lock()) s->finish();
       live->sinks.clear();
     } else if (e.code() == ErrorCode::kCanceled) {
       live->rec.state = JobState::kCanceled;
@@ -474,12 +527,16 @@ JobRecord JobManager::update_trajectories(const std::string& id, const nlohmann:
   }
   MorphOutput out = retrajectory(*state, features);
   const int rev = rec->revision + 1;
-  store_result(id, rev, out, body);
   rec->features = features;
   rec->revision = rev;
   if (out.stats.is_object()) rec->stats = out.stats;
   rec->updated_at = now_rfc3339();
+  // Stored and sent under follow_mu_: a stream subscribing now gets this revision either as its
+  // replay or live, never both, never neither.
+  std::lock_guard<std::mutex> fl(follow_mu_);
+  std::vector<Frame> frames = store_result(id, rev, out, body);
   store_.put_job(*rec);
+  publish_revision(id, rev, out.patches_total, frames, *rec);
   return *rec;
 }
 

@@ -56,9 +56,11 @@ class JobManager {
   /// Cancels a queued job at once, flags a running one. \throw kNotFound, kConflict.
   JobRecord cancel(const std::string& id);
   /// Sends hello + finished patches, then live events. false when the job does not exist.
-  bool subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink);
-  /// New trajectories for a done job: a new revision. Runs on the calling thread.
-  /// \throw kNotFound, kConflict (not done), engine errors.
+  /// `follow`: after `done` the sink stays open and gets every later revision (a trajectory
+  /// update): its `patch` events and frames, then a `revision` event (proto/stream-frames.md).
+  bool subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink, bool follow = false);
+  /// New trajectories for a done job: a new revision, sent to the job's follow streams. Runs on
+  /// the calling thread. \throw kNotFound, kConflict (not done), engine errors.
   JobRecord update_trajectories(const std::string& id, const nlohmann::json& body);
 
   size_t waiting() const;
@@ -70,6 +72,11 @@ class JobManager {
     std::vector<int> patches;                  ///< in patch order; patches.front() is the envelope's `patch`
     std::shared_ptr<const std::string> bytes;  ///< envelope + payload
   };
+  /// A stream of a queued or running job.
+  struct Subscriber {
+    std::weak_ptr<StreamSink> sink;
+    bool follow = false;  ///< stays open after `done` (moves to followers_)
+  };
   struct Live {
     std::mutex mu;
     std::atomic<bool> cancel{false};
@@ -77,7 +84,7 @@ class JobManager {
     int frames_revision = 0;
     int patches_total = 0;
     std::vector<Frame> frames;  ///< sent so far, in patch order (what a late subscriber gets)
-    std::vector<std::weak_ptr<StreamSink>> sinks;
+    std::vector<Subscriber> sinks;
     double last_event_ms = 0;
   };
 
@@ -86,7 +93,13 @@ class JobManager {
   /// Sends to every sink (live->mu held); drops dead ones.
   void publish_text(Live& live, const nlohmann::json& event);
   void publish_frame(Live& live, const Frame& frame, bool replay);
-  void finish_sinks(Live& live, const nlohmann::json& final_event);
+  /// Sends the final event and closes the sinks; with keep_followers (a done job) the follow
+  /// sinks stay open and move to followers_.
+  void finish_sinks(Live& live, const nlohmann::json& final_event, bool keep_followers = false);
+  /// Sends a new revision's frames and its `revision` event to the job's followers (follow_mu_ held).
+  void publish_revision(const std::string& id, int revision, int patches_total, const std::vector<Frame>& frames,
+                        const JobRecord& rec);
+  void add_follower(const std::string& id, const std::shared_ptr<StreamSink>& sink);  ///< follow_mu_ held
   void persist(Live& live);  ///< live->mu held
   /// Encodes and stores the final frames of `revision` and the revision record; returns the frames.
   std::vector<Frame> store_result(const std::string& id, int revision, const MorphOutput& out, const nlohmann::json& trajectories);
@@ -109,6 +122,11 @@ class JobManager {
   std::mutex states_mu_;
   std::deque<std::pair<std::string, std::shared_ptr<MorphState>>> states_;  ///< newest last
   std::mutex traj_mu_;  ///< one trajectory update at a time per server (revisions stay ordered)
+  /// Follow streams of done jobs, by job id. Held while a finished job's replay is read and sent
+  /// and while a revision is stored and published, so a follower gets every revision exactly once
+  /// (taken after a Live::mu, never before).
+  std::mutex follow_mu_;
+  std::map<std::string, std::vector<std::weak_ptr<StreamSink>>> followers_;
 };
 
 }  // namespace polymorph::server

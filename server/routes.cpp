@@ -613,7 +613,7 @@ HttpResponse resolve(Reply reply) {
   return reply.later();
 }
 
-std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& req, std::string& job_id) {
+std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& req, std::string& job_id, bool* follow) {
   try {
     Target t = parse_target(req.target());
     const auto& s = t.segs;
@@ -621,7 +621,15 @@ std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& re
       throw Error(ErrorCode::kNotFound, "no WebSocket route " + t.path + " (streams are at /api/v1/jobs/{id}/stream)");
     check_token(app, req, t);
     if (!is_id(s[3]) || !app.jobs.get(s[3])) not_found("job", s[3]);
+    bool keep = false;
+    if (auto q = t.query.find("follow"); q != t.query.end()) {
+      if (q->second == "true" || q->second == "1") keep = true;
+      else if (q->second != "false" && q->second != "0")
+        throw Error(ErrorCode::kInvalidArgument, "query parameter 'follow' must be true, false, 1 or 0 (got '" + q->second.substr(0, 40) + "')",
+                    {{"field", "follow"}});
+    }
     job_id = s[3];
+    if (follow) *follow = keep;
     return std::nullopt;
   } catch (const Error& e) {
     return error_for(req, e);

@@ -36,8 +36,10 @@ HttpResponse error_response(unsigned version, bool keep_alive, int status, std::
 HttpResponse error_response(unsigned version, bool keep_alive, const Error& e);
 
 /// For a WebSocket upgrade: accepts only GET /api/v1/jobs/{id}/stream with a valid token and an
-/// existing job. Returns nullopt and sets job_id when the upgrade may proceed.
-std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& req, std::string& job_id);
+/// existing job. Returns nullopt and sets job_id when the upgrade may proceed; `follow` (when
+/// given) gets the query parameter `follow` (true/1, false/0; absent: false): keep the stream
+/// open after `done` for the revisions of trajectory updates (proto/stream-frames.md).
+std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& req, std::string& job_id, bool* follow = nullptr);
 
 /// 503 overloaded with Retry-After (the worker queue is full).
 HttpResponse overloaded_response(const HttpRequest& req);

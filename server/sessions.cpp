@@ -88,14 +88,15 @@ void HttpSession::on_read(beast::error_code ec, std::size_t) {
 
   if (websocket::is_upgrade(req)) {
     std::string job_id;
-    if (auto err = check_stream_upgrade(app_, req, job_id)) {
+    bool follow = false;
+    if (auto err = check_stream_upgrade(app_, req, job_id, &follow)) {
       err->keep_alive(false);
       return send(std::move(*err));
     }
     log(101);
     app_.metrics.observe_request(method_, 101, steady_ms() - t0_);
     stream_.expires_never();
-    std::make_shared<WebsocketSession>(stream_.release_socket(), app_, job_id)->run(std::move(req));
+    std::make_shared<WebsocketSession>(stream_.release_socket(), app_, job_id, follow)->run(std::move(req));
     return;
   }
 
@@ -151,8 +152,8 @@ void HttpSession::do_close() {
 
 // --- WebsocketSession ---
 
-WebsocketSession::WebsocketSession(tcp::socket&& socket, App& app, std::string job_id)
-    : ws_(std::move(socket)), app_(app), job_id_(std::move(job_id)) {}
+WebsocketSession::WebsocketSession(tcp::socket&& socket, App& app, std::string job_id, bool follow)
+    : ws_(std::move(socket)), app_(app), job_id_(std::move(job_id)), follow_(follow) {}
 
 WebsocketSession::~WebsocketSession() {
   if (accepted_) app_.metrics.ws_closed();
@@ -172,7 +173,7 @@ void WebsocketSession::on_accept(beast::error_code ec) {
   if (ec) return;
   accepted_ = true;
   app_.metrics.ws_opened();
-  if (!app_.jobs.subscribe(job_id_, shared_from_this())) {
+  if (!app_.jobs.subscribe(job_id_, shared_from_this(), follow_)) {
     send_text(nlohmann::json{{"type", "failed"},
                              {"error", {{"code", "not_found"}, {"message", "job " + job_id_ + " not found"}, {"details", nlohmann::json::object()}}}}
                   .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));

@@ -65,7 +65,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 class WebsocketSession : public StreamSink, public std::enable_shared_from_this<WebsocketSession> {
  public:
-  WebsocketSession(tcp::socket&& socket, App& app, std::string job_id);
+  /// `follow`: stay open after `done` for the revisions of trajectory updates.
+  WebsocketSession(tcp::socket&& socket, App& app, std::string job_id, bool follow = false);
   ~WebsocketSession() override;
   void run(HttpRequest req);
 
@@ -90,6 +91,7 @@ class WebsocketSession : public StreamSink, public std::enable_shared_from_this<
   beast::flat_buffer buffer_;
   App& app_;
   std::string job_id_;
+  bool follow_ = false;
   HttpRequest req_;
   std::deque<Message> queue_;
   size_t queued_bytes_ = 0;  ///< bytes in queue_ (capped by cfg.ws_queue_limit)

@@ -225,7 +225,26 @@ class WsClient {
   bool read(WsMessage& m) {
     beast::flat_buffer buf;
     beast::error_code ec;
-    ws_.read(buf, ec);
+    if (timeout_s_ > 0) {
+      // A deadline: the server pings an idle stream and Beast answers, so a socket timeout
+      // alone would never fire on a stream that stays open but silent.
+      bool done = false;
+      ws_.async_read(buf, [&](beast::error_code e, std::size_t) {
+        ec = e;
+        done = true;
+      });
+      ioc_.restart();
+      ioc_.run_for(std::chrono::seconds(timeout_s_));
+      if (!done) {
+        beast::error_code ignored;
+        ws_.next_layer().cancel(ignored);
+        ioc_.restart();
+        ioc_.run();
+        throw std::runtime_error("websocket read: no message within " + std::to_string(timeout_s_) + " s");
+      }
+    } else {
+      ws_.read(buf, ec);
+    }
     if (ec == websocket::error::closed) {
       close_reason_ = ws_.reason().code;
       return false;
@@ -242,11 +261,19 @@ class WsClient {
     return out;
   }
   int close_reason() const { return close_reason_; }
+  /// Seconds read() may wait for the next message before it throws (0: no deadline).
+  void set_timeout(int seconds) { timeout_s_ = seconds; }
+  /// Closes the stream from the client side (1000) and reads until the server's close.
+  void close() {
+    beast::error_code ec;
+    ws_.close(websocket::close_code::normal, ec);
+  }
 
  private:
   net::io_context ioc_;
   websocket::stream<tcp::socket> ws_;
   int close_reason_ = -1;
+  int timeout_s_ = 0;
 };
 
 /// Fields of one binary stream frame (proto/stream-frames.md).

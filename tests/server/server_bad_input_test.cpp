@@ -389,6 +389,13 @@ TEST(WebSocketMisuse, UpgradeOnAnUnknownJobIsNotFound) {
   expect_still_serving();
 }
 
+TEST(WebSocketMisuse, UpgradeWithABadFollowValueIsRefused) {
+  // `follow` is a boolean (true/1, false/0): anything else is refused before the upgrade.
+  expect_error(refused_upgrade("/api/v1/jobs/" + env().done_job() + "/stream?follow=maybe", auth()), 400, "invalid_argument", "'follow'");
+  expect_error(refused_upgrade("/api/v1/jobs/" + env().done_job() + "/stream?follow=", auth()), 400, "invalid_argument", "'follow'");
+  expect_still_serving();
+}
+
 TEST(WebSocketMisuse, OversizedAndGarbageClientMessagesCloseOnlyThatStream) {
   const std::string job = env().done_job();  // before connecting: the server drops idle connections
   for (int round = 0; round < 2; ++round) {

@@ -114,9 +114,10 @@ struct StreamResult {
   std::string last_type;
 };
 
-StreamResult follow(int port, const std::string& job_id) {
-  pt::WsClient ws(port, "/api/v1/jobs/" + job_id + "/stream");
-  StreamResult r;
+/// Reads a stream into `r` until an event of type `until` (true) or the server's close (false);
+/// checks every text message against the schema and the binary frames against their announcing
+/// patch events.
+bool read_stream(pt::WsClient& ws, StreamResult& r, const std::string& until = "") {
   json pending;  // the patch event waiting for its binary frame
   pt::WsMessage m;
   while (ws.read(m)) {
@@ -130,6 +131,7 @@ StreamResult follow(int port, const std::string& job_id) {
       r.events.push_back(e);
       r.last_type = e["type"];
       if (e["type"] == "patch") pending = e;
+      if (!until.empty() && e["type"] == until) return true;
     } else {
       EXPECT_FALSE(pending.is_null()) << "binary frame without a patch event";
       if (pending.is_null()) continue;
@@ -152,6 +154,15 @@ StreamResult follow(int port, const std::string& job_id) {
       pending = nullptr;
     }
   }
+  EXPECT_TRUE(pending.is_null()) << "the stream closed between a patch event and its frame";
+  return false;
+}
+
+/// Follows a plain stream (no `follow`) of a job to its end: the server closes it (1000).
+StreamResult follow(int port, const std::string& job_id) {
+  pt::WsClient ws(port, "/api/v1/jobs/" + job_id + "/stream");
+  StreamResult r;
+  read_stream(ws, r);
   EXPECT_EQ(ws.close_reason(), 1000);
   return r;
 }
@@ -742,6 +753,219 @@ TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
               "raw float32 %zu, ratio %.4f\n",
               j3.previews.size(), j3.final_batches.size(), final_payload, j3.raw,
               static_cast<double>(final_payload) / static_cast<double>(std::max<size_t>(j3.raw, 1)));
+}
+
+namespace {
+
+/// The feature file after a trajectory update, as polymorphd makes it: `trajectories` replaced,
+/// `options` merged over the job's.
+json updated_features(json features, const json& update) {
+  features["trajectories"] = update.at("trajectories");
+  if (update.contains("options")) {
+    if (!features.contains("options") || !features["options"].is_object()) features["options"] = json::object();
+    features["options"].merge_patch(update["options"]);
+  }
+  return features;
+}
+
+/// `ref` (same merged mesh) with the trajectories of another feature file, computed by the engine.
+Reference retrajectory_reference(const Reference& ref, const json& features) {
+  Reference r = ref;
+  const int n = static_cast<int>(polymorph::parse_features(features).features.size());
+  r.traj = polymorph::morph::compute_trajectories(r.merged, polymorph::morph::parse_trajectory_settings(features, n),
+                                                  polymorph::morph::parse_weight_options(features));
+  return r;
+}
+
+/// Largest move of a control point between two trajectory sets of one merged mesh.
+double control_point_change(const Reference& a, const Reference& b) {
+  double worst = 0;
+  for (size_t v = 0; v < a.merged.n_vertices(); ++v)
+    worst = std::max({worst, (a.traj.p1[v] - b.traj.p1[v]).norm(), (a.traj.p2[v] - b.traj.p2[v]).norm()});
+  return worst;
+}
+
+/// Reads a follow stream up to its next `revision` event and checks that revision: only `patch`
+/// events (live, this revision) and their frames before it, the frames are the DracoBatcher
+/// batches in patch order and each decodes to the merged mesh with `ref`'s trajectories (control
+/// points, windows) within the quantization. Returns the bytes of the frames as received.
+std::string read_revision(pt::WsClient& ws, StreamResult& r, const Reference& ref, int revision,
+                          const std::vector<std::vector<int>>& batches) {
+  const size_t first_frame = r.frames.size(), first_event = r.events.size();
+  EXPECT_TRUE(read_stream(ws, r, "revision")) << "the follow stream closed before revision " << revision << " (last event "
+                                              << r.last_type << ")";
+  if (r.last_type != "revision") return "";
+  const json& ev = r.events.back();
+  EXPECT_EQ(ev["revision"], revision);
+  EXPECT_EQ(ev["job"]["revision"], revision);
+  EXPECT_EQ(ev["job"]["state"], "done");
+  EXPECT_EQ(ev["frames"].get<size_t>(), r.frames.size() - first_frame);
+  for (size_t i = first_event; i + 1 < r.events.size(); ++i) EXPECT_EQ(r.events[i]["type"], "patch") << r.events[i].dump();
+  std::string bytes;
+  std::vector<std::vector<int>> got;
+  for (size_t i = first_frame; i < r.frames.size(); ++i) {
+    const Received& rx = r.frames[i];
+    EXPECT_EQ(rx.frame.revision, revision);
+    EXPECT_FALSE(rx.replay);
+    check_frame_against(ref, rx);
+    got.push_back(rx.patches);
+    bytes += rx.message;
+  }
+  EXPECT_EQ(got, batches) << "revision " << revision << ": the DracoBatcher batches, in patch order";
+  return bytes;
+}
+
+json put_trajectories(int port, const std::string& id, const json& update, int want_revision) {
+  EXPECT_TRUE(valid(update, "trajectories-request.schema.json"));
+  auto put = pt::http_call(port, http::verb::put, "/api/v1/jobs/" + id + "/trajectories", update.dump(), "application/json");
+  EXPECT_EQ(put.status, 200u) << put.body;
+  json job = put.json();
+  EXPECT_TRUE(valid(job, "job.schema.json"));
+  EXPECT_EQ(job["revision"], want_revision);
+  return job;
+}
+
+/// Two edits of the igloo-house: curved paths and windows on features 0 and 3, then feature 0
+/// straight again with a later window.
+const json kUpdate2 = {{"trajectories",
+                        {{{"feature", 0}, {"tangent_a", {-1.2, 0.6, 0.4}}, {"tangent_b", {1.0, 0.8, -0.5}}, {"start", 0.1}, {"end", 0.9}},
+                         {{"feature", 3}, {"tangent_a", {0.0, 1.5, 0.0}}, {"start", 0.2}, {"end", 1.0}}}},
+                       {"options", {{"easing", "linear"}}}};
+const json kUpdate3 = {{"trajectories", {{{"feature", 0}, {"start", 0.3}, {"end", 1.0}}}}};
+
+}  // namespace
+
+// A trajectory update of a done job is sent live on its open follow streams (?follow=true): one
+// opened while the job ran and one opened after it ended both get, for revisions 2 and 3, the
+// DracoBatcher batches of the new revision (patch event + frame each, then a `revision` event),
+// decoding to the merged mesh with the new trajectories (recomputed here with the engine), byte
+// for byte what result.drc then serves; the streams stay open in between. A plain stream still
+// ends at `done`; after the client closes its follow streams an update still works.
+TEST(Daemon, TrajectoryUpdateReachesOpenFollowStreams) {
+  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
+  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
+  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data", {"--stream-batch-points", "300"});
+  const int port = d.port();
+  if (!engine_caps(port)["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
+  json a = upload(port, igloo, "igloo"), b = upload(port, house, "house");
+  const Reference ref1 = reference_morph(igloo, house, features);
+  auto sub = pt::post_json(port, "/api/v1/jobs", {{"mesh_a", a["id"]}, {"mesh_b", b["id"]}, {"features", features}});
+  ASSERT_EQ(sub.status, 202u) << sub.body;
+  const std::string id = sub.json()["id"];
+  const std::string stream = "/api/v1/jobs/" + id + "/stream";
+
+  // opened while the job is queued or running: the usual stream up to `done`, then it stays open
+  pt::WsClient during(port, stream + "?follow=true");
+  during.set_timeout(30);
+  StreamResult s1;
+  ASSERT_TRUE(read_stream(during, s1, "done")) << "last event: " << s1.last_type;
+  EXPECT_EQ(s1.events.front()["follow"], true);
+  json job = wait_job(port, id);
+  ASSERT_EQ(job["state"], "done");
+  EXPECT_EQ(job["revision"], 1);
+  const int total = job["patches"]["total"];
+  const auto batches = expected_batches(ref1.merged, total, 300);
+  ASSERT_GT(batches.size(), 2u) << "several frames per revision";
+
+  // a plain stream is unchanged: replay, done, close (1000)
+  StreamResult plain = follow(port, id);
+  EXPECT_EQ(plain.last_type, "done");
+  EXPECT_EQ(plain.events.front()["follow"], false);
+  // a follow stream opened after the end: the replay of revision 1, done, and it stays open
+  pt::WsClient after(port, stream + "?follow=1");
+  after.set_timeout(30);
+  StreamResult s2;
+  ASSERT_TRUE(read_stream(after, s2, "done"));
+  EXPECT_EQ(s2.frames.size(), batches.size());
+
+  // revision 2: both open streams get it live
+  const json f2 = updated_features(features, kUpdate2);
+  const Reference ref2 = retrajectory_reference(ref1, f2);
+  ASSERT_GT(control_point_change(ref1, ref2), 20 * ref1.step) << "the edit must move control points far beyond the quantization";
+  put_trajectories(port, id, kUpdate2, 2);
+  const std::string drc2 = pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body;
+  EXPECT_EQ(read_revision(during, s1, ref2, 2, batches), drc2) << "the live frames are result.drc's, byte for byte";
+  EXPECT_EQ(read_revision(after, s2, ref2, 2, batches), drc2);
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.drc?revision=2").body, drc2);
+
+  // revision 3 on the same sockets
+  const json f3 = updated_features(f2, kUpdate3);
+  const Reference ref3 = retrajectory_reference(ref1, f3);
+  ASSERT_GT(control_point_change(ref2, ref3), 20 * ref1.step);
+  put_trajectories(port, id, kUpdate3, 3);
+  const std::string drc3 = pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body;
+  EXPECT_NE(drc3, drc2);
+  EXPECT_EQ(read_revision(during, s1, ref3, 3, batches), drc3);
+  EXPECT_EQ(read_revision(after, s2, ref3, 3, batches), drc3);
+
+  // the client closes its follow streams; the next update works as before and a late plain
+  // subscriber gets it as the replay
+  during.close();
+  after.close();
+  put_trajectories(port, id, kUpdate2, 4);
+  const std::string drc4 = pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body;
+  StreamResult late = follow(port, id);
+  EXPECT_EQ(late.last_type, "done");
+  std::string replayed;
+  for (const Received& rx : late.frames) {
+    EXPECT_EQ(rx.frame.revision, 4);
+    EXPECT_TRUE(rx.replay);
+    check_frame_against(ref2, rx);
+    replayed += rx.message;
+  }
+  EXPECT_EQ(replayed, drc4);
+  EXPECT_EQ(pt::get(port, "/healthz").status, 200u);
+}
+
+// An update of a job that has no open stream at all: a new revision as before (the PUT answers
+// it, result.drc serves it and decodes to the new trajectories, revision 1 stays served), and a
+// later subscriber, plain or follow, gets it as its replay.
+TEST(Daemon, TrajectoryUpdateWithoutOpenStreams) {
+  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
+  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
+  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data");
+  const int port = d.port();
+  if (!engine_caps(port)["morph"].get<bool>()) GTEST_SKIP() << "this build has no morph pipeline yet";
+  json a = upload(port, igloo, "igloo"), b = upload(port, house, "house");
+  auto sub = pt::post_json(port, "/api/v1/jobs", {{"mesh_a", a["id"]}, {"mesh_b", b["id"]}, {"features", features}});
+  ASSERT_EQ(sub.status, 202u) << sub.body;
+  const std::string id = sub.json()["id"];
+  json job = wait_job(port, id);
+  ASSERT_EQ(job["state"], "done");
+  const int total = job["patches"]["total"];
+  const std::string drc1 = pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body;
+
+  const Reference ref2 = retrajectory_reference(reference_morph(igloo, house, features), updated_features(features, kUpdate2));
+  put_trajectories(port, id, kUpdate2, 2);
+  auto drc = pt::get(port, "/api/v1/jobs/" + id + "/result.drc");
+  ASSERT_EQ(drc.status, 200u);
+  const auto frames = pt::parse_frames(drc.body);
+  EXPECT_TRUE(covers_each_patch_once(drc_patches(frames), total));
+  for (const auto& f : frames) {
+    EXPECT_EQ(f.revision, 2);
+    check_frame_against(ref2, {polymorph::exporter::decode_draco_patch(f.payload).patches, f, "", false});
+  }
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.drc?revision=1").body, drc1);
+  EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id).json()["revision"], 2);
+
+  StreamResult late = follow(port, id);
+  EXPECT_EQ(late.last_type, "done");
+  std::string replayed;
+  for (const Received& rx : late.frames) replayed += rx.message;
+  EXPECT_EQ(replayed, drc.body);
+  pt::WsClient ws(port, "/api/v1/jobs/" + id + "/stream?follow=true");
+  ws.set_timeout(30);
+  StreamResult f;
+  ASSERT_TRUE(read_stream(ws, f, "done"));
+  EXPECT_EQ(f.events.front()["job"]["revision"], 2);
+  replayed.clear();
+  for (const Received& rx : f.frames) replayed += rx.message;
+  EXPECT_EQ(replayed, drc.body);
+  ws.close();
 }
 
 TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {
