@@ -162,6 +162,115 @@ describe( 'JobStream', () => {
 
 } );
 
+describe( 'JobStream follow streams (revisions on an open socket)', () => {
+
+	// A WebSocket stand-in: records the URL and lets the test close it like the server would.
+	class FakeSocket {
+
+		constructor( url ) {
+
+			this.url = url;
+			this.closedWith = null;
+			FakeSocket.last = this;
+
+		}
+
+		close( code ) {
+
+			this.closedWith = code;
+			this.onclose( { code, reason: '' } );
+
+		}
+
+	}
+
+	const text = ( stream, event ) => stream.handleMessage( JSON.stringify( event ) );
+	const frame = ( stream, patches, revision, replay = false ) => {
+
+		const bytes = StreamFrameParser.encode( { patch: patches[ 0 ], patchesTotal: 3, revision }, new Uint8Array( [ revision, patches[ 0 ] ] ) );
+		text( stream, { type: 'patch', patch: patches[ 0 ], patches, patches_total: 3, revision, bytes: bytes.byteLength, replay } );
+		stream.handleMessage( bytes.buffer );
+
+	};
+
+	it( 'asks for follow=true, keeping the other query parameters; follow: false is the plain stream', () => {
+
+		const s = new JobStream( 'ws://h:1/api/v1/jobs/ab/stream?access_token=t%20k', { WebSocketImpl: FakeSocket } ).open();
+		expect( FakeSocket.last.url ).toBe( 'ws://h:1/api/v1/jobs/ab/stream?access_token=t%20k&follow=true' );
+		expect( s.socket ).toBe( FakeSocket.last );
+		new JobStream( 'ws://h/api/v1/jobs/ab/stream', { WebSocketImpl: FakeSocket } ).open();
+		expect( FakeSocket.last.url ).toBe( 'ws://h/api/v1/jobs/ab/stream?follow=true' );
+		expect( JobStream.followUrl( 'ws://h/s?follow=0&x=1' ) ).toBe( 'ws://h/s?x=1&follow=true' );
+		new JobStream( 'ws://h/api/v1/jobs/ab/stream?access_token=k', { WebSocketImpl: FakeSocket, follow: false } ).open();
+		expect( FakeSocket.last.url ).toBe( 'ws://h/api/v1/jobs/ab/stream?access_token=k' );
+
+	} );
+
+	it( 'takes the frames of revisions 2 and 3 after done; the newest revision per patch wins', () => {
+
+		const stream = new JobStream( 'ws://x/stream', { WebSocketImpl: FakeSocket } ).open();
+		const seen = [];
+		const set = new PatchSet();
+		for ( const t of [ 'hello', 'patch', 'done', 'revision', 'error', 'close' ] ) stream.on( t, ( v ) => seen.push( t ) );
+		stream.on( 'frame', ( f ) => {
+
+			seen.push( 'frame' );
+			set.accept( f );
+
+		} );
+		text( stream, { type: 'hello', job: { id: 'j', revision: 0 }, replay: 0, follow: true } );
+		expect( stream.followed ).toBe( true );
+		frame( stream, [ 0, 1 ], 1 );
+		frame( stream, [ 2 ], 1 );
+		text( stream, { type: 'done', job: { id: 'j', state: 'done', revision: 1 } } );
+		expect( stream.finished ).toBe( true );
+		expect( set.complete ).toBe( true );
+		// a trajectory update: the same batches with revision 2, then the `revision` event
+		frame( stream, [ 0, 1 ], 2 );
+		frame( stream, [ 2 ], 2 );
+		text( stream, { type: 'revision', revision: 2, frames: 2, job: { id: 'j', state: 'done', revision: 2 } } );
+		expect( stream.revision ).toBe( 2 );
+		expect( [ 0, 1, 2 ].map( ( p ) => set.patches.get( p ).revision ) ).toEqual( [ 2, 2, 2 ] );
+		expect( Array.from( set.patches.get( 1 ).payload ) ).toEqual( [ 2, 0 ] ); // the batch's frame, revision 2
+		// and another one on the same socket; a stale frame (revision 1) does not replace it
+		frame( stream, [ 0, 1 ], 3 );
+		frame( stream, [ 2 ], 3 );
+		text( stream, { type: 'revision', revision: 3, frames: 2, job: { id: 'j', state: 'done', revision: 3 } } );
+		frame( stream, [ 2 ], 1 );
+		expect( [ 0, 1, 2 ].map( ( p ) => set.patches.get( p ).revision ) ).toEqual( [ 3, 3, 3 ] );
+		expect( stream.revision ).toBe( 3 );
+		// the client closes it: no error
+		stream.close();
+		expect( FakeSocket.last.closedWith ).toBe( 1000 );
+		expect( seen.filter( ( t ) => t === 'error' ) ).toEqual( [] );
+		expect( seen.filter( ( t ) => t !== 'patch' && t !== 'frame' ) ).toEqual( [ 'hello', 'done', 'revision', 'revision', 'close' ] );
+		expect( seen.filter( ( t ) => t === 'frame' ).length ).toBe( 7 );
+
+	} );
+
+	it( 'reports a follow stream that the server drops after done (1008), not a plain close', () => {
+
+		const errors = [];
+		const follow = new JobStream( 'ws://x/stream', { WebSocketImpl: FakeSocket } ).open();
+		follow.on( 'error', ( e ) => errors.push( e.message ) );
+		text( follow, { type: 'hello', job: { id: 'j' }, replay: 0, follow: true } );
+		text( follow, { type: 'done', job: { id: 'j', state: 'done' } } );
+		FakeSocket.last.onclose( { code: 1008, reason: 'send queue over 1024 bytes: client too slow' } );
+		expect( errors ).toEqual( [ 'JobStream: follow stream closed by the server, later revisions are not received (code 1008, send queue over 1024 bytes: client too slow)' ] );
+
+		// an older server (no `follow` in hello) closes after done with 1000: nothing to report
+		const old = new JobStream( 'ws://x/stream', { WebSocketImpl: FakeSocket } ).open();
+		old.on( 'error', ( e ) => errors.push( e.message ) );
+		text( old, { type: 'hello', job: { id: 'j' }, replay: 0 } );
+		text( old, { type: 'done', job: { id: 'j', state: 'done' } } );
+		FakeSocket.last.onclose( { code: 1000, reason: '' } );
+		expect( old.followed ).toBe( false );
+		expect( errors.length ).toBe( 1 );
+
+	} );
+
+} );
+
 describe( 'Draco patch payloads', () => {
 
 	// A unit square split into two triangles, moving to a raised, shifted square.
