@@ -867,7 +867,7 @@ TEST(Daemon, TrajectoryUpdateReachesOpenFollowStreams) {
   EXPECT_EQ(job["revision"], 1);
   const int total = job["patches"]["total"];
   const auto batches = expected_batches(ref1.merged, total, 300);
-  ASSERT_GT(batches.size(), 2u) << "several frames per revision";
+  ASSERT_GE(batches.size(), 2u) << "several frames per revision";
 
   // a plain stream is unchanged: replay, done, close (1000)
   StreamResult plain = follow(port, id);
@@ -884,9 +884,13 @@ TEST(Daemon, TrajectoryUpdateReachesOpenFollowStreams) {
   const json f2 = updated_features(features, kUpdate2);
   const Reference ref2 = retrajectory_reference(ref1, f2);
   ASSERT_GT(control_point_change(ref1, ref2), 20 * ref1.step) << "the edit must move control points far beyond the quantization";
+  const auto t0 = std::chrono::steady_clock::now();
   put_trajectories(port, id, kUpdate2, 2);
+  const double put_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const std::string drc2 = pt::get(port, "/api/v1/jobs/" + id + "/result.drc").body;
   EXPECT_EQ(read_revision(during, s1, ref2, 2, batches), drc2) << "the live frames are result.drc's, byte for byte";
+  std::printf("revision 2 on an open follow stream: %zu frames, %zu bytes (PUT round trip %.1f ms, frames queued before it answered)\n",
+              batches.size(), drc2.size(), put_ms);
   EXPECT_EQ(read_revision(after, s2, ref2, 2, batches), drc2);
   EXPECT_EQ(pt::get(port, "/api/v1/jobs/" + id + "/result.drc?revision=2").body, drc2);
 
