@@ -468,10 +468,11 @@ async function main() {
 		await page.mouse.up();
 		await page.waitForFunction( ( rev ) => window.polymorph.job.revision > rev && window.polymorph.lastTrajectoryUpdateMs !== undefined, before, { timeout: 60000 } );
 		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
-		const after = await page.evaluate( () => ( { revision: window.polymorph.job.revision, ms: window.polymorph.lastTrajectoryUpdateMs, traj: window.polymorph.net.toJSON().trajectories } ) );
+		const after = await page.evaluate( () => ( { revision: window.polymorph.job.revision, ms: window.polymorph.lastTrajectoryUpdateMs, traj: window.polymorph.net.toJSON().trajectories, from: window.polymorph.trajectoryFramesFrom } ) );
 		const framesAfter = await pixels();
 		await measure( [ framesBefore, framesAfter ] );
 		check( 'tangent drag makes a new revision', after.revision === before + 1 && after.traj && after.traj[ 0 ].feature === 4, 'revision ' + after.revision + ', ' + after.ms.toFixed( 0 ) + ' ms round trip' );
+		check( 'the new revision came over the open follow stream', after.from === 'stream', 'frames from ' + after.from );
 		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
 		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
 

@@ -388,6 +388,7 @@ export class App {
 	_follow( jobId ) {
 
 		const stream = new JobStream( this.api.streamUrl( jobId ) );
+		stream.jobId = jobId;
 		this.stream = stream;
 		let framed = false;
 		stream.on( 'hello', ( e ) => {
@@ -428,6 +429,12 @@ export class App {
 			await this._pendingFrames;
 			this._setProgress( 1, 'done · ' + this.morph.patches.size + ' patches' );
 			this._onJobDone();
+
+		} ).on( 'revision', ( e ) => {
+
+			// A trajectory update: its frames came before this event and are queued.
+			this.events.push( e );
+			for ( const w of ( this._revisionWaiters || [] ).slice() ) if ( e.revision >= w.revision ) w.done( true );
 
 		} ).on( 'failed', ( e ) => {
 
@@ -539,14 +546,52 @@ export class App {
 		const started = performance.now();
 		const job = await this.api.putTrajectories( this.job.id, body );
 		this.job = job;
-		const frames = new StreamFrameParser().parseAll( await this.api.getResultDrc( job.id, job.revision ) );
-		await Promise.all( frames.map( ( f ) => this._addFrame( f ) ) );
+		// A follow stream brings the new revision's frames itself (the server sends them before it
+		// answers the PUT, on another connection, so they may still be on their way); otherwise,
+		// or when they do not come, fetch the revision's result.drc.
+		this.trajectoryFramesFrom = 'stream';
+		if ( ! await this._streamRevision( job.id, job.revision, 5000 ) ) {
+
+			this.trajectoryFramesFrom = 'result.drc';
+			const frames = new StreamFrameParser().parseAll( await this.api.getResultDrc( job.id, job.revision ) );
+			await Promise.all( frames.map( ( f ) => this._addFrame( f ) ) );
+
+		}
+
 		await this._pendingFrames;
 		const link = $( 'download-glb' );
 		link.href = this.api.resultGlbUrl( job.id ) + '?revision=' + job.revision;
 		this.lastTrajectoryUpdateMs = performance.now() - started;
 		this.info( 'Trajectories updated (revision ' + job.revision + ', ' + this.lastTrajectoryUpdateMs.toFixed( 0 ) + ' ms round trip).' );
 		return job;
+
+	}
+
+	/**
+	 * Resolves true once the open follow stream of job `jobId` has announced revision `revision`
+	 * (its frames are then queued in _addFrame), false when there is no such stream or it does
+	 * not come within `ms`.
+	 */
+	_streamRevision( jobId, revision, ms ) {
+
+		const stream = this.stream;
+		if ( ! stream || ! stream.followed || stream.jobId !== jobId ) return Promise.resolve( false );
+		if ( stream.revision !== null && stream.revision >= revision ) return Promise.resolve( true );
+		return new Promise( ( resolve ) => {
+
+			const timer = setTimeout( () => done( false ), ms );
+			const done = ( ok ) => {
+
+				clearTimeout( timer );
+				this._revisionWaiters = ( this._revisionWaiters || [] ).filter( ( w ) => w !== waiter );
+				resolve( ok );
+
+			};
+
+			const waiter = { revision, done };
+			this._revisionWaiters = ( this._revisionWaiters || [] ).concat( [ waiter ] );
+
+		} );
 
 	}
 
