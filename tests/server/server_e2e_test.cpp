@@ -676,6 +676,13 @@ StreamedJob stream_job(int port, const json& body, const Reference& ref, size_t 
   return r;
 }
 
+/// The paper's example in examples/igloo_house: the two meshes and the feature file.
+struct IglooHouse {
+  std::string dir = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
+  std::string igloo = dir + "igloo.obj", house = dir + "house.obj";
+  json features = json::parse(pt::read_bytes(dir + "features.json"));
+};
+
 /// A late subscriber's frames (all replayed, in order) as bytes.
 std::string replayed_bytes(int port, const std::string& id, size_t frames) {
   StreamResult late = follow(port, id);
@@ -700,9 +707,9 @@ std::string replayed_bytes(int port, const std::string& id, size_t frames) {
 // --stream-batch-points: several frames, batches closed during the overlay are previewed and
 // replaced by their final frames.
 TEST(Daemon, IglooHouseStreamIsBatchedFormat2AndSmall) {
-  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
-  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
-  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  const IglooHouse ih;
+  const std::string &igloo = ih.igloo, &house = ih.house;
+  const json& features = ih.features;
   pt::TempDir dir;
   const std::string data = dir.path() + "/data";
   auto d = std::make_unique<pt::Daemon>(data);
@@ -842,9 +849,9 @@ const json kUpdate3 = {{"trajectories", {{{"feature", 0}, {"start", 0.3}, {"end"
 // for byte what result.drc then serves; the streams stay open in between. A plain stream still
 // ends at `done`; after the client closes its follow streams an update still works.
 TEST(Daemon, TrajectoryUpdateReachesOpenFollowStreams) {
-  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
-  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
-  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  const IglooHouse ih;
+  const std::string &igloo = ih.igloo, &house = ih.house;
+  const json& features = ih.features;
   pt::TempDir dir;
   pt::Daemon d(dir.path() + "/data", {"--stream-batch-points", "300"});
   const int port = d.port();
@@ -927,9 +934,9 @@ TEST(Daemon, TrajectoryUpdateReachesOpenFollowStreams) {
 // it, result.drc serves it and decodes to the new trajectories, revision 1 stays served), and a
 // later subscriber, plain or follow, gets it as its replay.
 TEST(Daemon, TrajectoryUpdateWithoutOpenStreams) {
-  const std::string ex = std::string(POLYMORPH_SOURCE_DIR) + "/examples/igloo_house/";
-  const std::string igloo = ex + "igloo.obj", house = ex + "house.obj";
-  const json features = json::parse(pt::read_bytes(ex + "features.json"));
+  const IglooHouse ih;
+  const std::string &igloo = ih.igloo, &house = ih.house;
+  const json& features = ih.features;
   pt::TempDir dir;
   pt::Daemon d(dir.path() + "/data");
   const int port = d.port();

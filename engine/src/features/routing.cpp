@@ -46,11 +46,14 @@ MeshNet::MeshNet(SurfaceMesh mesh, std::vector<Vertex> features, std::vector<std
 void MeshNet::grow_marks() {
   vmark_.resize(mesh_.n_vertices(), kFree);
   emark_.resize(mesh_.n_edges(), -1);
-  dist_.resize(mesh_.n_vertices());
-  parent_.resize(mesh_.n_vertices());
-  stamp_.resize(mesh_.n_vertices(), 0);
-  closed_.resize(mesh_.n_vertices(), 0);
-  goal_.resize(mesh_.n_vertices(), 0);
+  // The A* scratch also holds route()'s chord nodes (vertices + edges): grown, never shrunk, so a
+  // split does not make the next search refill it.
+  const size_t n = std::max(dist_.size(), mesh_.n_vertices());
+  dist_.resize(n);
+  parent_.resize(n);
+  stamp_.resize(n, 0);
+  closed_.resize(n, 0);
+  goal_.resize(n, 0);
 }
 
 Vertex MeshNet::split(Edge e, double t) {

@@ -312,8 +312,7 @@ MergedInvariants check_merged(const Decomposition& d, const MergedMesh& m) {
     return static_cast<long>(s.n_vertices()) - static_cast<long>(s.n_edges()) + static_cast<long>(s.n_faces());
   };
   inv.expected_genus = static_cast<int>((2 - euler(d.mesh_a)) / 2);
-  const size_t input_faces = d.input_faces_a > 0 && d.input_faces_b > 0 ? d.input_faces_a + d.input_faces_b
-                                                                         : d.mesh_a.n_faces() + d.mesh_b.n_faces();
+  const size_t input_faces = input_face_count(d);
   inv.size_ratio = input_faces > 0 ? static_cast<double>(m.n_faces()) / static_cast<double>(input_faces) : 0.0;
 
   // Topology.

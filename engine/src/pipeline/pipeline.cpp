@@ -243,9 +243,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   // Against the meshes as given (the bar: merged faces <= 3 x (A + B faces)); also against the
   // refined meshes the overlay received (routing and mapping split some edges).
   const double refined_faces = static_cast<double>(d.mesh_a.n_faces() + d.mesh_b.n_faces());
-  const double input_faces = d.input_faces_a > 0 && d.input_faces_b > 0
-                                 ? static_cast<double>(d.input_faces_a + d.input_faces_b)
-                                 : refined_faces;
+  const double input_faces = static_cast<double>(input_face_count(d));
   st["size_ratio"] = input_faces > 0 ? static_cast<double>(res.merged.n_faces()) / input_faces : 0.0;
   st["size_ratio_refined"] = refined_faces > 0 ? static_cast<double>(res.merged.n_faces()) / refined_faces : 0.0;
   st["mapping_splits"] = {{"chain_edges", plan.split_chain_edges},

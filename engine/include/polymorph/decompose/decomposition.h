@@ -51,4 +51,11 @@ struct Decomposition {
   size_t input_faces_b = 0;           ///< (0: not known; mesh_a / mesh_b are counted instead)
 };
 
+/// Faces of A plus faces of B as given (the refined meshes' when those counts are not known):
+/// what the merged size is measured against.
+inline size_t input_face_count(const Decomposition& d) {
+  return d.input_faces_a > 0 && d.input_faces_b > 0 ? d.input_faces_a + d.input_faces_b
+                                                    : d.mesh_a.n_faces() + d.mesh_b.n_faces();
+}
+
 }  // namespace polymorph
