@@ -117,35 +117,88 @@ TEST(Decompose, RealOctahedralNetsSpotBlub) {
 // Routing splits only the chords (edges outside the net between two net vertices) that a
 // chain's path runs through: on the real pairs, every vertex it added lies on a chain, except
 // the midpoints of input edges joining two features (split before routing), and the input
-// face counts are kept for the size ratio.
+// face counts are kept for the size ratio. Straightening splits nothing of its own.
 TEST(Decompose, RoutingRefinesOnlyOnChainPaths) {
   for (const auto& [fa, fb] : test::kRealOctahedralPairs) {
     SCOPED_TRACE(fa + " <-> " + fb);
     const SurfaceMesh a = load(fa), b = load(fb);
-    const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
-    expect_valid(d, 8);
-    EXPECT_EQ(d.input_faces_a, a.n_faces());
-    EXPECT_EQ(d.input_faces_b, b.n_faces());
-    for (int side = 0; side < 2; ++side) {
-      const SurfaceMesh& in = side ? b : a;
-      const SurfaceMesh& out = side ? d.mesh_b : d.mesh_a;
-      const auto& feats = side ? d.feature_b : d.feature_a;
-      std::vector<char> on_chain(out.n_vertices(), 0);
-      for (const Chain& c : d.chains)
-        for (Vertex v : side ? c.path_b : c.path_a) on_chain[static_cast<size_t>(v.idx())] = 1;
-      std::set<int> feature_set;
-      for (Vertex f : feats) feature_set.insert(f.idx());
-      size_t feature_edges = 0;  // input edges between two features
-      for (size_t e = 0; e < in.n_edges(); ++e) {
-        const Halfedge h = SurfaceMesh::halfedge(Edge(static_cast<int>(e)), 0);
-        feature_edges += feature_set.count(in.to_vertex(h).idx()) && feature_set.count(in.from_vertex(h).idx());
+    FeatureSpec spec = parse_features(test::octahedral_net(a, b));
+    spec.options.straighten = false;
+    const Decomposition routed = decompose(a, b, spec);
+    spec.options.straighten = true;
+    const Decomposition straightened = decompose(a, b, spec);
+    for (const Decomposition* d : {&routed, &straightened}) {
+      expect_valid(*d, 8);
+      EXPECT_EQ(d->input_faces_a, a.n_faces());
+      EXPECT_EQ(d->input_faces_b, b.n_faces());
+      for (int side = 0; side < 2; ++side) {
+        const SurfaceMesh& in = side ? b : a;
+        const SurfaceMesh& out = side ? d->mesh_b : d->mesh_a;
+        const auto& feats = side ? d->feature_b : d->feature_a;
+        std::vector<char> on_chain(out.n_vertices(), 0);
+        for (const Chain& c : d->chains)
+          for (Vertex v : side ? c.path_b : c.path_a) on_chain[static_cast<size_t>(v.idx())] = 1;
+        std::set<int> feature_set;
+        for (Vertex f : feats) feature_set.insert(f.idx());
+        size_t feature_edges = 0;  // input edges between two features
+        for (size_t e = 0; e < in.n_edges(); ++e) {
+          const Halfedge h = SurfaceMesh::halfedge(Edge(static_cast<int>(e)), 0);
+          feature_edges += feature_set.count(in.to_vertex(h).idx()) && feature_set.count(in.from_vertex(h).idx());
+        }
+        size_t off_chain = 0;
+        for (size_t v = in.n_vertices(); v < out.n_vertices(); ++v) off_chain += on_chain[v] ? 0 : 1;
+        // Straightening splits nothing off its new paths; what routing split on a path that
+        // straightening then left stays behind.
+        const size_t left_behind = d == &straightened ? (side ? routed.added_vertices_b : routed.added_vertices_a) : 0;
+        EXPECT_LE(off_chain, feature_edges + left_behind) << (side ? "B" : "A") << ": vertices added off the chains";
+        EXPECT_EQ(out.n_vertices() - in.n_vertices(), side ? d->added_vertices_b : d->added_vertices_a);
       }
-      size_t off_chain = 0;
-      for (size_t v = in.n_vertices(); v < out.n_vertices(); ++v) off_chain += on_chain[v] ? 0 : 1;
-      EXPECT_LE(off_chain, feature_edges) << (side ? "B" : "A") << ": vertices added off the chains";
-      EXPECT_EQ(out.n_vertices() - in.n_vertices(), side ? d.added_vertices_b : d.added_vertices_a);
     }
   }
+}
+
+namespace {
+
+/// Faces of `m` with all three corners on chains of the net and none a feature: a chain running
+/// next to another one.
+size_t corridor_faces(const Decomposition& d, bool b_side) {
+  const SurfaceMesh& m = b_side ? d.mesh_b : d.mesh_a;
+  std::vector<char> mark(m.n_vertices(), 0);
+  for (const Chain& c : d.chains)
+    for (Vertex v : b_side ? c.path_b : c.path_a) mark[static_cast<size_t>(v.idx())] = 1;
+  for (Vertex f : b_side ? d.feature_b : d.feature_a) mark[static_cast<size_t>(f.idx())] = 2;
+  size_t n = 0;
+  for (size_t f = 0; f < m.n_faces(); ++f) {
+    bool corridor = true;
+    for (Vertex v : m.vertices(Face(static_cast<int>(f)))) corridor = corridor && mark[static_cast<size_t>(v.idx())] == 1;
+    n += corridor ? 1 : 0;
+  }
+  return n;
+}
+
+}  // namespace
+
+// Straightening keeps chains off their neighbours: where the shortest path runs next to
+// another chain (faces with all corners on the net), the chain is re-routed along the straight
+// line of its corridor's map. Fewer such faces on every real pair than with the shortest paths
+// alone (straighten off, which is what straightening by shortest path gave too).
+TEST(Decompose, StraighteningKeepsChainsApart) {
+  size_t straight = 0, shortest = 0;
+  for (const auto& [fa, fb] : test::kRealOctahedralPairs) {
+    SCOPED_TRACE(fa + " <-> " + fb);
+    const SurfaceMesh a = load(fa), b = load(fb);
+    FeatureSpec spec = parse_features(test::octahedral_net(a, b));
+    const Decomposition d = decompose(a, b, spec);
+    spec.options.straighten = false;
+    const Decomposition d0 = decompose(a, b, spec);
+    const size_t s = corridor_faces(d, false) + corridor_faces(d, true);
+    const size_t s0 = corridor_faces(d0, false) + corridor_faces(d0, true);
+    std::cout << fa << " <-> " << fb << ": corridor faces " << s << " (straighten off " << s0 << ")\n";
+    EXPECT_LE(s, s0);
+    straight += s;
+    shortest += s0;
+  }
+  EXPECT_LT(4 * straight, 3 * shortest);  // measured: 663 vs 1230
 }
 
 TEST(Decompose, SummaryJson) {

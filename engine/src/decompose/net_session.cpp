@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <exception>
 #include <set>
+#include <thread>
 
+#include "corridor_map.h"
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/features/path_finder.h"
 
@@ -328,22 +331,92 @@ void NetSession::route_all() {
   }
   target_ = *target;
   have_target_ = true;
-  if (options_.straighten)
-    for (int c : order) {
-      throw_if_canceled();
-      straighten(c);
-    }
+  if (options_.straighten) straighten_all(order);
   check_rotations();
   mirror_warning();
 }
 
-void NetSession::straighten(int c) {
-  for (MeshNet* net : {a_.get(), b_.get()}) {
-    const std::vector<Vertex> old = net->path(c);
-    net->unroute(c);
-    if (!net->route(c, &target_, false)) net->embed(c, old, false);
+namespace {
+
+/// Faces beside chain c with all three corners on the net and none a feature: where c runs
+/// next to another chain. Such a corridor, one triangle wide in 3D, becomes a wide fan of long
+/// edges in the patch's polygon map, and those edges cross most of the other mesh's edges.
+int corridor_faces(const MeshNet& net, int c) {
+  const SurfaceMesh& m = net.mesh();
+  std::vector<int> seen;
+  for (Vertex v : net.path(c)) {
+    if (net.vertex_mark(v) != c) continue;
+    for (Halfedge h : m.outgoing(v)) {
+      const Face f = m.face(h);
+      if (!f.is_valid()) continue;
+      bool corridor = true;
+      for (Vertex w : m.vertices(f)) corridor = corridor && net.vertex_mark(w) >= 0;
+      if (corridor) seen.push_back(f.idx());
+    }
   }
-  ++chain_version_[static_cast<size_t>(c)];
+  std::sort(seen.begin(), seen.end());
+  return static_cast<int>(std::unique(seen.begin(), seen.end()) - seen.begin());
+}
+
+bool is_edge_path(const SurfaceMesh& m, const std::vector<Vertex>& p) {
+  for (size_t k = 0; k + 1 < p.size(); ++k)
+    if (!m.find_edge(p[k], p[k + 1]).is_valid()) return false;
+  return true;
+}
+
+}  // namespace
+
+void NetSession::straighten_on(MeshNet& net, int c) {
+  const std::vector<Vertex> old = net.path(c);
+  net.unroute(c);
+  if (!net.route(c, &target_, false)) net.embed(c, old, false);
+  // The shortest path hugs a neighbouring chain where both head the same way. Then the
+  // straight line between the chain's ends in a map of its corridor (the two patches beside
+  // it; ROUTING.md, 7) keeps it off its neighbours; it is kept when it leaves fewer corridor
+  // faces.
+  const int hugging = corridor_faces(net, c);
+  if (hugging < std::max<int>(3, static_cast<int>(net.path(c).size()) / 8)) return;
+  const std::vector<Vertex> shortest = net.path(c);
+  net.unroute(c);
+  bool mapped = false;
+  if (const auto map = decompose_detail::corridor_map(net, shortest)) {
+    net.set_search_positions(&*map);
+    mapped = net.route(c, &target_, false);
+    net.set_search_positions(nullptr);
+  }
+  if (mapped && corridor_faces(net, c) < hugging) return;
+  if (mapped) net.unroute(c);
+  if (is_edge_path(net.mesh(), shortest))
+    net.embed(c, shortest, false);
+  else if (!mapped || !net.route(c, &target_, false))
+    net.embed(c, old, false);
+}
+
+void NetSession::straighten_all(const std::vector<int>& order) {
+  // The two meshes' nets are independent: B's chains are straightened on a second thread.
+  auto run = [&](MeshNet& net) {
+    for (int c : order) {
+      throw_if_canceled();
+      straighten_on(net, c);
+    }
+  };
+  std::exception_ptr b_error;
+  std::thread tb([&] {
+    try {
+      run(*b_);
+    } catch (...) {
+      b_error = std::current_exception();
+    }
+  });
+  try {
+    run(*a_);
+  } catch (...) {
+    tb.join();
+    throw;
+  }
+  tb.join();
+  if (b_error) std::rethrow_exception(b_error);
+  for (int c : order) ++chain_version_[static_cast<size_t>(c)];
 }
 
 void NetSession::check_rotations() const {

@@ -205,8 +205,10 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
   // chords it shares a face with and, at the ends, where the chord leaves a feature in an allowed
   // slot. Only the chords the shortest path runs through are split: no eager refinement.
   std::vector<Edge> gaps_s, gaps_g;
-  const auto out_s = allowed_out(fa, dart_of(c, false), target, true, &gaps_s);
-  const auto out_g = allowed_out(fb, dart_of(c, true), target, true, &gaps_g);
+  // With search positions set (a trial route that may be thrown away) no chord is split.
+  const bool chords_ok = search_pos_ == nullptr;
+  const auto out_s = allowed_out(fa, dart_of(c, false), target, chords_ok, chords_ok ? &gaps_s : nullptr);
+  const auto out_g = allowed_out(fb, dart_of(c, true), target, chords_ok, chords_ok ? &gaps_g : nullptr);
   if ((out_s.empty() && gaps_s.empty()) || (out_g.empty() && gaps_g.empty())) return false;
   const size_t nv = mesh_.n_vertices(), nodes = nv + mesh_.n_edges();
   if (dist_.size() < nodes) {
@@ -226,7 +228,10 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
   auto is_free = [&](Vertex v) { return vmark_[static_cast<size_t>(v.idx())] == kFree; };
   auto is_chord = [&](Edge e) {
     const Halfedge h = SurfaceMesh::halfedge(e, 0);
-    return emark_[static_cast<size_t>(e.idx())] < 0 && !is_free(mesh_.to_vertex(h)) && !is_free(mesh_.from_vertex(h));
+    return chords_ok && emark_[static_cast<size_t>(e.idx())] < 0 && !is_free(mesh_.to_vertex(h)) && !is_free(mesh_.from_vertex(h));
+  };
+  auto pos = [&](Vertex v) -> const Vec3& {
+    return search_pos_ ? (*search_pos_)[static_cast<size_t>(v.idx())] : mesh_.position(v);
   };
   auto chord_node = [&](Edge e) { return static_cast<int>(nv) + e.idx(); };
   auto node_of = [&](Halfedge out) {  // a feature's allowed halfedge -> node
@@ -237,16 +242,16 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
   // refines only where they leave no room.
   auto chord_penalty = [&](Edge e) {
     const Halfedge h = SurfaceMesh::halfedge(e, 0);
-    return (mesh_.position(mesh_.to_vertex(h)) - mesh_.position(mesh_.from_vertex(h))).norm();
+    return (pos(mesh_.to_vertex(h)) - pos(mesh_.from_vertex(h))).norm();
   };
   auto where = [&](int node) -> Vec3 {
-    if (node < static_cast<int>(nv)) return mesh_.position(Vertex(node));
+    if (node < static_cast<int>(nv)) return pos(Vertex(node));
     const Halfedge h = SurfaceMesh::halfedge(Edge(node - static_cast<int>(nv)), 0);
-    return 0.5 * (mesh_.position(mesh_.from_vertex(h)) + mesh_.position(mesh_.to_vertex(h)));
+    return 0.5 * (pos(mesh_.from_vertex(h)) + pos(mesh_.to_vertex(h)));
   };
   for (Halfedge h : out_g) goal_[static_cast<size_t>(node_of(h))] = q;
   for (Edge e : gaps_g) goal_[static_cast<size_t>(chord_node(e))] = q;
-  const Vec3 gp = mesh_.position(g);
+  const Vec3 gp = pos(g);
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
   auto relax = [&](int w, const Vec3& wp, double d, int from) {
@@ -263,12 +268,12 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
     const int w = node_of(h);
     const Vec3 wp = where(w);
     const double pen = w >= static_cast<int>(nv) ? chord_penalty(SurfaceMesh::edge(h)) : 0.0;
-    relax(w, wp, (wp - mesh_.position(s)).norm() + pen, s.idx());
+    relax(w, wp, (wp - pos(s)).norm() + pen, s.idx());
   }
   for (Edge e : gaps_s) {
     const int w = chord_node(e);
     const Vec3 wp = where(w);
-    relax(w, wp, (wp - mesh_.position(s)).norm() + chord_penalty(e), s.idx());
+    relax(w, wp, (wp - pos(s)).norm() + chord_penalty(e), s.idx());
   }
   bool reached = false;
   while (!open.empty()) {

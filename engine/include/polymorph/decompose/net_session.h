@@ -77,7 +77,10 @@ class NetSession {
   std::vector<int> routing_order() const;
   void route_chain(int c, const Rotation* target_a, const Rotation* target_b);
   void route_on(MeshNet& net, int c, const Rotation* target);
-  void straighten(int c);
+  /// Re-routes chain c on `net` along the straight line of its corridor's map.
+  void straighten_on(MeshNet& net, int c);
+  /// straighten_on() of every chain in `order`, A's and B's nets on two threads.
+  void straighten_all(const std::vector<int>& order);
   void check_rotations() const;
   void mirror_warning();
   std::string chain_name(int c) const;

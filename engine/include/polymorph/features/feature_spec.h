@@ -42,7 +42,9 @@ enum class Routing {
 
 struct NetOptions {
   Routing routing = Routing::kConsistent;
-  bool straighten = true;       ///< re-route every chain as the shortest path in its corridor
+  /// Re-route every chain as the shortest path in its corridor, or, where that runs next to
+  /// another chain, along the straight line of the corridor's disk map (ROUTING.md, 7).
+  bool straighten = true;
   /// Add the chains the net needs so that every patch is a disk on both meshes
   /// (features/net_completion.h); chains already given are kept.
   bool complete_net = false;

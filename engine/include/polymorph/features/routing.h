@@ -87,6 +87,10 @@ class MeshNet {
   int edge_chain(Edge e) const { return emark_[static_cast<size_t>(e.idx())]; }
   /// -1 free, -2 feature, else the chain whose interior holds v.
   int vertex_mark(Vertex v) const { return vmark_[static_cast<size_t>(v.idx())]; }
+  /// Positions route() measures lengths with instead of the mesh's (per vertex id; null: the
+  /// mesh's own). Straightening routes a chain in a 2D map of its corridor this way. While they
+  /// are set, route() goes through free vertices only and splits no chord.
+  void set_search_positions(const std::vector<Vec3>* p) { search_pos_ = p; }
 
  private:
   void grow_marks();
@@ -113,6 +117,7 @@ class MeshNet {
   std::vector<int> parent_;
   std::vector<unsigned> stamp_, closed_, goal_;
   unsigned query_ = 0;
+  const std::vector<Vec3>* search_pos_ = nullptr;
 };
 
 }  // namespace polymorph
