@@ -198,7 +198,7 @@ TEST(Decompose, StraighteningKeepsChainsApart) {
     straight += s;
     shortest += s0;
   }
-  EXPECT_LT(4 * straight, 3 * shortest);  // measured: 663 vs 1230
+  EXPECT_LT(4 * straight, 3 * shortest);  // measured: 829 vs 1230
 }
 
 TEST(Decompose, SummaryJson) {

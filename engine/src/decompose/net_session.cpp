@@ -358,12 +358,6 @@ int corridor_faces(const MeshNet& net, int c) {
   return static_cast<int>(std::unique(seen.begin(), seen.end()) - seen.begin());
 }
 
-bool is_edge_path(const SurfaceMesh& m, const std::vector<Vertex>& p) {
-  for (size_t k = 0; k + 1 < p.size(); ++k)
-    if (!m.find_edge(p[k], p[k + 1]).is_valid()) return false;
-  return true;
-}
-
 }  // namespace
 
 void NetSession::straighten_on(MeshNet& net, int c) {
@@ -372,24 +366,24 @@ void NetSession::straighten_on(MeshNet& net, int c) {
   if (!net.route(c, &target_, false)) net.embed(c, old, false);
   // The shortest path hugs a neighbouring chain where both head the same way. Then the
   // straight line between the chain's ends in a map of its corridor (the two patches beside
-  // it; ROUTING.md, 7) keeps it off its neighbours; it is kept when it leaves fewer corridor
-  // faces.
+  // it; ROUTING.md, 7) keeps it off its neighbours. That route is kept when it leaves a
+  // quarter fewer corridor faces and is at most 30% longer; a route in the map splits no
+  // chord, so a rejected one leaves the mesh as it was.
   const int hugging = corridor_faces(net, c);
   if (hugging < std::max<int>(3, static_cast<int>(net.path(c).size()) / 8)) return;
   const std::vector<Vertex> shortest = net.path(c);
+  const double shortest_len = net.path_length(c);
   net.unroute(c);
+  const auto map = decompose_detail::corridor_map(net, shortest);
   bool mapped = false;
-  if (const auto map = decompose_detail::corridor_map(net, shortest)) {
+  if (map) {
     net.set_search_positions(&*map);
     mapped = net.route(c, &target_, false);
     net.set_search_positions(nullptr);
   }
-  if (mapped && corridor_faces(net, c) < hugging) return;
+  if (mapped && 4 * corridor_faces(net, c) < 3 * hugging && net.path_length(c) <= 1.3 * shortest_len) return;
   if (mapped) net.unroute(c);
-  if (is_edge_path(net.mesh(), shortest))
-    net.embed(c, shortest, false);
-  else if (!mapped || !net.route(c, &target_, false))
-    net.embed(c, old, false);
+  net.embed(c, shortest, false);
 }
 
 void NetSession::straighten_all(const std::vector<int>& order) {
