@@ -191,6 +191,14 @@ TEST(Decompose, StraighteningKeepsChainsApart) {
     const Decomposition d = decompose(a, b, spec);
     spec.options.straighten = false;
     const Decomposition d0 = decompose(a, b, spec);
+    spec.options.straighten = true;
+    spec.options.threads = 1;  // the same net when A and B are straightened one after the other
+    const Decomposition d1 = decompose(a, b, spec);
+    ASSERT_EQ(d1.chains.size(), d.chains.size());
+    for (size_t c = 0; c < d.chains.size(); ++c) {
+      EXPECT_EQ(d1.chains[c].path_a, d.chains[c].path_a) << "chain " << c;
+      EXPECT_EQ(d1.chains[c].path_b, d.chains[c].path_b) << "chain " << c;
+    }
     const size_t s = corridor_faces(d, false) + corridor_faces(d, true);
     const size_t s0 = corridor_faces(d0, false) + corridor_faces(d0, true);
     std::cout << fa << " <-> " << fb << ": corridor faces " << s << " (straighten off " << s0 << ")\n";

@@ -394,22 +394,27 @@ void NetSession::straighten_all(const std::vector<int>& order) {
       straighten_on(net, c);
     }
   };
-  std::exception_ptr b_error;
-  std::thread tb([&] {
-    try {
-      run(*b_);
-    } catch (...) {
-      b_error = std::current_exception();
-    }
-  });
-  try {
+  if (options_.threads <= 1) {
     run(*a_);
-  } catch (...) {
+    run(*b_);
+  } else {
+    std::exception_ptr b_error;
+    std::thread tb([&] {
+      try {
+        run(*b_);
+      } catch (...) {
+        b_error = std::current_exception();
+      }
+    });
+    try {
+      run(*a_);
+    } catch (...) {
+      tb.join();
+      throw;
+    }
     tb.join();
-    throw;
+    if (b_error) std::rethrow_exception(b_error);
   }
-  tb.join();
-  if (b_error) std::rethrow_exception(b_error);
   for (int c : order) ++chain_version_[static_cast<size_t>(c)];
 }
 

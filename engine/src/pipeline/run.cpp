@@ -27,6 +27,7 @@ MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& s
   if (run.on_progress) run.on_progress("decompose", 0.0);
   NetOptions net = spec.options;
   if (run.cancel) net.cancel = run.cancel;
+  net.threads = options.threads;
   Decomposition d = decompose(a, b, spec, net);
   const double decompose_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   if (run.on_progress) run.on_progress("decompose", 1.0);

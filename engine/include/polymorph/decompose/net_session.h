@@ -79,7 +79,8 @@ class NetSession {
   void route_on(MeshNet& net, int c, const Rotation* target);
   /// Re-routes chain c on `net` along the straight line of its corridor's map.
   void straighten_on(MeshNet& net, int c);
-  /// straighten_on() of every chain in `order`, A's and B's nets on two threads.
+  /// straighten_on() of every chain in `order`, A's and B's nets on two threads unless
+  /// NetOptions::threads is 1.
   void straighten_all(const std::vector<int>& order);
   void check_rotations() const;
   void mirror_warning();

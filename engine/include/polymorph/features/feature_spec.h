@@ -49,6 +49,7 @@ struct NetOptions {
   /// (features/net_completion.h); chains already given are kept.
   bool complete_net = false;
   const std::atomic<bool>* cancel = nullptr;  ///< checked between chains: throws kCanceled
+  int threads = 2;  ///< > 1: A's and B's chains are straightened on two threads (not from JSON)
 };
 
 struct FeatureSpec {
