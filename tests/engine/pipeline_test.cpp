@@ -346,6 +346,30 @@ TEST(Pipeline, RealPairsSpotBlub) {
   }
 }
 
+// The size bar (merged faces <= 3 x input faces) on a net whose features correspond:
+// human_man and human_woman share their connectivity, so 12 farthest-point-sampled vertex ids
+// are the same anatomical points on both; the net is completed automatically. (The octahedral
+// nets of the other tests put bounding-box extremes on unrelated parts of unrelated shapes;
+// their patches differ several times in area between A and B and the merged meshes are larger.)
+TEST(Pipeline, CorrespondingNetMeetsTheSizeBar) {
+  const SurfaceMesh a = load("genus0/medium/human_man.obj"), b = load("genus0/medium/human_woman.obj");
+  ASSERT_EQ(a.n_vertices(), b.n_vertices());
+  std::vector<int> ids{0};
+  std::vector<double> dist(a.n_vertices(), 1e300);
+  for (int k = 0; k < 12; ++k) {
+    const Vec3 p = a.position(Vertex(ids.back()));
+    for (size_t v = 0; v < a.n_vertices(); ++v) dist[v] = std::min(dist[v], (a.position(Vertex(static_cast<int>(v))) - p).norm());
+    if (k < 11) ids.push_back(static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin()));
+  }
+  nlohmann::json net{{"features", nlohmann::json::array()}, {"options", {{"complete_net", true}}}};
+  for (int id : ids) net["features"].push_back({{"a", id}, {"b", id}});
+  const auto r = pipeline::run(a, b, parse_features(net));
+  expect_invariants(r);
+  std::cout << "human_man <-> human_woman, 12 corresponding features: " << r.stats["patches"] << " patches, size_ratio "
+            << r.stats["size_ratio"] << "\n";
+  EXPECT_LE(r.stats["size_ratio"].get<double>(), 3.0);
+}
+
 TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {
   const SurfaceMesh a = load("genus0/small/spot_dec300.obj");
   const auto r = pipeline::run(a, a, octahedral_spec(a, a));
