@@ -243,7 +243,9 @@ TEST(Decompose, RealOctahedralNets) {
     const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
     expect_valid(d, 8);
     for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 3u);
-    EXPECT_TRUE(d.warnings.empty()) << d.warnings.front();
+    // No mirror warning; bounding-box extremes of unrelated shapes may leave patches of
+    // different sizes (the patch-area warning, tested below).
+    for (const std::string& w : d.warnings) EXPECT_EQ(w.find("mirror-wise"), std::string::npos) << w;
   }
 }
 
@@ -275,6 +277,31 @@ TEST(Decompose, CubeNetToSphere) {
   const Decomposition d = decompose(a, b, parse_features(j));
   expect_valid(d, 6);
   for (const Patch& p : d.patches) EXPECT_EQ(p.sides.size(), 4u);
+}
+
+// A net whose patches cover very different shares of A and B gets one warning naming the worst
+// patch, its corner features and both shares; the patch it names really differs that much.
+TEST(Decompose, PatchAreaWarningNamesTheMismatchedPatch) {
+  const SurfaceMesh a = load("genus0/small/spot_low_resolution.obj"), b = load("genus0/small/fish_low_resolution.obj");
+  const Decomposition d = decompose(a, b, parse_features(test::octahedral_net(a, b)));
+  ASSERT_EQ(d.warnings.size(), 1u);
+  const std::string& w = d.warnings[0];
+  EXPECT_NE(w.find("% of A and "), std::string::npos) << w;
+  const size_t at = w.find(": patch ");
+  ASSERT_NE(at, std::string::npos) << w;
+  const size_t p = std::stoul(w.substr(at + 8));
+  ASSERT_LT(p, d.patches.size());
+  auto share = [&](const SurfaceMesh& m, const std::vector<Face>& faces) {
+    double s = 0;
+    for (Face f : faces) s += m.face_area(f);
+    return s / m.surface_area();
+  };
+  const double sa = share(d.mesh_a, d.patches[p].faces_a), sb = share(d.mesh_b, d.patches[p].faces_b);
+  EXPECT_GT(std::max(sa / sb, sb / sa), 4.0) << w;
+  // The same check finds nothing on a decomposition of a mesh with itself.
+  const Decomposition self = decompose(a, a, parse_features(test::octahedral_net(a, a)));
+  EXPECT_TRUE(patch_area_warnings(self).empty());
+  EXPECT_TRUE(self.warnings.empty());
 }
 
 TEST(Decompose, MirroredFeaturesWarnOrFailSequential) {

@@ -368,6 +368,8 @@ TEST(Pipeline, CorrespondingNetMeetsTheSizeBar) {
   std::cout << "human_man <-> human_woman, 12 corresponding features: " << r.stats["patches"] << " patches, size_ratio "
             << r.stats["size_ratio"] << "\n";
   EXPECT_LE(r.stats["size_ratio"].get<double>(), 3.0);
+  for (const auto& w : r.stats.value("warnings", nlohmann::json::array()))  // its patches are alike
+    EXPECT_EQ(w.get<std::string>().find("differ more than"), std::string::npos) << w;
 }
 
 TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {

@@ -648,6 +648,7 @@ Decomposition NetSession::decomposition() {
   out.mesh_b = b_->mesh();
   out.genus = genus_;
   out.warnings = warnings_;
+  for (std::string& w : patch_area_warnings(out)) out.warnings.push_back(std::move(w));
   out.added_vertices_a = a_->added_vertices();
   out.added_vertices_b = b_->added_vertices();
   out.input_faces_a = a_->initial_faces();

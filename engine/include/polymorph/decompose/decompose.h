@@ -24,6 +24,13 @@ Decomposition decompose(const SurfaceMesh& a, const SurfaceMesh& b, const Featur
 /// Genus of a closed connected mesh from its Euler characteristic.
 int mesh_genus(const SurfaceMesh& m);
 
+/// A warning when patches cover very different shares of the two meshes' areas (more than
+/// `ratio` times, on a patch of at least 1% of either mesh): it names the worst three with the
+/// features at their corners and both shares, and says how many more there are. Such a net puts
+/// features at places that do not correspond; the morph stretches those patches and their maps
+/// differ, so the merged mesh grows. Empty when every patch is within `ratio`.
+std::vector<std::string> patch_area_warnings(const Decomposition& d, double ratio = 4.0);
+
 /// `{"patches": [{"chains": [...], "faces_a": n, "faces_b": n}, ...], "face_patch_a": [...],
 ///   "face_patch_b": [...], "warnings": [...]}`; per patch also "reversed": [bool per side].
 nlohmann::json summary_json(const Decomposition& d);
