@@ -368,8 +368,9 @@ TEST(Pipeline, CorrespondingNetMeetsTheSizeBar) {
   std::cout << "human_man <-> human_woman, 12 corresponding features: " << r.stats["patches"] << " patches, size_ratio "
             << r.stats["size_ratio"] << "\n";
   EXPECT_LE(r.stats["size_ratio"].get<double>(), 3.0);
-  for (const auto& w : r.stats.value("warnings", nlohmann::json::array()))  // its patches are alike
-    EXPECT_EQ(w.get<std::string>().find("differ more than"), std::string::npos) << w;
+  // Nothing to warn about: the patches are alike, and no feature sits mirror-wise (feature 1, on a
+  // toe, has its chains' chords all leaving up the leg, an order its tangent plane cannot settle).
+  EXPECT_FALSE(r.stats.contains("warnings")) << r.stats["warnings"].dump();
 }
 
 TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {

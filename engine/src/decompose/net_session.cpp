@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <exception>
 #include <set>
@@ -159,11 +160,12 @@ void NetSession::compute_geometry() {
   const NetGraph g = live_graph(&ids);
   const size_t nc = chain_alive_.size();
   est_len_.assign(nc, 0.0);
-  auto one = [&](const MeshNet& net, Rotation& geo) {
+  auto one = [&](const MeshNet& net, Rotation& geo, std::vector<char>& clear) {
     const SurfaceMesh& m = net.mesh();
     PathFinder pf(m);
     const auto normals = vertex_normals_near(m, net.features());
     std::vector<std::vector<std::pair<double, int>>> around(net.features().size());
+    clear.assign(net.features().size(), 1);
     for (int c : ids) {
       const auto [f, t] = net.chain_ends(c);
       const PathResult r = pf.shortest_path(net.features()[static_cast<size_t>(f)].idx(), net.features()[static_cast<size_t>(t)].idx());
@@ -182,6 +184,8 @@ void NetSession::compute_geometry() {
         const Vec3 t1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
         const Vec3 t2 = n.cross(t1);
         const Vec3 d = q - o;
+        const double tangential = std::hypot(d.dot(t1), d.dot(t2));
+        if (!(tangential >= 0.2 * d.norm())) clear[static_cast<size_t>(feat)] = 0;
         around[static_cast<size_t>(feat)].push_back({std::atan2(d.dot(t2), d.dot(t1)), dart_of(c, end == 1)});
       }
     }
@@ -189,10 +193,18 @@ void NetSession::compute_geometry() {
     for (size_t i = 0; i < around.size(); ++i) {
       std::sort(around[i].begin(), around[i].end());
       for (auto& [ang, d] : around[i]) geo[i].push_back(d);
+      // The order is a clear fact only when the chords leave well apart (not, e.g., all up a
+      // thin protrusion, where the tangent plane sees them end on).
+      const size_t k = around[i].size();
+      for (size_t j = 0; j < k && clear[i]; ++j) {
+        double gap = around[i][(j + 1) % k].first - around[i][j].first;
+        if (j + 1 == k) gap += 2.0 * std::numbers::pi;
+        if (gap < 0.15) clear[i] = 0;
+      }
     }
   };
-  one(*a_, geo_a_);
-  one(*b_, geo_b_);
+  one(*a_, geo_a_, geo_clear_a_);
+  one(*b_, geo_b_, geo_clear_b_);
   (void)g;
 }
 
@@ -435,6 +447,7 @@ void NetSession::mirror_warning() {
   std::vector<int> bad;
   for (size_t i = 0; i < feature_alive_.size(); ++i) {
     if (!feature_alive_[i] || target_[i].size() < 3) continue;
+    if (!geo_clear_b_[i]) continue;  // B's geometric order there is not a clear fact
     if (!same_cyclic_order(geo_b_[i], target_[i]) && same_cyclic_order(mirrored(geo_b_)[i], target_[i]))
       bad.push_back(static_cast<int>(i));
   }

@@ -100,6 +100,8 @@ class NetSession {
   std::vector<std::string> origin_;
   // Geometry of the unrefined inputs: rotation of straight estimates, and estimated lengths.
   Rotation geo_a_, geo_b_;
+  /// Per feature: its chains' chord directions are well apart in the tangent plane.
+  std::vector<char> geo_clear_a_, geo_clear_b_;
   std::vector<double> est_len_;
   Rotation target_;
   bool have_target_ = false;
