@@ -346,31 +346,40 @@ TEST(Pipeline, RealPairsSpotBlub) {
   }
 }
 
-// The size bar (merged faces <= 3 x input faces) on a net whose features correspond:
-// human_man and human_woman share their connectivity, so 12 farthest-point-sampled vertex ids
-// are the same anatomical points on both; the net is completed automatically. (The octahedral
-// nets of the other tests put bounding-box extremes on unrelated parts of unrelated shapes;
-// their patches differ several times in area between A and B and the merged meshes are larger.)
-TEST(Pipeline, CorrespondingNetMeetsTheSizeBar) {
-  const SurfaceMesh a = load("genus0/medium/human_man.obj"), b = load("genus0/medium/human_woman.obj");
-  ASSERT_EQ(a.n_vertices(), b.n_vertices());
-  std::vector<int> ids{0};
-  std::vector<double> dist(a.n_vertices(), 1e300);
-  for (int k = 0; k < 12; ++k) {
-    const Vec3 p = a.position(Vertex(ids.back()));
-    for (size_t v = 0; v < a.n_vertices(); ++v) dist[v] = std::min(dist[v], (a.position(Vertex(static_cast<int>(v))) - p).norm());
-    if (k < 11) ids.push_back(static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin()));
+// The size bar (merged faces <= 3 x input faces) on nets whose features correspond, where the
+// data gives the correspondence: human_man and human_woman share their connectivity, and
+// spot_loop2 is spot_triangulated after two Loop subdivisions, so its first 2,930 vertices are
+// spot_triangulated's, moved by the smoothing (median 0.003 on a unit-sized cow). 12
+// farthest-point-sampled vertex ids are then the same points on both meshes; the net is
+// completed automatically. (The octahedral nets of the other tests put bounding-box extremes on
+// unrelated parts of unrelated shapes; their patches differ up to 4x in area share between A and
+// B and the merged meshes are larger.)
+TEST(Pipeline, CorrespondingNetsMeetTheSizeBar) {
+  for (const auto& [fa, fb] : std::vector<std::pair<std::string, std::string>>{
+           {"genus0/medium/human_man.obj", "genus0/medium/human_woman.obj"},
+           {"genus0/medium/spot_triangulated.obj", "genus0/large/spot_loop2.obj"}}) {
+    SCOPED_TRACE(fa + " <-> " + fb);
+    const SurfaceMesh a = load(fa), b = load(fb);
+    ASSERT_LE(a.n_vertices(), b.n_vertices());
+    std::vector<int> ids{0};
+    std::vector<double> dist(a.n_vertices(), 1e300);
+    for (int k = 0; k < 12; ++k) {
+      const Vec3 p = a.position(Vertex(ids.back()));
+      for (size_t v = 0; v < a.n_vertices(); ++v) dist[v] = std::min(dist[v], (a.position(Vertex(static_cast<int>(v))) - p).norm());
+      if (k < 11) ids.push_back(static_cast<int>(std::max_element(dist.begin(), dist.end()) - dist.begin()));
+    }
+    nlohmann::json net{{"features", nlohmann::json::array()}, {"options", {{"complete_net", true}}}};
+    for (int id : ids) net["features"].push_back({{"a", id}, {"b", id}});
+    const auto r = pipeline::run(a, b, parse_features(net));
+    expect_invariants(r);
+    std::cout << fa << " <-> " << fb << ", 12 corresponding features: " << r.stats["patches"] << " patches, size_ratio "
+              << r.stats["size_ratio"] << "\n";
+    EXPECT_LE(r.stats["size_ratio"].get<double>(), 3.0);
+    // Nothing to warn about: the patches are alike, and no feature sits mirror-wise (on the
+    // human, feature 1 is on a toe: its chains' chords all leave up the leg, an order its
+    // tangent plane cannot settle).
+    EXPECT_FALSE(r.stats.contains("warnings")) << r.stats["warnings"].dump();
   }
-  nlohmann::json net{{"features", nlohmann::json::array()}, {"options", {{"complete_net", true}}}};
-  for (int id : ids) net["features"].push_back({{"a", id}, {"b", id}});
-  const auto r = pipeline::run(a, b, parse_features(net));
-  expect_invariants(r);
-  std::cout << "human_man <-> human_woman, 12 corresponding features: " << r.stats["patches"] << " patches, size_ratio "
-            << r.stats["size_ratio"] << "\n";
-  EXPECT_LE(r.stats["size_ratio"].get<double>(), 3.0);
-  // Nothing to warn about: the patches are alike, and no feature sits mirror-wise (feature 1, on a
-  // toe, has its chains' chords all leaving up the leg, an order its tangent plane cannot settle).
-  EXPECT_FALSE(r.stats.contains("warnings")) << r.stats["warnings"].dump();
 }
 
 TEST(Pipeline, RealSelfMergeGivesBackTheRefinedMesh) {
