@@ -11,13 +11,11 @@
 #include <map>
 
 #include "command.h"
-#include "polymorph/decompose/decompose.h"
 #include "polymorph/export/gltf.h"
 #include "polymorph/export/render.h"
 #include "polymorph/io/load.h"
-#include "polymorph/morph/trajectory.h"
-#include "polymorph/overlay/overlay.h"
-#include "polymorph/param/map_patches.h"
+#include "polymorph/pipeline/morph.h"
+#include "polymorph/pipeline/outputs.h"
 
 namespace polymorph::cli {
 namespace {
@@ -163,13 +161,13 @@ int run_example(const std::vector<std::string>& argv) {
   // The morph, from the files just written (as `polymorph morph` would read them).
   const io::LoadedMesh a = io::load_mesh_file((dir / "igloo.obj").string());
   const io::LoadedMesh b = io::load_mesh_file((dir / "house.obj").string());
-  const FeatureSpec spec = parse_features(fj);
-  Decomposition d = decompose(a.mesh, b.mesh, spec);
-  const auto maps = map_patches(d);
-  const MergedMesh merged = merge_patches(d, maps);
-  const auto settings = morph::parse_trajectory_settings(fj, static_cast<int>(spec.features.size()));
-  const auto tr = morph::compute_trajectories(merged, settings, morph::parse_weight_options(fj));
-  write_file(dir / "igloo_house.glb", exporter::write_morph_glb(merged, tr, {.keyframes = 0, .fallback_keyframes = 24}));
+  pipeline::MorphRequest req = pipeline::parse_morph_request(fj);
+  req.pipeline.align.method = AlignMethod::kNone;  // the paper's maps, as they are
+  req.output.fallback_keyframes = 24;
+  const pipeline::Morph m = pipeline::run(a.mesh, b.mesh, req);
+  write_file(dir / "igloo_house.glb", pipeline::write_glb(m).bytes);
+  const MergedMesh& merged = m.merged;
+  const morph::Trajectories& tr = m.trajectories;
 
   std::vector<std::vector<Vec3>> shots;
   for (int i = 0; i < frames; ++i) shots.push_back(tr.positions(static_cast<double>(i) / (frames - 1)));
@@ -184,8 +182,8 @@ int run_example(const std::vector<std::string>& argv) {
 
   nlohmann::json stats = {{"igloo_triangles", igloo.triangles.size()},
                           {"house_triangles", house.triangles.size()},
-                          {"features", spec.features.size()},
-                          {"patches", d.patches.size()},
+                          {"features", req.spec.features.size()},
+                          {"patches", m.decomposition.patches.size()},
                           {"merged_vertices", merged.n_vertices()},
                           {"merged_faces", merged.n_faces()},
                           {"files", {"igloo.obj", "house.obj", "features.json", "igloo_house.glb", "filmstrip.png"}}};

@@ -66,6 +66,12 @@ struct MorphCallbacks {
   size_t batch_points = 4096;
   /// Alignment of the patch maps before the overlay (param/align.h names: "vertices", "none").
   std::string align = "vertices";
+  /// The engine's thread budget for this job (polymorphd --engine-threads); 0: the engine's default.
+  int engine_threads = 0;
+  /// The uploads' bytes and formats ("glb", "gltf", "obj", ...): a glTF's embedded base color
+  /// texture is kept (shared or cross-faded, as `polymorph morph` does). Empty: no texture.
+  std::string upload_a, upload_b;
+  std::string format_a, format_b;
 };
 
 /// Engine state kept after a run so trajectories can be recomputed without the overlay.

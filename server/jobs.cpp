@@ -1,6 +1,7 @@
 #include "jobs.h"
 
 #include <algorithm>
+#include <tuple>
 
 #include "polymorph/core/error.h"
 #include "util.h"
@@ -382,6 +383,12 @@ void JobManager::run_job(const std::shared_ptr<Live>& live) {
     cb.cancel = &live->cancel;
     cb.batch_points = cfg_.stream_batch_points;
     cb.align = cfg_.align;
+    // A glTF upload's embedded base color texture travels with the job (kept or cross-faded).
+    for (auto [entry, bytes, format] : {std::tuple{a.get(), &cb.upload_a, &cb.format_a}, std::tuple{b.get(), &cb.upload_b, &cb.format_b}}) {
+      if (entry->record.format != "glb" && entry->record.format != "gltf") continue;
+      *bytes = store_.get_blob(entry->record.sha256).value_or("");
+      *format = entry->record.format;
+    }
     cb.on_progress = [&](const std::string& stage, double f) {
       std::lock_guard<std::mutex> lock(live->mu);
       const double now = steady_ms();

@@ -22,3 +22,15 @@ foreach(name server_unit_test server_e2e_test server_bad_input_test server_fuzz_
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)
   endif()
 endforeach()
+
+# The same morph through `polymorph morph` and through a job on polymorphd (stats, glb, Draco).
+add_executable(server_parity_test server_parity_test.cpp)
+target_include_directories(server_parity_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+target_link_libraries(server_parity_test PRIVATE polymorph_server GTest::gtest GTest::gtest_main)
+target_compile_definitions(server_parity_test PRIVATE
+  POLYMORPH_SHARED_DATA="${POLYMORPH_SHARED_DATA}"
+  POLYMORPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  POLYMORPHD="$<TARGET_FILE:polymorphd>"
+  POLYMORPH_CLI="$<TARGET_FILE:polymorph>")
+add_dependencies(server_parity_test polymorphd polymorph)
+gtest_discover_tests(server_parity_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)

@@ -5,12 +5,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
-#include <exception>
-#include <mutex>
-#include <thread>
 
 #include <time.h>
+
+#include "polymorph/core/parallel.h"
 
 namespace polymorph::pipeline {
 namespace {
@@ -31,69 +29,6 @@ double process_cpu_ms() {
 
 void check_cancel(const RunOptions& run) {
   if (run.cancel && run.cancel->load()) throw Error(ErrorCode::kCanceled, "the run was canceled");
-}
-
-// Runs job(i) for i in [0, n) on up to `threads` workers and done(i) on the calling thread in
-// index order as results become ready. The first exception (from a job or from done) stops
-// the run and is rethrown after the workers have finished.
-template <class Job, class Done>
-void ordered_parallel(int n, int threads, const RunOptions& run, Job job, Done done) {
-  if (threads <= 1 || n <= 1) {
-    for (int i = 0; i < n; ++i) {
-      check_cancel(run);
-      job(i);
-      done(i);
-    }
-    return;
-  }
-  std::mutex mu;
-  std::condition_variable cv;
-  std::vector<char> ready(static_cast<size_t>(n), 0);
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(n));
-  std::atomic<int> next{0};
-  std::atomic<bool> stop{false};
-  auto worker = [&] {
-    for (;;) {
-      if (stop.load()) return;
-      const int i = next.fetch_add(1);
-      if (i >= n) return;
-      try {
-        check_cancel(run);
-        job(i);
-      } catch (...) {
-        errors[static_cast<size_t>(i)] = std::current_exception();
-      }
-      {
-        std::lock_guard<std::mutex> lock(mu);
-        ready[static_cast<size_t>(i)] = 1;
-      }
-      cv.notify_all();
-    }
-  };
-  std::vector<std::thread> pool;
-  const int n_threads = std::min(threads, n);
-  pool.reserve(static_cast<size_t>(n_threads));
-  for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  std::exception_ptr first;
-  for (int i = 0; i < n && !first; ++i) {
-    {
-      std::unique_lock<std::mutex> lock(mu);
-      cv.wait(lock, [&] { return ready[static_cast<size_t>(i)] != 0; });
-    }
-    if (errors[static_cast<size_t>(i)]) {
-      first = errors[static_cast<size_t>(i)];
-      break;
-    }
-    try {
-      check_cancel(run);
-      done(i);
-    } catch (...) {
-      first = std::current_exception();
-    }
-  }
-  stop.store(true);
-  for (auto& th : pool) th.join();
-  if (first) std::rethrow_exception(first);
 }
 
 void progress(const RunOptions& run, const std::string& stage, double fraction) {
@@ -128,6 +63,7 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   const double cpu_start = process_cpu_ms();
   double c0 = cpu_start;
   check_cancel(run);
+  const std::function<void()> cancel_check = [&run] { check_cancel(run); };
 
   // Mapping.
   auto t0 = Clock::now();
@@ -135,9 +71,10 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   MappingPlan plan = prepare_for_mapping(d);
   const ChainAlignStats chain_align = align_chain_parameters(plan, options.align);
   const int n = static_cast<int>(d.patches.size());
+  if (run.on_patch_count) run.on_patch_count(n);
   std::vector<PatchMap> maps(static_cast<size_t>(n));
-  ordered_parallel(
-      n, options.threads, run, [&](int p) { maps[static_cast<size_t>(p)] = map_patch(d, plan, p, options.mapping); },
+  parallel::ordered(
+      n, options.threads, cancel_check, [&](int p) { maps[static_cast<size_t>(p)] = map_patch(d, plan, p, options.mapping); },
       [&](int p) { progress(run, "map", static_cast<double>(p + 1) / n); });
   timings["map"] = ms_since(t0);
   cpu["map"] = process_cpu_ms() - c0;
@@ -151,8 +88,8 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   align.snap_bits = options.overlay.snap_bits;  // aligned points on the overlay's own grid
   if (align.method != AlignMethod::kNone) {
     progress(run, "align", 0.0);
-    ordered_parallel(
-        n, options.threads, run,
+    parallel::ordered(
+        n, options.threads, cancel_check,
         [&](int p) { align_stats[static_cast<size_t>(p)] = align_patch(d, maps[static_cast<size_t>(p)], align); },
         [&](int p) { progress(run, "align", static_cast<double>(p + 1) / n); });
   }
@@ -169,8 +106,8 @@ MorphResult run_decomposed(Decomposition d, const PipelineOptions& options, cons
   std::vector<PlanarOverlayStats> overlay_stats(static_cast<size_t>(n));
   std::vector<MergedPatchPart> parts(static_cast<size_t>(n));
   MergedMeshBuilder builder(d);
-  ordered_parallel(
-      n, options.threads, run,
+  parallel::ordered(
+      n, options.threads, cancel_check,
       [&](int p) {
         const PlanarOverlay ov = overlay_patch(maps[static_cast<size_t>(p)], options.overlay);
         overlay_stats[static_cast<size_t>(p)] = ov.stats;

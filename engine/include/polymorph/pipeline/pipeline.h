@@ -26,6 +26,8 @@ using PatchDoneFn = std::function<void(int patch, const MergedMesh& merged_so_fa
 struct RunOptions {
   ProgressFn on_progress;
   PatchDoneFn on_patch_done;
+  /// Called once the decomposition is known, with its patch count (before any on_patch_done).
+  std::function<void(int patches)> on_patch_count;
   const std::atomic<bool>* cancel = nullptr;  ///< checked between stages and patches: kCanceled
 };
 
