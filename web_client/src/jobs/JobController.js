@@ -1,0 +1,271 @@
+// The Run and Cancel buttons and the progress bar: submits the morph job, follows it over its
+// WebSocket stream (JobStream), hands the decoded patch frames to the morph player, and after
+// `done` sends tangent edits as trajectory updates (PUT trajectories), whose new revision comes
+// over the same (follow) stream. Emits
+//   'submitting' ()  — a job is about to be submitted (the inputs were complete)
+
+import { ApiError } from '../api/ApiClient.js';
+import { Emitter } from '../app/Emitter.js';
+import { $, guarded } from '../app/dom.js';
+import { PAYLOAD_DECODE_REQUEST } from '../morph/MorphPatches.js';
+import { JobStream } from '../stream/JobStream.js';
+import { StreamFrameParser, FRAME_KIND_DRACO_PATCH } from '../stream/StreamFrameParser.js';
+
+export class JobController extends Emitter {
+
+	/**
+	 * @param api          the ApiClient
+	 * @param decoder      decodes Draco payloads off the main thread (decodeAsync( bytes, request ))
+	 * @param net          the job's inputs: { inputs(), trajectories(), featureEnds() } (the NetEditor)
+	 * @param player       where the frames go: { reset(), showFrame( frame, decoded ), frame( direction ),
+	 *                     showResult( href, featureEnds ), setDownloadHref( href ), patchCount, faceCount,
+	 *                     easingText } (the MorphPlayer)
+	 * @param viewDirection () => the direction view A looks from (the first patch is framed from
+	 *                     there), or null
+	 * @param report       { info( text ), error( e ), clear() }: messages on the page
+	 * @param createStream ( url ) => a JobStream (tests pass one over a fake socket)
+	 */
+	constructor( { api, decoder, net, player, viewDirection, report, createStream = ( url ) => new JobStream( url ) } ) {
+
+		super();
+		this.api = api;
+		this.decoder = decoder;
+		this.net = net;
+		this.player = player;
+		this.viewDirection = viewDirection;
+		this.report = report;
+		this.createStream = createStream;
+		this.job = null; // the newest job record (from the submit, the stream or a PUT)
+		this.stream = null;
+		this.events = []; // stream events seen (for tests and debugging)
+		this.trajectoryFramesFrom = undefined; // 'stream' or 'result.drc': where the last update's frames came from
+		this.lastTrajectoryUpdateMs = undefined;
+		this._pendingFrames = undefined; // the decode queue: resolves when every frame so far is shown
+		this._revisionWaiters = [];
+
+	}
+
+	async runJob() {
+
+		this.report.clear();
+		const inputs = this.net.inputs();
+		if ( ! inputs ) return null;
+		this.emit( 'submitting' );
+		if ( this.stream ) this.stream.dispose();
+		this.player.reset();
+		this._setProgress( 0, 'submitting' );
+		try {
+
+			this.job = await this.api.submitJob( inputs.a, inputs.b, inputs.net );
+
+		} catch ( e ) {
+
+			this._setProgress( 0, 'failed' );
+			this.report.error( e );
+			return null;
+
+		}
+
+		$( 'cancel-job' ).disabled = false;
+		this._setProgress( 0, this.job.state );
+		this._follow( this.job.id );
+		return this.job;
+
+	}
+
+	async cancelJob() {
+
+		if ( ! this.job ) return;
+		try {
+
+			await this.api.cancelJob( this.job.id );
+			this.report.info( 'Cancel requested.' );
+
+		} catch ( e ) {
+
+			this.report.error( e );
+
+		}
+
+	}
+
+	/** PUT the trajectories; then fetch the new revision's frames and swap them in. */
+	async pushTrajectories() {
+
+		if ( ! this.job || this.job.state !== 'done' ) return null;
+		const body = { trajectories: this.net.trajectories(), options: { easing: this.player.easingText } };
+		const started = performance.now();
+		const job = await this.api.putTrajectories( this.job.id, body );
+		this.job = job;
+		// A follow stream brings the new revision's frames itself (the server sends them before it
+		// answers the PUT, on another connection, so they may still be on their way); otherwise,
+		// or when they do not come, fetch the revision's result.drc.
+		this.trajectoryFramesFrom = 'stream';
+		if ( ! await this._streamRevision( job.id, job.revision, 5000 ) ) {
+
+			this.trajectoryFramesFrom = 'result.drc';
+			const frames = new StreamFrameParser().parseAll( await this.api.getResultDrc( job.id, job.revision ) );
+			await Promise.all( frames.map( ( f ) => this._addFrame( f ) ) );
+
+		}
+
+		await this._pendingFrames;
+		this.player.setDownloadHref( this.api.resultGlbUrl( job.id ) + '?revision=' + job.revision );
+		this.lastTrajectoryUpdateMs = performance.now() - started;
+		this.report.info( 'Trajectories updated (revision ' + job.revision + ', ' + this.lastTrajectoryUpdateMs.toFixed( 0 ) + ' ms round trip).' );
+		return job;
+
+	}
+
+	// ---- the stream -----------------------------------------------------------------------
+
+	_follow( jobId ) {
+
+		const stream = this.createStream( this.api.streamUrl( jobId ) );
+		stream.jobId = jobId;
+		this.stream = stream;
+		let framed = false;
+		stream.on( 'hello', ( e ) => {
+
+			this.events.push( e );
+			this.job = e.job;
+
+		} ).on( 'progress', ( e ) => {
+
+			this.events.push( e );
+			this._setProgress( e.job_progress !== undefined ? e.job_progress : e.progress, e.stage + ' ' + Math.round( 100 * e.progress ) + '%' );
+
+		} ).on( 'patch', ( e ) => {
+
+			this.events.push( e );
+
+		} ).on( 'frame', ( frame ) => {
+
+			if ( frame.kind !== FRAME_KIND_DRACO_PATCH ) return;
+			this._addFrame( frame ).then( () => {
+
+				if ( ! framed ) {
+
+					framed = true;
+					// First patch: look from where view A looks; done frames the whole mesh again.
+					this.player.frame( this.viewDirection() );
+
+				}
+
+			} );
+
+		} ).on( 'done', async ( e ) => {
+
+			this.events.push( e );
+			this.job = e.job;
+			$( 'cancel-job' ).disabled = true;
+			this._setProgress( 1, 'done · decoding patches' );
+			await this._pendingFrames;
+			this._setProgress( 1, 'done · ' + this.player.patchCount + ' patches' );
+			this._onJobDone();
+
+		} ).on( 'revision', ( e ) => {
+
+			// A trajectory update: its frames came before this event and are queued.
+			this.events.push( e );
+			for ( const w of this._revisionWaiters.slice() ) if ( e.revision >= w.revision ) w.done( true );
+
+		} ).on( 'failed', ( e ) => {
+
+			this.events.push( e );
+			this.job = e.job;
+			$( 'cancel-job' ).disabled = true;
+			this._setProgress( 0, 'failed' );
+			this.report.error( new ApiError( 422, e.error.code, e.error.message, e.error.details ) );
+
+		} ).on( 'canceled', ( e ) => {
+
+			this.events.push( e );
+			this.job = e.job;
+			$( 'cancel-job' ).disabled = true;
+			this._setProgress( 0, 'canceled' );
+			this.report.info( 'Job canceled.' );
+
+		} ).on( 'error', ( e ) => this.report.error( e ) );
+		stream.open();
+
+	}
+
+	_addFrame( frame ) {
+
+		// Decode in the worker; keep frames in order so a newer revision always lands last.
+		const prev = this._pendingFrames || Promise.resolve();
+		const payload = frame.payload.slice();
+		this._pendingFrames = prev.then( async () => {
+
+			try {
+
+				const decoded = await this.decoder.decodeAsync( payload, PAYLOAD_DECODE_REQUEST );
+				this.player.showFrame( frame, decoded );
+
+			} catch ( e ) {
+
+				this.report.error( e );
+
+			}
+
+		} );
+		return this._pendingFrames;
+
+	}
+
+	_onJobDone() {
+
+		this.player.showResult( this.api.resultGlbUrl( this.job.id ) + ( this.job.revision ? '?revision=' + this.job.revision : '' ), this.net.featureEnds() );
+		this.report.info( 'Morph ready: ' + this.player.faceCount + ' merged triangles in ' + this.player.patchCount + ' patches.' );
+
+	}
+
+	/**
+	 * Resolves true once the open follow stream of job `jobId` has announced revision `revision`
+	 * (its frames are then queued in _addFrame), false when there is no such stream or it does
+	 * not come within `ms`.
+	 */
+	_streamRevision( jobId, revision, ms ) {
+
+		const stream = this.stream;
+		if ( ! stream || ! stream.followed || stream.jobId !== jobId ) return Promise.resolve( false );
+		if ( stream.revision !== null && stream.revision >= revision ) return Promise.resolve( true );
+		return new Promise( ( resolve ) => {
+
+			const timer = setTimeout( () => done( false ), ms );
+			const done = ( ok ) => {
+
+				clearTimeout( timer );
+				this._revisionWaiters = this._revisionWaiters.filter( ( w ) => w !== waiter );
+				resolve( ok );
+
+			};
+
+			const waiter = { revision, done };
+			this._revisionWaiters = this._revisionWaiters.concat( [ waiter ] );
+
+		} );
+
+	}
+
+	_setProgress( fraction, label ) {
+
+		$( 'progress-bar' ).style.width = ( 100 * Math.max( 0, Math.min( 1, fraction ) ) ).toFixed( 1 ) + '%';
+		$( 'progress-label' ).textContent = label;
+
+	}
+
+	// ---- controls -------------------------------------------------------------------------
+
+	/** Listens to the Run and Cancel buttons. */
+	bindControls() {
+
+		const guard = guarded( ( e ) => this.report.error( e ) );
+		$( 'run-job' ).addEventListener( 'click', guard( () => this.runJob() ) );
+		$( 'cancel-job' ).addEventListener( 'click', guard( () => this.cancelJob() ) );
+		return this;
+
+	}
+
+}
