@@ -1,12 +1,13 @@
-// The page's parts without WebGL: the net editor over fake viewports, the job controller over a
-// JobStream fed by hand, both on a fake `document`.
+// The page's parts without WebGL: the net editor and the morph player over fake viewports, the job
+// controller over a JobStream fed by hand, all on a fake `document`.
 
 import { afterEach, beforeEach, describe, expect, it } from 'vitest';
-import { Vector3 } from 'three';
+import { Group, Vector3 } from 'three';
 import { ApiError } from '../src/api/ApiClient.js';
 import { Emitter } from '../src/app/Emitter.js';
 import { NetEditor } from '../src/features/NetEditor.js';
 import { JobController } from '../src/jobs/JobController.js';
+import { MorphPlayer } from '../src/morph/MorphPlayer.js';
 import { JobStream } from '../src/stream/JobStream.js';
 import { StreamFrameParser } from '../src/stream/StreamFrameParser.js';
 import { installFakeDocument } from './support/fakeDom.js';
@@ -422,6 +423,79 @@ describe( 'JobController', () => {
 		expect( player.calls[ player.calls.length - 1 ] ).toEqual( [ 'setDownloadHref', '/api/v1/jobs/job-1/result.glb?revision=1' ] );
 		expect( typeof jobs.lastTrajectoryUpdateMs ).toBe( 'number' );
 		expect( report.said.info[ report.said.info.length - 1 ] ).toMatch( /^Trajectories updated \(revision 1, \d+ ms round trip\)\.$/ );
+
+	} );
+
+} );
+
+// ---- the morph player -----------------------------------------------------------------------
+
+describe( 'MorphPlayer', () => {
+
+	function makePlayer( job = null ) {
+
+		const view = {
+			canvas: document.createElement( 'canvas' ),
+			content: new Group(),
+			overlay: new Group(),
+			renders: 0,
+			fits: [],
+			requestRender() {
+
+				view.renders ++;
+
+			},
+			fitTo: ( sets, direction ) => view.fits.push( direction ),
+		};
+		const report = fakeReport();
+		const player = new MorphPlayer( { view, api: {}, job: () => job, report } ).bindControls();
+		return { player, view, report };
+
+	}
+
+	it( 'turns the controls off for a new job and on with its result', async () => {
+
+		const { player, view } = makePlayer();
+		expect( view.content.children ).toEqual( [ player.morph ] );
+		expect( view.overlay.children ).toEqual( [ player.handles ] );
+		player.reset();
+		expect( [ $( 'play' ).disabled, $( 'timeline' ).disabled, $( 'download-glb' ).classList.contains( 'disabled' ) ] ).toEqual( [ true, true, true ] );
+		expect( player.playable ).toBe( false );
+		$( 'show-handles' ).checked = true;
+		player.showResult( '/r.glb', [ { feature: 2, a: [ 0, 0, 0 ], b: [ 1, 0, 0 ] } ] );
+		expect( [ $( 'play' ).disabled, $( 'timeline' ).disabled, $( 'download-glb' ).classList.contains( 'disabled' ) ] ).toEqual( [ false, false, false ] );
+		expect( $( 'download-glb' ).href ).toBe( '/r.glb' );
+		expect( player.handles.features.map( ( f ) => f.feature ) ).toEqual( [ 2 ] );
+		expect( view.fits ).toEqual( [ null ] );
+		player.setDownloadHref( '/r.glb?revision=1' );
+		expect( $( 'download-glb' ).href ).toBe( '/r.glb?revision=1' );
+
+	} );
+
+	it( 'follows the timeline, plays, and passes tangent edits on', async () => {
+
+		const { player } = makePlayer();
+		$( 'timeline' ).value = '0.25';
+		$( 'timeline' ).dispatch( 'input' );
+		expect( player.playback.time ).toBe( 0.25 );
+		expect( $( 'time-label' ).textContent ).toBe( 't = 0.25' );
+		player.tick( 0 );
+		expect( $( 'play' ).textContent ).toBe( 'Play' );
+		$( 'play' ).dispatch( 'click' );
+		player.tick( 0.1 );
+		expect( $( 'play' ).textContent ).toBe( 'Pause' );
+		expect( player.playback.time ).toBeGreaterThan( 0.25 );
+		const edits = [];
+		player.on( 'tangents', ( feature, t ) => edits.push( [ feature, t ] ) );
+		player.handles._listeners.forEach( ( fn ) => fn( 3, { tangent_a: [ 1, 0, 0 ], tangent_b: [ 0, 1, 0 ] } ) );
+		expect( edits ).toEqual( [ [ 3, { tangent_a: [ 1, 0, 0 ], tangent_b: [ 0, 1, 0 ] } ] ] );
+
+	} );
+
+	it( 'downloads only a finished job', async () => {
+
+		const { player } = makePlayer( { id: 'j', state: 'running' } );
+		await expect( player.downloadResult() ).rejects.toThrow( 'No finished job to download.' );
 
 	} );
 
