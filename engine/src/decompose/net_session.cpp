@@ -2,13 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <numbers>
 #include <numeric>
 #include <set>
-#include <thread>
 
 #include "corridor_map.h"
+#include "polymorph/core/parallel.h"
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/features/path_finder.h"
 
@@ -378,9 +377,9 @@ void NetSession::straighten_on(MeshNet& net, int c) {
   if (!net.route(c, &target_, false)) net.embed(c, old, false);
   // The shortest path hugs a neighbouring chain where both head the same way. Then the
   // straight line between the chain's ends in a map of its corridor (the two patches beside
-  // it; ROUTING.md, 7) keeps it off its neighbours. That route is kept when it leaves a
-  // quarter fewer corridor faces and is at most 30% longer; a route in the map splits no
-  // chord, so a rejected one leaves the mesh as it was.
+  // it, mapped onto the unit disk; docs/ARCHITECTURE.md, Routing, step 7) keeps it off its
+  // neighbours. That route is kept when it leaves a quarter fewer corridor faces and is at most
+  // 30% longer; a route in the map splits no chord, so a rejected one leaves the mesh as it was.
   const int hugging = corridor_faces(net, c);
   if (hugging < std::max<int>(3, static_cast<int>(net.path(c).size()) / 8)) return;
   const std::vector<Vertex> shortest = net.path(c);
@@ -406,27 +405,7 @@ void NetSession::straighten_all(const std::vector<int>& order) {
       straighten_on(net, c);
     }
   };
-  if (options_.threads <= 1) {
-    run(*a_);
-    run(*b_);
-  } else {
-    std::exception_ptr b_error;
-    std::thread tb([&] {
-      try {
-        run(*b_);
-      } catch (...) {
-        b_error = std::current_exception();
-      }
-    });
-    try {
-      run(*a_);
-    } catch (...) {
-      tb.join();
-      throw;
-    }
-    tb.join();
-    if (b_error) std::rethrow_exception(b_error);
-  }
+  parallel::both(options_.threads, [&] { run(*a_); }, [&] { run(*b_); });
   for (int c : order) ++chain_version_[static_cast<size_t>(c)];
 }
 
@@ -457,50 +436,99 @@ void NetSession::mirror_warning() {
                       "consistent routing had to twist the chains around them (check whether two features are swapped on B)");
 }
 
-Decomposition NetSession::decomposition() {
-  POLYMORPH_CHECK(have_target_, "decomposition() before route_all()");
-  std::vector<int> ids;
-  NetGraph g = live_graph(&ids);
-  // Faces of the net (dart ids use the session's chain ids).
-  NetGraph all = graph();
-  const Rotation rot = a_->rotation();
-  const auto cycles = all.faces(rot);
-  int ncomp = 0;
-  g.components(&ncomp);
-  const std::string disconnected =
-      ncomp > 1 ? " (the net is not connected: it has " + std::to_string(ncomp) + " separate pieces)" : "";
-  auto cycle_text = [&](const std::vector<int>& cyc) {
-    std::vector<int> cs;
-    for (int d : cyc) cs.push_back(dart_chain(d));
-    return "chains " + join(cs);
-  };
+namespace {
+
+std::string cycle_text(const std::vector<int>& cyc) {
+  std::vector<int> cs;
+  for (int d : cyc) cs.push_back(dart_chain(d));
+  return "chains " + join(cs);
+}
+
+/// The faces on the left of a patch's boundary cycle on `net`: where its flood fill starts.
+std::vector<Face> seeds_of(const MeshNet& net, const std::vector<int>& cyc) {
+  const SurfaceMesh& m = net.mesh();
+  std::vector<Face> seeds;
+  for (int d : cyc) {
+    std::vector<Vertex> p = net.path(dart_chain(d));
+    if (dart_reversed(d)) std::reverse(p.begin(), p.end());
+    for (size_t k = 0; k + 1 < p.size(); ++k) seeds.push_back(m.face(m.find_halfedge(p[k], p[k + 1])));
+  }
+  return seeds;
+}
+
+/// The faces reachable from `stack` without crossing the net; visit(f) false stops the fill
+/// at f (f itself is still in the region).
+template <class Visit>
+std::vector<Face> flood(const MeshNet& net, std::vector<Face> stack, Visit&& visit) {
+  const SurfaceMesh& m = net.mesh();
+  std::vector<char> in(m.n_faces(), 0);
+  std::vector<Face> region;
+  std::sort(stack.begin(), stack.end());
+  stack.erase(std::unique(stack.begin(), stack.end()), stack.end());
+  for (Face f : stack) in[static_cast<size_t>(f.idx())] = 1;
+  while (!stack.empty()) {
+    const Face f = stack.back();
+    stack.pop_back();
+    region.push_back(f);
+    if (!visit(f)) continue;
+    for (Halfedge h : m.halfedges(f)) {
+      if (net.edge_chain(SurfaceMesh::edge(h)) >= 0) continue;
+      const Face o = m.face(SurfaceMesh::opposite(h));
+      if (o.is_valid() && !in[static_cast<size_t>(o.idx())]) {
+        in[static_cast<size_t>(o.idx())] = 1;
+        stack.push_back(o);
+      }
+    }
+  }
+  return region;
+}
+
+}  // namespace
+
+/// decomposition()'s work: the net's patches as dart cycles and, per mesh, the faces of each
+/// patch and the patch of each face.
+struct NetSession::PatchFaces {
+  NetGraph all;  // all chains (dart ids use the session's chain ids)
+  Rotation rot;
+  std::vector<std::vector<int>> cycles;
+  std::string disconnected;  // appended to the messages when the net is in pieces
+  const MeshNet* nets[2] = {nullptr, nullptr};
+  std::vector<std::vector<Face>> faces[2];
+  std::vector<int> labels[2];
+  std::vector<char> from_cache;
+};
+
+void NetSession::check_patch_cycles(const PatchFaces& w) const {
+  const auto& cycles = w.cycles;
   for (size_t p = 0; p < cycles.size(); ++p) {
     std::vector<int> seen_f, seen_c;
     for (int d : cycles[p]) {
-      const int f = all.tail(d), c = dart_chain(d);
+      const int f = w.all.tail(d), c = dart_chain(d);
       if (std::find(seen_c.begin(), seen_c.end(), c) != seen_c.end())
         throw Error(ErrorCode::kPatchNotDisk,
                     "patch " + std::to_string(p) + " (" + cycle_text(cycles[p]) + ") is not a disk: chain " + std::to_string(c) +
-                        " has this patch on both sides (it dangles or is the only link between two parts of the net)" + disconnected,
+                        " has this patch on both sides (it dangles or is the only link between two parts of the net)" + w.disconnected,
                     {{"patch", p}, {"chain", c}});
       if (std::find(seen_f.begin(), seen_f.end(), f) != seen_f.end())
         throw Error(ErrorCode::kPatchNotDisk,
                     "patch " + std::to_string(p) + " (" + cycle_text(cycles[p]) + ") is not a disk: its boundary passes feature " +
-                        std::to_string(f) + " twice (the net is pinched there)" + disconnected,
+                        std::to_string(f) + " twice (the net is pinched there)" + w.disconnected,
                     {{"patch", p}, {"feature", f}});
       seen_f.push_back(f);
       seen_c.push_back(c);
     }
   }
-  // Flood-fill each patch on each mesh, reusing cached patches whose chains did not change.
+}
+
+void NetSession::reuse_cached_patches(PatchFaces& w) {
+  const auto& cycles = w.cycles;
   reused_ = 0;
-  std::vector<std::vector<Face>> faces[2];
-  std::vector<int> labels[2];
-  std::vector<char> from_cache(cycles.size(), 0);
-  const MeshNet* nets[2] = {a_.get(), b_.get()};
+  w.from_cache.assign(cycles.size(), 0);
+  w.nets[0] = a_.get();
+  w.nets[1] = b_.get();
   for (int s = 0; s < 2; ++s) {
-    faces[s].assign(cycles.size(), {});
-    labels[s].assign(nets[s]->mesh().n_faces(), -1);
+    w.faces[s].assign(cycles.size(), {});
+    w.labels[s].assign(w.nets[s]->mesh().n_faces(), -1);
   }
   for (size_t p = 0; p < cycles.size(); ++p) {
     auto it = cache_.find(canonical(cycles[p]));
@@ -511,118 +539,100 @@ Decomposition NetSession::decomposition() {
       fresh = fresh && chain_alive_[c] && chain_version_[c] == it->second.versions[k];
     }
     if (!fresh) continue;
-    from_cache[p] = 1;
+    w.from_cache[p] = 1;
     ++reused_;
-    faces[0][p] = it->second.faces_a;
-    faces[1][p] = it->second.faces_b;
+    w.faces[0][p] = it->second.faces_a;
+    w.faces[1][p] = it->second.faces_b;
     for (int s = 0; s < 2; ++s)
-      for (Face f : faces[s][p]) labels[s][static_cast<size_t>(f.idx())] = static_cast<int>(p);
+      for (Face f : w.faces[s][p]) w.labels[s][static_cast<size_t>(f.idx())] = static_cast<int>(p);
   }
-  for (int s = 0; s < 2; ++s) {
-    const MeshNet& net = *nets[s];
-    const SurfaceMesh& m = net.mesh();
-    auto seeds_of = [&](const std::vector<int>& cyc) {
-      std::vector<Face> seeds;
-      for (int d : cyc) {
-        std::vector<Vertex> p = net.path(dart_chain(d));
-        if (dart_reversed(d)) std::reverse(p.begin(), p.end());
-        for (size_t k = 0; k + 1 < p.size(); ++k) seeds.push_back(m.face(m.find_halfedge(p[k], p[k + 1])));
-      }
-      return seeds;
-    };
-    auto flood = [&](std::vector<Face> stack, auto&& visit) {
-      std::vector<char> in(m.n_faces(), 0);
-      std::vector<Face> region;
-      std::sort(stack.begin(), stack.end());
-      stack.erase(std::unique(stack.begin(), stack.end()), stack.end());
-      for (Face f : stack) in[static_cast<size_t>(f.idx())] = 1;
-      while (!stack.empty()) {
-        const Face f = stack.back();
-        stack.pop_back();
-        region.push_back(f);
-        if (!visit(f)) continue;
-        for (Halfedge h : m.halfedges(f)) {
-          if (net.edge_chain(SurfaceMesh::edge(h)) >= 0) continue;
-          const Face o = m.face(SurfaceMesh::opposite(h));
-          if (o.is_valid() && !in[static_cast<size_t>(o.idx())]) {
-            in[static_cast<size_t>(o.idx())] = 1;
-            stack.push_back(o);
-          }
-        }
-      }
-      return region;
-    };
-    for (size_t p = 0; p < cycles.size(); ++p) {
-      if (from_cache[p]) continue;
-      int clash = -1;
-      auto region = flood(seeds_of(cycles[p]), [&](Face f) {
-        int& l = labels[s][static_cast<size_t>(f.idx())];
-        if (l >= 0 && l != static_cast<int>(p)) {
-          clash = l;
-          return false;
-        }
-        l = static_cast<int>(p);
-        return true;
-      });
-      if (clash >= 0) {
-        // One region bounded by several cycles: measure it whole for the message.
-        auto whole = flood(seeds_of(cycles[p]), [](Face) { return true; });
-        std::vector<char> inw(m.n_faces(), 0);
-        for (Face f : whole) inw[static_cast<size_t>(f.idx())] = 1;
-        std::vector<int> members;
-        std::string bounds;
-        for (size_t q = 0; q < cycles.size(); ++q)
-          if (inw[static_cast<size_t>(seeds_of(cycles[q]).front().idx())]) {
-            members.push_back(static_cast<int>(q));
-            bounds += std::string(bounds.empty() ? "" : " and ") + "(" + cycle_text(cycles[q]) + ")";
-          }
-        const RegionStats st = stats_of(m, whole);
-        throw Error(ErrorCode::kPatchNotDisk,
-                    "patch " + std::to_string(std::min<int>(clash, static_cast<int>(p))) + " is not a disk on mesh " + net.name() +
-                        ": patches " + join(members) + " are one region bounded by " + std::to_string(members.size()) +
-                        " cycles of chains " + bounds + "; Euler characteristic " + std::to_string(st.chi()) + ", " +
-                        std::to_string(members.size()) + " boundary cycles (" +
-                        (st.chi() + static_cast<long>(members.size()) < 2 ? "a handle the net does not cut"
-                         : genus_ == 0                                        ? "a hole"
-                                                                              : "a hole, or a handle the net does not cut") + ")" +
-                        disconnected,
-                    {{"patch", std::min<int>(clash, static_cast<int>(p))}, {"mesh", net.name()}, {"euler", st.chi()},
-                     {"boundaries", members.size()}});
-      }
-      faces[s][p] = region;
-    }
-    for (size_t f = 0; f < labels[s].size(); ++f) {
-      if (labels[s][f] >= 0) continue;
-      // A reused patch was refined since it was cached (its new faces are unlabeled): redo all.
-      if (reused_ > 0) {
-        cache_.clear();
-        return decomposition();
-      }
-      POLYMORPH_CHECK(false, "face " + std::to_string(f) + " of mesh " + net.name() + " is in no patch");
-    }
-    for (size_t p = 0; p < cycles.size(); ++p) {
-      const RegionStats st = stats_of(m, faces[s][p]);
-      if (st.chi() != 1)
-        throw Error(ErrorCode::kPatchNotDisk,
-                    "patch " + std::to_string(p) + " (" + cycle_text(cycles[p]) + ") is not a disk on mesh " + net.name() +
-                        ": Euler characteristic " + std::to_string(st.chi()) + " with 1 boundary cycle (" +
-                        (st.chi() < 1 ? "it contains a handle the net does not cut" : "it is not connected") + ")" + disconnected,
-                    {{"patch", p}, {"mesh", net.name()}, {"euler", st.chi()}, {"boundaries", 1}});
-    }
-  }
-  // Update the cache.
-  cache_.clear();
+}
+
+bool NetSession::flood_patches(PatchFaces& w, int s) const {
+  const MeshNet& net = *w.nets[s];
+  const auto& cycles = w.cycles;
   for (size_t p = 0; p < cycles.size(); ++p) {
+    if (w.from_cache[p]) continue;
+    int clash = -1;
+    auto region = flood(net, seeds_of(net, cycles[p]), [&](Face f) {
+      int& l = w.labels[s][static_cast<size_t>(f.idx())];
+      if (l >= 0 && l != static_cast<int>(p)) {
+        clash = l;
+        return false;
+      }
+      l = static_cast<int>(p);
+      return true;
+    });
+    if (clash >= 0) throw_merged_patches(w, s, p, clash);
+    w.faces[s][p] = region;
+  }
+  for (size_t f = 0; f < w.labels[s].size(); ++f) {
+    if (w.labels[s][f] >= 0) continue;
+    if (reused_ > 0) return false;
+    POLYMORPH_CHECK(false, "face " + std::to_string(f) + " of mesh " + net.name() + " is in no patch");
+  }
+  return true;
+}
+
+void NetSession::throw_merged_patches(const PatchFaces& w, int s, size_t p, int clash) const {
+  // One region bounded by several cycles: measure it whole for the message.
+  const MeshNet& net = *w.nets[s];
+  const SurfaceMesh& m = net.mesh();
+  const auto& cycles = w.cycles;
+  auto whole = flood(net, seeds_of(net, cycles[p]), [](Face) { return true; });
+  std::vector<char> inw(m.n_faces(), 0);
+  for (Face f : whole) inw[static_cast<size_t>(f.idx())] = 1;
+  std::vector<int> members;
+  std::string bounds;
+  for (size_t q = 0; q < cycles.size(); ++q)
+    if (inw[static_cast<size_t>(seeds_of(net, cycles[q]).front().idx())]) {
+      members.push_back(static_cast<int>(q));
+      bounds += std::string(bounds.empty() ? "" : " and ") + "(" + cycle_text(cycles[q]) + ")";
+    }
+  const RegionStats st = stats_of(m, whole);
+  throw Error(ErrorCode::kPatchNotDisk,
+              "patch " + std::to_string(std::min<int>(clash, static_cast<int>(p))) + " is not a disk on mesh " + net.name() +
+                  ": patches " + join(members) + " are one region bounded by " + std::to_string(members.size()) +
+                  " cycles of chains " + bounds + "; Euler characteristic " + std::to_string(st.chi()) + ", " +
+                  std::to_string(members.size()) + " boundary cycles (" +
+                  (st.chi() + static_cast<long>(members.size()) < 2 ? "a handle the net does not cut"
+                   : genus_ == 0                                        ? "a hole"
+                                                                        : "a hole, or a handle the net does not cut") + ")" +
+                  w.disconnected,
+              {{"patch", std::min<int>(clash, static_cast<int>(p))}, {"mesh", net.name()}, {"euler", st.chi()},
+               {"boundaries", members.size()}});
+}
+
+void NetSession::check_patch_disks(const PatchFaces& w, int s) const {
+  const MeshNet& net = *w.nets[s];
+  const auto& cycles = w.cycles;
+  for (size_t p = 0; p < cycles.size(); ++p) {
+    const RegionStats st = stats_of(net.mesh(), w.faces[s][p]);
+    if (st.chi() != 1)
+      throw Error(ErrorCode::kPatchNotDisk,
+                  "patch " + std::to_string(p) + " (" + cycle_text(cycles[p]) + ") is not a disk on mesh " + net.name() +
+                      ": Euler characteristic " + std::to_string(st.chi()) + " with 1 boundary cycle (" +
+                      (st.chi() < 1 ? "it contains a handle the net does not cut" : "it is not connected") + ")" + w.disconnected,
+                  {{"patch", p}, {"mesh", net.name()}, {"euler", st.chi()}, {"boundaries", 1}});
+  }
+}
+
+void NetSession::update_cache(const PatchFaces& w) {
+  cache_.clear();
+  for (size_t p = 0; p < w.cycles.size(); ++p) {
     CachedPatch cp;
-    for (int d : cycles[p]) {
+    for (int d : w.cycles[p]) {
       cp.chains.push_back(dart_chain(d));
       cp.versions.push_back(chain_version_[static_cast<size_t>(dart_chain(d))]);
     }
-    cp.faces_a = faces[0][p];
-    cp.faces_b = faces[1][p];
-    cache_[canonical(cycles[p])] = std::move(cp);
+    cp.faces_a = w.faces[0][p];
+    cp.faces_b = w.faces[1][p];
+    cache_[canonical(w.cycles[p])] = std::move(cp);
   }
-  // Assemble with contiguous ids for live features and chains.
+}
+
+Decomposition NetSession::assemble(PatchFaces& w, const std::vector<int>& ids) const {
+  // Contiguous ids for live features and chains.
   Decomposition out;
   std::vector<int> fid(feature_alive_.size(), -1), cid(chain_alive_.size(), -1);
   for (size_t i = 0; i < feature_alive_.size(); ++i)
@@ -640,13 +650,13 @@ Decomposition NetSession::decomposition() {
     ch.path_b = b_->path(c);
     out.chains.push_back(std::move(ch));
   }
-  out.face_patch_a = labels[0];
-  out.face_patch_b = labels[1];
-  for (size_t p = 0; p < cycles.size(); ++p) {
+  out.face_patch_a = w.labels[0];
+  out.face_patch_b = w.labels[1];
+  for (size_t p = 0; p < w.cycles.size(); ++p) {
     Patch pt;
-    for (int d : cycles[p]) pt.sides.push_back({cid[static_cast<size_t>(dart_chain(d))], dart_reversed(d)});
-    pt.faces_a = std::move(faces[0][p]);
-    pt.faces_b = std::move(faces[1][p]);
+    for (int d : w.cycles[p]) pt.sides.push_back({cid[static_cast<size_t>(dart_chain(d))], dart_reversed(d)});
+    pt.faces_a = std::move(w.faces[0][p]);
+    pt.faces_b = std::move(w.faces[1][p]);
     std::sort(pt.faces_a.begin(), pt.faces_a.end());
     std::sort(pt.faces_b.begin(), pt.faces_b.end());
     out.patches.push_back(std::move(pt));
@@ -654,19 +664,46 @@ Decomposition NetSession::decomposition() {
   for (size_t i = 0; i < feature_alive_.size(); ++i) {
     if (!feature_alive_[i]) continue;
     std::vector<int> r;
-    for (int d : rot[i]) r.push_back(dart_of(cid[static_cast<size_t>(dart_chain(d))], dart_reversed(d)));
+    for (int d : w.rot[i]) r.push_back(dart_of(cid[static_cast<size_t>(dart_chain(d))], dart_reversed(d)));
     out.rotation.push_back(r);
   }
   out.mesh_a = a_->mesh();
   out.mesh_b = b_->mesh();
   out.genus = genus_;
   out.warnings = warnings_;
-  for (std::string& w : patch_area_warnings(out)) out.warnings.push_back(std::move(w));
+  for (std::string& wn : patch_area_warnings(out)) out.warnings.push_back(std::move(wn));
   out.added_vertices_a = a_->added_vertices();
   out.added_vertices_b = b_->added_vertices();
   out.input_faces_a = a_->initial_faces();
   out.input_faces_b = b_->initial_faces();
   return out;
+}
+
+Decomposition NetSession::decomposition() {
+  POLYMORPH_CHECK(have_target_, "decomposition() before route_all()");
+  std::vector<int> ids;
+  NetGraph g = live_graph(&ids);
+  // Faces of the net (dart ids use the session's chain ids).
+  PatchFaces w;
+  w.all = graph();
+  w.rot = a_->rotation();
+  w.cycles = w.all.faces(w.rot);
+  int ncomp = 0;
+  g.components(&ncomp);
+  w.disconnected = ncomp > 1 ? " (the net is not connected: it has " + std::to_string(ncomp) + " separate pieces)" : "";
+  check_patch_cycles(w);
+  // Flood-fill each patch on each mesh, reusing cached patches whose chains did not change.
+  reuse_cached_patches(w);
+  for (int s = 0; s < 2; ++s) {
+    if (!flood_patches(w, s)) {
+      // A reused patch was refined since it was cached (its new faces are unlabeled): redo all.
+      cache_.clear();
+      return decomposition();
+    }
+    check_patch_disks(w, s);
+  }
+  update_cache(w);
+  return assemble(w, ids);
 }
 
 }  // namespace polymorph

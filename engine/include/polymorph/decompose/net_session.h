@@ -84,6 +84,17 @@ class NetSession {
   void straighten_all(const std::vector<int>& order);
   void check_rotations() const;
   void mirror_warning();
+  // decomposition()'s steps, over its work (defined in net_session.cpp).
+  struct PatchFaces;
+  void check_patch_cycles(const PatchFaces& w) const;  // no chain or feature twice on a patch
+  void reuse_cached_patches(PatchFaces& w);
+  /// Flood-fills the patches not reused on mesh s (0 = A); false when a reused patch was
+  /// refined since it was cached (some faces are in no patch), so all must be redone.
+  bool flood_patches(PatchFaces& w, int s) const;
+  [[noreturn]] void throw_merged_patches(const PatchFaces& w, int s, size_t p, int clash) const;
+  void check_patch_disks(const PatchFaces& w, int s) const;  // each patch has Euler characteristic 1
+  void update_cache(const PatchFaces& w);
+  Decomposition assemble(PatchFaces& w, const std::vector<int>& ids) const;
   std::string chain_name(int c) const;
   std::string order_text(const std::vector<int>& darts) const;
   std::vector<Vec3> vertex_normals_near(const SurfaceMesh& m, const std::vector<Vertex>& vs) const;

@@ -43,7 +43,8 @@ enum class Routing {
 struct NetOptions {
   Routing routing = Routing::kConsistent;
   /// Re-route every chain as the shortest path in its corridor, or, where that runs next to
-  /// another chain, along the straight line of the corridor's disk map (ROUTING.md, 7).
+  /// another chain, along the straight line of the corridor's disk map: the two patches beside
+  /// the chain mapped onto the unit disk (docs/ARCHITECTURE.md, Routing, step 7).
   bool straighten = true;
   /// Add the chains the net needs so that every patch is a disk on both meshes
   /// (features/net_completion.h); chains already given are kept.
