@@ -195,22 +195,109 @@ std::vector<Halfedge> MeshNet::allowed_out(int feature, int dart, const Rotation
   return res;
 }
 
-bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
-  POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is already routed");
-  const auto [fa, fb] = ends_[static_cast<size_t>(c)];
-  const Vertex s = features_[static_cast<size_t>(fa)], g = features_[static_cast<size_t>(fb)];
-  // Graph of the search: the free vertices, and one node per chord (an edge outside the net
-  // between two net vertices) standing for the vertex that splitting the chord at its midpoint
-  // would create. Such a node is adjacent to the free apexes of the chord's two faces, to the
-  // chords it shares a face with and, at the ends, where the chord leaves a feature in an allowed
-  // slot. Only the chords the shortest path runs through are split: no eager refinement.
-  std::vector<Edge> gaps_s, gaps_g;
-  // With search positions set (a trial route that may be thrown away) no chord is split.
-  const bool chords_ok = search_pos_ == nullptr;
-  const auto out_s = allowed_out(fa, dart_of(c, false), target, chords_ok, chords_ok ? &gaps_s : nullptr);
-  const auto out_g = allowed_out(fb, dart_of(c, true), target, chords_ok, chords_ok ? &gaps_g : nullptr);
-  if ((out_s.empty() && gaps_s.empty()) || (out_g.empty() && gaps_g.empty())) return false;
-  const size_t nv = mesh_.n_vertices(), nodes = nv + mesh_.n_edges();
+/// One A* query of route() over the graph of the search: the free vertices, and one node per
+/// chord (an edge outside the net between two net vertices) standing for the vertex that
+/// splitting the chord at its midpoint would create. Such a node is adjacent to the free apexes
+/// of the chord's two faces, to the chords it shares a face with and, at the ends, where the
+/// chord leaves a feature in an allowed slot.
+struct MeshNet::RouteSearch {
+  using Item = std::pair<double, int>;
+
+  MeshNet& net;  // its A* scratch (dist_, parent_, stamps) is written
+  const SurfaceMesh& mesh;
+  const size_t nv;
+  const bool chords_ok;  // false while search positions are set: no chord is split
+  const unsigned q;      // the query's stamp
+  Vec3 gp;               // position of the goal feature
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
+
+  bool is_free(Vertex v) const { return net.vmark_[static_cast<size_t>(v.idx())] == kFree; }
+  bool is_chord(Edge e) const {
+    const Halfedge h = SurfaceMesh::halfedge(e, 0);
+    return chords_ok && net.emark_[static_cast<size_t>(e.idx())] < 0 && !is_free(mesh.to_vertex(h)) && !is_free(mesh.from_vertex(h));
+  }
+  const Vec3& pos(Vertex v) const {
+    return net.search_pos_ ? (*net.search_pos_)[static_cast<size_t>(v.idx())] : mesh.position(v);
+  }
+  int chord_node(Edge e) const { return static_cast<int>(nv) + e.idx(); }
+  int node_of(Halfedge out) const {  // a feature's allowed halfedge -> node
+    const Vertex w = mesh.to_vertex(out);
+    return is_free(w) ? w.idx() : chord_node(SurfaceMesh::edge(out));
+  }
+  // Passing a chord costs its length on top, so the search prefers existing free vertices and
+  // refines only where they leave no room.
+  double chord_penalty(Edge e) const {
+    const Halfedge h = SurfaceMesh::halfedge(e, 0);
+    return (pos(mesh.to_vertex(h)) - pos(mesh.from_vertex(h))).norm();
+  }
+  Vec3 where(int node) const {
+    if (node < static_cast<int>(nv)) return pos(Vertex(node));
+    const Halfedge h = SurfaceMesh::halfedge(Edge(node - static_cast<int>(nv)), 0);
+    return 0.5 * (pos(mesh.from_vertex(h)) + pos(mesh.to_vertex(h)));
+  }
+  void relax(int w, const Vec3& wp, double d, int from) {
+    const size_t wi = static_cast<size_t>(w);
+    if (net.closed_[wi] == q) return;
+    if (net.stamp_[wi] != q || d < net.dist_[wi]) {
+      net.stamp_[wi] = q;
+      net.dist_[wi] = d;
+      net.parent_[wi] = from;
+      open.push({d + (wp - gp).norm(), w});
+    }
+  }
+  /// Relaxes the neighbours of node vi (at distance dv): around a vertex, the free vertices and
+  /// the chords facing it; around a chord, its faces' free apexes and other chords.
+  void expand(int vi, double dv) {
+    const Vec3 vp = where(vi);
+    auto step = [&](int w) {
+      const Vec3 wp = where(w);
+      double d = dv + (wp - vp).norm();
+      if (w >= static_cast<int>(nv)) d += chord_penalty(Edge(w - static_cast<int>(nv)));
+      relax(w, wp, d, vi);
+    };
+    if (vi < static_cast<int>(nv)) {
+      const Halfedge start = mesh.halfedge(Vertex(vi));
+      Halfedge h = start;
+      do {
+        const Vertex w = mesh.to_vertex(h);
+        if (is_free(w)) step(w.idx());
+        if (!mesh.is_boundary(h)) {
+          const Edge across = SurfaceMesh::edge(mesh.next(h));  // the edge facing vi in this face
+          if (is_chord(across)) step(chord_node(across));
+        }
+        h = mesh.next(SurfaceMesh::opposite(h));
+      } while (h != start);
+    } else {
+      const Halfedge h0 = SurfaceMesh::halfedge(Edge(vi - static_cast<int>(nv)), 0);
+      for (Halfedge h : {h0, SurfaceMesh::opposite(h0)}) {
+        if (mesh.is_boundary(h)) continue;
+        const Vertex apex = mesh.to_vertex(mesh.next(h));
+        if (is_free(apex)) step(apex.idx());
+        for (Halfedge k : {mesh.next(h), mesh.prev(h)}) {
+          const Edge e = SurfaceMesh::edge(k);
+          if (is_chord(e)) step(chord_node(e));
+        }
+      }
+    }
+  }
+  /// Runs the search from the open nodes to feature vertex g; true when it is reached.
+  bool run(Vertex g) {
+    while (!open.empty()) {
+      const int vi = open.top().second;
+      open.pop();
+      const size_t vs = static_cast<size_t>(vi);
+      if (net.closed_[vs] == q) continue;
+      net.closed_[vs] = q;
+      if (vi == g.idx()) return true;
+      const double dv = net.dist_[vs];
+      if (net.goal_[vs] == q) relax(g.idx(), gp, dv + (where(vi) - gp).norm(), vi);
+      expand(vi, dv);
+    }
+    return false;
+  }
+};
+
+unsigned MeshNet::begin_query(size_t nodes) {
   if (dist_.size() < nodes) {
     dist_.resize(nodes);
     parent_.resize(nodes);
@@ -224,103 +311,44 @@ bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
     std::fill(goal_.begin(), goal_.end(), 0u);
     query_ = 1;
   }
-  const unsigned q = query_;
-  auto is_free = [&](Vertex v) { return vmark_[static_cast<size_t>(v.idx())] == kFree; };
-  auto is_chord = [&](Edge e) {
-    const Halfedge h = SurfaceMesh::halfedge(e, 0);
-    return chords_ok && emark_[static_cast<size_t>(e.idx())] < 0 && !is_free(mesh_.to_vertex(h)) && !is_free(mesh_.from_vertex(h));
-  };
-  auto pos = [&](Vertex v) -> const Vec3& {
-    return search_pos_ ? (*search_pos_)[static_cast<size_t>(v.idx())] : mesh_.position(v);
-  };
-  auto chord_node = [&](Edge e) { return static_cast<int>(nv) + e.idx(); };
-  auto node_of = [&](Halfedge out) {  // a feature's allowed halfedge -> node
-    const Vertex w = mesh_.to_vertex(out);
-    return is_free(w) ? w.idx() : chord_node(SurfaceMesh::edge(out));
-  };
-  // Passing a chord costs its length on top, so the search prefers existing free vertices and
-  // refines only where they leave no room.
-  auto chord_penalty = [&](Edge e) {
-    const Halfedge h = SurfaceMesh::halfedge(e, 0);
-    return (pos(mesh_.to_vertex(h)) - pos(mesh_.from_vertex(h))).norm();
-  };
-  auto where = [&](int node) -> Vec3 {
-    if (node < static_cast<int>(nv)) return pos(Vertex(node));
-    const Halfedge h = SurfaceMesh::halfedge(Edge(node - static_cast<int>(nv)), 0);
-    return 0.5 * (pos(mesh_.from_vertex(h)) + pos(mesh_.to_vertex(h)));
-  };
-  for (Halfedge h : out_g) goal_[static_cast<size_t>(node_of(h))] = q;
-  for (Edge e : gaps_g) goal_[static_cast<size_t>(chord_node(e))] = q;
-  const Vec3 gp = pos(g);
-  using Item = std::pair<double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> open;
-  auto relax = [&](int w, const Vec3& wp, double d, int from) {
-    const size_t wi = static_cast<size_t>(w);
-    if (closed_[wi] == q) return;
-    if (stamp_[wi] != q || d < dist_[wi]) {
-      stamp_[wi] = q;
-      dist_[wi] = d;
-      parent_[wi] = from;
-      open.push({d + (wp - gp).norm(), w});
-    }
-  };
+  return query_;
+}
+
+bool MeshNet::route(int c, const Rotation* target, bool refine_after) {
+  POLYMORPH_CHECK(!routed(c), "chain " + std::to_string(c) + " is already routed");
+  const auto [fa, fb] = ends_[static_cast<size_t>(c)];
+  const Vertex s = features_[static_cast<size_t>(fa)], g = features_[static_cast<size_t>(fb)];
+  // A* over the free vertices and the chords (RouteSearch). Only the chords the shortest path
+  // runs through are split: no eager refinement.
+  std::vector<Edge> gaps_s, gaps_g;
+  // With search positions set (a trial route that may be thrown away) no chord is split.
+  const bool chords_ok = search_pos_ == nullptr;
+  const auto out_s = allowed_out(fa, dart_of(c, false), target, chords_ok, chords_ok ? &gaps_s : nullptr);
+  const auto out_g = allowed_out(fb, dart_of(c, true), target, chords_ok, chords_ok ? &gaps_g : nullptr);
+  if ((out_s.empty() && gaps_s.empty()) || (out_g.empty() && gaps_g.empty())) return false;
+  const size_t nv = mesh_.n_vertices();
+  const unsigned q = begin_query(nv + mesh_.n_edges());
+  RouteSearch search{*this, mesh_, nv, chords_ok, q, Vec3::Zero(), {}};
+  for (Halfedge h : out_g) goal_[static_cast<size_t>(search.node_of(h))] = q;
+  for (Edge e : gaps_g) goal_[static_cast<size_t>(search.chord_node(e))] = q;
+  search.gp = search.pos(g);
   for (Halfedge h : out_s) {
-    const int w = node_of(h);
-    const Vec3 wp = where(w);
-    const double pen = w >= static_cast<int>(nv) ? chord_penalty(SurfaceMesh::edge(h)) : 0.0;
-    relax(w, wp, (wp - pos(s)).norm() + pen, s.idx());
+    const int w = search.node_of(h);
+    const Vec3 wp = search.where(w);
+    const double pen = w >= static_cast<int>(nv) ? search.chord_penalty(SurfaceMesh::edge(h)) : 0.0;
+    search.relax(w, wp, (wp - search.pos(s)).norm() + pen, s.idx());
   }
   for (Edge e : gaps_s) {
-    const int w = chord_node(e);
-    const Vec3 wp = where(w);
-    relax(w, wp, (wp - pos(s)).norm() + chord_penalty(e), s.idx());
+    const int w = search.chord_node(e);
+    const Vec3 wp = search.where(w);
+    search.relax(w, wp, (wp - search.pos(s)).norm() + search.chord_penalty(e), s.idx());
   }
-  bool reached = false;
-  while (!open.empty()) {
-    const int vi = open.top().second;
-    open.pop();
-    const size_t vs = static_cast<size_t>(vi);
-    if (closed_[vs] == q) continue;
-    closed_[vs] = q;
-    if (vi == g.idx()) {
-      reached = true;
-      break;
-    }
-    const double dv = dist_[vs];
-    const Vec3 vp = where(vi);
-    if (goal_[vs] == q) relax(g.idx(), gp, dv + (vp - gp).norm(), vi);
-    auto step = [&](int w) {
-      const Vec3 wp = where(w);
-      double d = dv + (wp - vp).norm();
-      if (w >= static_cast<int>(nv)) d += chord_penalty(Edge(w - static_cast<int>(nv)));
-      relax(w, wp, d, vi);
-    };
-    if (vi < static_cast<int>(nv)) {
-      const Halfedge start = mesh_.halfedge(Vertex(vi));
-      Halfedge h = start;
-      do {
-        const Vertex w = mesh_.to_vertex(h);
-        if (is_free(w)) step(w.idx());
-        if (!mesh_.is_boundary(h)) {
-          const Edge across = SurfaceMesh::edge(mesh_.next(h));  // the edge facing vi in this face
-          if (is_chord(across)) step(chord_node(across));
-        }
-        h = mesh_.next(SurfaceMesh::opposite(h));
-      } while (h != start);
-    } else {
-      const Halfedge h0 = SurfaceMesh::halfedge(Edge(vi - static_cast<int>(nv)), 0);
-      for (Halfedge h : {h0, SurfaceMesh::opposite(h0)}) {
-        if (mesh_.is_boundary(h)) continue;
-        const Vertex apex = mesh_.to_vertex(mesh_.next(h));
-        if (is_free(apex)) step(apex.idx());
-        for (Halfedge k : {mesh_.next(h), mesh_.prev(h)}) {
-          const Edge e = SurfaceMesh::edge(k);
-          if (is_chord(e)) step(chord_node(e));
-        }
-      }
-    }
-  }
-  if (!reached) return false;
+  if (!search.run(g)) return false;
+  return embed_found(c, s, g, refine_after);
+}
+
+bool MeshNet::embed_found(int c, Vertex s, Vertex g, bool refine_after) {
+  const size_t nv = mesh_.n_vertices();
   std::vector<int> nodes_path;
   for (int v = g.idx(); v != s.idx(); v = parent_[static_cast<size_t>(v)]) nodes_path.push_back(v);
   nodes_path.push_back(s.idx());

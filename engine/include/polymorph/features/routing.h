@@ -102,6 +102,12 @@ class MeshNet {
   std::vector<Halfedge> allowed_out(int feature, int dart, const Rotation* target, bool chords = false,
                                     std::vector<Edge>* gap_chords = nullptr) const;
   int dart_at(Vertex v, Halfedge h) const;  // dart of the net edge of h leaving feature vertex v
+  struct RouteSearch;  // route()'s A* query (routing.cpp)
+  /// Sizes the A* scratch for `nodes` nodes and returns the new query's stamp.
+  unsigned begin_query(size_t nodes);
+  /// Embeds chain c along the path route() found from s to g (parent_), splitting the chords
+  /// it runs through; false in a degenerate fan where the splits do not give a path.
+  bool embed_found(int c, Vertex s, Vertex g, bool refine_after);
 
   SurfaceMesh mesh_;
   std::vector<Vertex> features_;
