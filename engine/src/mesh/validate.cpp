@@ -91,7 +91,7 @@ void MeshReport::throw_if_unusable() const {
   throw Error(p.code, p.message, details);
 }
 
-MeshReport validate(const io::MeshData& d) {
+MeshReport validate(const MeshData& d) {
   MeshReport r;
   const size_t n = d.positions.size();
   const size_t nf_in = d.triangles.size();
@@ -392,7 +392,7 @@ MeshReport validate(const io::MeshData& d) {
 }
 
 MeshReport validate(const SurfaceMesh& mesh) {
-  io::MeshData d;
+  MeshData d;
   d.positions = mesh.positions();
   d.triangles.reserve(mesh.n_faces());
   for (size_t f = 0; f < mesh.n_faces(); ++f) {

@@ -1,25 +1,14 @@
 #pragma once
-// Raw triangle data as read from a file, before welding and validation.
+// Welding raw triangle data (MeshData, from mesh/mesh_data.h) and turning it into a SurfaceMesh.
 
-#include <array>
-#include <string>
-#include <vector>
-
+#include "polymorph/mesh/mesh_data.h"
 #include "polymorph/mesh/surface_mesh.h"
 
 namespace polymorph::io {
 
-/// #V positions, #F triangles (ids into positions), and optional per-corner attributes
-/// (#F*3 entries each, corner k of triangle f at index 3f+k; empty when the file has none).
-struct MeshData {
-  std::vector<Vec3> positions;
-  std::vector<std::array<int, 3>> triangles;
-  std::vector<Vec3> corner_normals;
-  std::vector<Vec2> corner_uvs;
-  std::vector<Vec4> corner_colors;
-  std::string texture_name;  ///< base color texture of the first material, when the file names one
-  size_t source_faces = 0;   ///< faces in the file before triangulation (0: same as triangles)
-};
+/// The raw triangle data (positions, triangles, per-corner attributes) every reader returns;
+/// defined in mesh/ so that validation does not depend on io/.
+using MeshData = polymorph::MeshData;
 
 struct WeldOptions {
   bool weld = true;        ///< merge vertices with equal positions

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polymorph/core/error.h"
-#include "polymorph/io/mesh_data.h"
+#include "polymorph/mesh/mesh_data.h"
 #include "polymorph/mesh/surface_mesh.h"
 
 namespace polymorph {
@@ -54,7 +54,7 @@ struct MeshReport {
 /// kEmptyMesh, kIndexOutOfRange, kNonFiniteCoordinate, kDegenerateFace (repeated vertex or zero
 /// area), kNonManifoldEdge, kNonManifoldVertex, kInconsistentOrientation,
 /// kMultipleComponents, kOpenBoundary (count and one example edge).
-MeshReport validate(const io::MeshData& welded);
+MeshReport validate(const MeshData& welded);
 /// The same checks on a halfedge mesh.
 MeshReport validate(const SurfaceMesh& mesh);
 
