@@ -136,22 +136,66 @@ double color_scale(Type t) {
   }
 }
 
-}  // namespace
-
-MeshData read_ply(std::string_view bytes) {
-  // --- header ---
-  if (bytes.substr(0, 3) != "ply") ply_error("the file does not start with 'ply'");
+// What the header declares, and where the body starts.
+struct Header {
   std::vector<Element> elements;
   Format format = Format::kAscii;
+  size_t body = 0;     // offset of the first byte after end_header
+  size_t line_no = 0;  // lines read up to end_header
+};
+
+std::string header_line(size_t line_no) { return "header line " + std::to_string(line_no); }
+
+void parse_format_line(const std::vector<std::string_view>& t, size_t line_no, Header& h) {
+  if (t.size() < 2) ply_error(header_line(line_no) + ": format needs a value");
+  if (t[1] == "ascii") h.format = Format::kAscii;
+  else if (t[1] == "binary_little_endian") h.format = Format::kLittle;
+  else if (t[1] == "binary_big_endian") h.format = Format::kBig;
+  else ply_error("unknown format '" + std::string(t[1]) + "'");
+}
+
+void parse_element_line(const std::vector<std::string_view>& t, size_t line_no, size_t file_size, Header& h) {
+  if (t.size() != 3) ply_error(header_line(line_no) + ": element needs a name and a count");
+  Element e;
+  e.name = std::string(t[1]);
+  unsigned long long c = 0;
+  auto res = std::from_chars(t[2].data(), t[2].data() + t[2].size(), c);
+  if (res.ec != std::errc() || res.ptr != t[2].data() + t[2].size())
+    ply_error(header_line(line_no) + ": bad element count '" + std::string(t[2]) + "'");
+  if (c > file_size) ply_error("element '" + e.name + "' count " + std::to_string(c) + " exceeds what the file can hold");
+  e.count = static_cast<size_t>(c);
+  h.elements.push_back(std::move(e));
+}
+
+void parse_property_line(const std::vector<std::string_view>& t, size_t line_no, Header& h) {
+  if (h.elements.empty()) ply_error(header_line(line_no) + ": property before any element");
+  Property p;
+  if (t.size() == 5 && t[1] == "list") {
+    p.is_list = true;
+    if (!parse_type(t[2], &p.count_type) || !parse_type(t[3], &p.type))
+      ply_error(header_line(line_no) + ": unknown list types");
+    p.name = std::string(t[4]);
+  } else if (t.size() == 3) {
+    if (!parse_type(t[1], &p.type)) ply_error(header_line(line_no) + ": unknown type '" + std::string(t[1]) + "'");
+    p.name = std::string(t[2]);
+  } else {
+    ply_error(header_line(line_no) + ": malformed property");
+  }
+  h.elements.back().props.push_back(std::move(p));
+}
+
+Header parse_header(std::string_view bytes) {
+  if (bytes.substr(0, 3) != "ply") ply_error("the file does not start with 'ply'");
+  Header h;
   bool have_format = false;
-  size_t pos = 0, line_no = 0;
   bool ended = false;
+  size_t pos = 0;
   while (pos < bytes.size()) {
     size_t eol = bytes.find('\n', pos);
     if (eol == std::string_view::npos) break;
     std::string_view line = bytes.substr(pos, eol - pos);
     pos = eol + 1;
-    ++line_no;
+    ++h.line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     auto t = split(line);
     if (t.empty()) continue;
@@ -161,150 +205,164 @@ MeshData read_ply(std::string_view bytes) {
     }
     if (t[0] == "ply" || t[0] == "comment" || t[0] == "obj_info") continue;
     if (t[0] == "format") {
-      if (t.size() < 2) ply_error("header line " + std::to_string(line_no) + ": format needs a value");
-      if (t[1] == "ascii") format = Format::kAscii;
-      else if (t[1] == "binary_little_endian") format = Format::kLittle;
-      else if (t[1] == "binary_big_endian") format = Format::kBig;
-      else ply_error("unknown format '" + std::string(t[1]) + "'");
+      parse_format_line(t, h.line_no, h);
       have_format = true;
     } else if (t[0] == "element") {
-      if (t.size() != 3) ply_error("header line " + std::to_string(line_no) + ": element needs a name and a count");
-      Element e;
-      e.name = std::string(t[1]);
-      unsigned long long c = 0;
-      auto res = std::from_chars(t[2].data(), t[2].data() + t[2].size(), c);
-      if (res.ec != std::errc() || res.ptr != t[2].data() + t[2].size())
-        ply_error("header line " + std::to_string(line_no) + ": bad element count '" + std::string(t[2]) + "'");
-      if (c > bytes.size()) ply_error("element '" + e.name + "' count " + std::to_string(c) + " exceeds what the file can hold");
-      e.count = static_cast<size_t>(c);
-      elements.push_back(std::move(e));
+      parse_element_line(t, h.line_no, bytes.size(), h);
     } else if (t[0] == "property") {
-      if (elements.empty()) ply_error("header line " + std::to_string(line_no) + ": property before any element");
-      Property p;
-      if (t.size() == 5 && t[1] == "list") {
-        p.is_list = true;
-        if (!parse_type(t[2], &p.count_type) || !parse_type(t[3], &p.type))
-          ply_error("header line " + std::to_string(line_no) + ": unknown list types");
-        p.name = std::string(t[4]);
-      } else if (t.size() == 3) {
-        if (!parse_type(t[1], &p.type)) ply_error("header line " + std::to_string(line_no) + ": unknown type '" + std::string(t[1]) + "'");
-        p.name = std::string(t[2]);
-      } else {
-        ply_error("header line " + std::to_string(line_no) + ": malformed property");
-      }
-      elements.back().props.push_back(std::move(p));
+      parse_property_line(t, h.line_no, h);
     } else {
-      ply_error("header line " + std::to_string(line_no) + ": unknown keyword '" + std::string(t[0]) + "'");
+      ply_error(header_line(h.line_no) + ": unknown keyword '" + std::string(t[0]) + "'");
     }
   }
   if (!ended) ply_error("the header has no end_header line");
   if (!have_format) ply_error("the header has no format line");
+  h.body = pos;
+  return h;
+}
 
-  // --- body ---
-  Reader rd(bytes.substr(pos), format);
-  rd.line_ = line_no + 1;
+// Where each wanted property sits in an element (-1: absent).
+struct Slots {
+  int x = -1, y = -1, z = -1, nx = -1, ny = -1, nz = -1, r = -1, g = -1, b = -1, a = -1, u = -1, v = -1, list = -1;
+};
+
+Slots find_slots(const Element& e, bool is_face) {
+  Slots s;
+  for (size_t k = 0; k < e.props.size(); ++k) {
+    const std::string& n = e.props[k].name;
+    const int ki = static_cast<int>(k);
+    if (e.props[k].is_list) {
+      if (is_face && (n == "vertex_indices" || n == "vertex_index")) s.list = ki;
+      continue;
+    }
+    if (n == "x") s.x = ki;
+    else if (n == "y") s.y = ki;
+    else if (n == "z") s.z = ki;
+    else if (n == "nx") s.nx = ki;
+    else if (n == "ny") s.ny = ki;
+    else if (n == "nz") s.nz = ki;
+    else if (n == "red" || n == "r") s.r = ki;
+    else if (n == "green" || n == "g") s.g = ki;
+    else if (n == "blue" || n == "b") s.b = ki;
+    else if (n == "alpha" || n == "a") s.a = ki;
+    else if (n == "u" || n == "s" || n == "texture_u" || n == "texture_s") s.u = ki;
+    else if (n == "v" || n == "t" || n == "texture_v" || n == "texture_t") s.v = ki;
+  }
+  return s;
+}
+
+// What the body has produced so far: the mesh, and the per-vertex attributes that become
+// per-corner ones at the end.
+struct Body {
   MeshData out;
   std::vector<Vec3> normals;
   std::vector<Vec4> colors;
   std::vector<Vec2> uvs;
   bool have_vertices = false;
   size_t nv = 0;
-  for (const Element& e : elements) {
-    const bool is_vertex = e.name == "vertex";
-    const bool is_face = e.name == "face";
-    // Where each wanted property sits in the element (-1: absent).
-    int ix = -1, iy = -1, iz = -1, inx = -1, iny = -1, inz = -1, ir = -1, ig = -1, ib = -1, ia = -1, iu = -1, iv = -1, ilist = -1;
-    for (size_t k = 0; k < e.props.size(); ++k) {
-      const std::string& n = e.props[k].name;
-      const int ki = static_cast<int>(k);
-      if (e.props[k].is_list) {
-        if (is_face && (n == "vertex_indices" || n == "vertex_index")) ilist = ki;
-        continue;
-      }
-      if (n == "x") ix = ki;
-      else if (n == "y") iy = ki;
-      else if (n == "z") iz = ki;
-      else if (n == "nx") inx = ki;
-      else if (n == "ny") iny = ki;
-      else if (n == "nz") inz = ki;
-      else if (n == "red" || n == "r") ir = ki;
-      else if (n == "green" || n == "g") ig = ki;
-      else if (n == "blue" || n == "b") ib = ki;
-      else if (n == "alpha" || n == "a") ia = ki;
-      else if (n == "u" || n == "s" || n == "texture_u" || n == "texture_s") iu = ki;
-      else if (n == "v" || n == "t" || n == "texture_v" || n == "texture_t") iv = ki;
+};
+
+// Reads item i of element e: its scalars into vals, the face list (at `list`) into poly; other
+// lists are read and dropped.
+void read_item(Reader& rd, const Element& e, size_t i, int list, const Body& body, std::vector<double>& vals,
+               std::vector<int>& poly) {
+  for (size_t k = 0; k < e.props.size(); ++k) {
+    const Property& p = e.props[k];
+    if (!p.is_list) {
+      vals[k] = rd.scalar(p.type, e.name + " " + std::to_string(i));
+      continue;
     }
-    if (is_vertex) {
-      if (ix < 0 || iy < 0 || iz < 0) ply_error("the vertex element has no x, y, z properties");
-      have_vertices = true;
-      nv = e.count;
-    }
-    if (is_face && ilist < 0) ply_error("the face element has no vertex_indices list");
-    if (!rd.ascii()) {
-      size_t min_size = 0;
-      for (const Property& p : e.props) min_size += p.is_list ? size_of(p.count_type) : size_of(p.type);
-      if (min_size > 0 && e.count > rd.remaining() / min_size)
-        ply_error("element '" + e.name + "' declares " + std::to_string(e.count) + " items but the file is too short");
-    }
-    const bool has_n = is_vertex && inx >= 0 && iny >= 0 && inz >= 0;
-    const bool has_c = is_vertex && ir >= 0 && ig >= 0 && ib >= 0;
-    const bool has_uv = is_vertex && iu >= 0 && iv >= 0;
-    if (is_vertex) out.positions.reserve(e.count);
-    std::vector<double> vals(e.props.size());
-    std::vector<int> poly;
-    for (size_t i = 0; i < e.count; ++i) {
-      for (size_t k = 0; k < e.props.size(); ++k) {
-        const Property& p = e.props[k];
-        if (!p.is_list) {
-          vals[k] = rd.scalar(p.type, e.name + " " + std::to_string(i));
-          continue;
-        }
-        const double cnt = rd.scalar(p.count_type, e.name + " " + std::to_string(i) + " list length");
-        if (!(cnt >= 0) || cnt > 1e6) ply_error(e.name + " " + std::to_string(i) + " has a list of length " + std::to_string(cnt));
-        const size_t c = static_cast<size_t>(cnt);
-        const bool wanted = static_cast<int>(k) == ilist;
-        if (wanted) poly.assign(c, 0);
-        for (size_t j = 0; j < c; ++j) {
-          const double v = rd.scalar(p.type, e.name + " " + std::to_string(i) + " list");
-          if (!wanted) continue;
-          if (!(v >= 0) || v >= static_cast<double>(nv) || !have_vertices)
-            throw Error(ErrorCode::kIndexOutOfRange,
-                        "PLY: face " + std::to_string(i) + " refers to vertex " + std::to_string(static_cast<long long>(v)) +
-                            " but there are " + std::to_string(nv),
-                        {{"face", i}});
-          poly[j] = static_cast<int>(v);
-        }
-      }
-      if (is_vertex) {
-        out.positions.emplace_back(vals[static_cast<size_t>(ix)], vals[static_cast<size_t>(iy)], vals[static_cast<size_t>(iz)]);
-        if (has_n) normals.emplace_back(vals[static_cast<size_t>(inx)], vals[static_cast<size_t>(iny)], vals[static_cast<size_t>(inz)]);
-        if (has_c) {
-          const double s = color_scale(e.props[static_cast<size_t>(ir)].type);
-          const double sa = ia >= 0 ? color_scale(e.props[static_cast<size_t>(ia)].type) : 1.0;
-          colors.emplace_back(vals[static_cast<size_t>(ir)] * s, vals[static_cast<size_t>(ig)] * s,
-                              vals[static_cast<size_t>(ib)] * s, ia >= 0 ? vals[static_cast<size_t>(ia)] * sa : 1.0);
-        }
-        if (has_uv) uvs.emplace_back(vals[static_cast<size_t>(iu)], vals[static_cast<size_t>(iv)]);
-      } else if (is_face) {
-        if (poly.size() < 3)
-          ply_error("face " + std::to_string(i) + " has " + std::to_string(poly.size()) + " vertices (at least 3 needed)", {{"face", i}});
-        ++out.source_faces;
-        for (size_t j = 1; j + 1 < poly.size(); ++j) out.triangles.push_back({poly[0], poly[j], poly[j + 1]});
-      }
+    const double cnt = rd.scalar(p.count_type, e.name + " " + std::to_string(i) + " list length");
+    if (!(cnt >= 0) || cnt > 1e6) ply_error(e.name + " " + std::to_string(i) + " has a list of length " + std::to_string(cnt));
+    const size_t c = static_cast<size_t>(cnt);
+    const bool wanted = static_cast<int>(k) == list;
+    if (wanted) poly.assign(c, 0);
+    for (size_t j = 0; j < c; ++j) {
+      const double v = rd.scalar(p.type, e.name + " " + std::to_string(i) + " list");
+      if (!wanted) continue;
+      if (!(v >= 0) || v >= static_cast<double>(body.nv) || !body.have_vertices)
+        throw Error(ErrorCode::kIndexOutOfRange,
+                    "PLY: face " + std::to_string(i) + " refers to vertex " + std::to_string(static_cast<long long>(v)) +
+                        " but there are " + std::to_string(body.nv),
+                    {{"face", i}});
+      poly[j] = static_cast<int>(v);
     }
   }
-  if (!have_vertices) ply_error("the file has no vertex element");
-  const bool has_n = normals.size() == out.positions.size() && !normals.empty();
-  const bool has_c = colors.size() == out.positions.size() && !colors.empty();
-  const bool has_uv = uvs.size() == out.positions.size() && !uvs.empty();
+}
+
+void store_vertex(const Element& e, const Slots& s, const std::vector<double>& vals, Body& body) {
+  auto at = [&](int k) { return vals[static_cast<size_t>(k)]; };
+  body.out.positions.emplace_back(at(s.x), at(s.y), at(s.z));
+  if (s.nx >= 0 && s.ny >= 0 && s.nz >= 0) body.normals.emplace_back(at(s.nx), at(s.ny), at(s.nz));
+  if (s.r >= 0 && s.g >= 0 && s.b >= 0) {
+    const double sc = color_scale(e.props[static_cast<size_t>(s.r)].type);
+    const double sa = s.a >= 0 ? color_scale(e.props[static_cast<size_t>(s.a)].type) : 1.0;
+    body.colors.emplace_back(at(s.r) * sc, at(s.g) * sc, at(s.b) * sc, s.a >= 0 ? at(s.a) * sa : 1.0);
+  }
+  if (s.u >= 0 && s.v >= 0) body.uvs.emplace_back(at(s.u), at(s.v));
+}
+
+void store_face(size_t i, const std::vector<int>& poly, Body& body) {
+  if (poly.size() < 3)
+    ply_error("face " + std::to_string(i) + " has " + std::to_string(poly.size()) + " vertices (at least 3 needed)", {{"face", i}});
+  ++body.out.source_faces;
+  for (size_t j = 1; j + 1 < poly.size(); ++j) body.out.triangles.push_back({poly[0], poly[j], poly[j + 1]});
+}
+
+// Reads every item of one element (ascii or binary, as the Reader was made); vertices and
+// faces are kept, other elements read past.
+void read_element(Reader& rd, const Element& e, Body& body) {
+  const bool is_vertex = e.name == "vertex";
+  const bool is_face = e.name == "face";
+  const Slots s = find_slots(e, is_face);
+  if (is_vertex) {
+    if (s.x < 0 || s.y < 0 || s.z < 0) ply_error("the vertex element has no x, y, z properties");
+    body.have_vertices = true;
+    body.nv = e.count;
+  }
+  if (is_face && s.list < 0) ply_error("the face element has no vertex_indices list");
+  if (!rd.ascii()) {
+    size_t min_size = 0;
+    for (const Property& p : e.props) min_size += p.is_list ? size_of(p.count_type) : size_of(p.type);
+    if (min_size > 0 && e.count > rd.remaining() / min_size)
+      ply_error("element '" + e.name + "' declares " + std::to_string(e.count) + " items but the file is too short");
+  }
+  if (is_vertex) body.out.positions.reserve(e.count);
+  std::vector<double> vals(e.props.size());
+  std::vector<int> poly;
+  for (size_t i = 0; i < e.count; ++i) {
+    read_item(rd, e, i, s.list, body, vals, poly);
+    if (is_vertex) store_vertex(e, s, vals, body);
+    else if (is_face) store_face(i, poly, body);
+  }
+}
+
+// Vertex attributes that every vertex has become corner attributes.
+void add_corner_attributes(Body& body) {
+  MeshData& out = body.out;
+  const bool has_n = body.normals.size() == out.positions.size() && !body.normals.empty();
+  const bool has_c = body.colors.size() == out.positions.size() && !body.colors.empty();
+  const bool has_uv = body.uvs.size() == out.positions.size() && !body.uvs.empty();
   for (const auto& t : out.triangles)
     for (int v : t) {
       const size_t s = static_cast<size_t>(v);
-      if (has_n) out.corner_normals.push_back(normals[s]);
-      if (has_c) out.corner_colors.push_back(colors[s]);
-      if (has_uv) out.corner_uvs.push_back(uvs[s]);
+      if (has_n) out.corner_normals.push_back(body.normals[s]);
+      if (has_c) out.corner_colors.push_back(body.colors[s]);
+      if (has_uv) out.corner_uvs.push_back(body.uvs[s]);
     }
-  return out;
+}
+
+}  // namespace
+
+MeshData read_ply(std::string_view bytes) {
+  const Header h = parse_header(bytes);
+  Reader rd(bytes.substr(h.body), h.format);
+  rd.line_ = h.line_no + 1;
+  Body body;
+  for (const Element& e : h.elements) read_element(rd, e, body);
+  if (!body.have_vertices) ply_error("the file has no vertex element");
+  add_corner_attributes(body);
+  return std::move(body.out);
 }
 
 }  // namespace polymorph::io
