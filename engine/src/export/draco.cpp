@@ -60,75 +60,118 @@ void put_u32(std::string& s, std::uint32_t v) { s.append(reinterpret_cast<const 
 
 namespace {
 
-// One payload holding the faces of `patches` (their points kept apart: a chain vertex appears once
-// per patch), with a "patch_id" attribute when there are several.
-DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, const std::vector<int>& patches,
-                          const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
-  if (patches.empty()) throw Error(ErrorCode::kInvalidArgument, "Draco export: a payload needs at least one patch");
-  const int patch = patches.front();
-  const size_t n = m.n_vertices();
-  if (tr.size() != n || tr.start.size() != n)
+// The inputs of one payload, with the map from output vertices (split at attribute seams) to
+// merged vertices: the identity without attributes.
+struct PayloadInput {
+  const MergedMesh& m;
+  const morph::Trajectories& tr;
+  const std::vector<int>& patches;
+  const DracoPatchOptions& opt;
+  const morph::MorphAttributes* at;
+  size_t n = 0;      // merged vertices
+  size_t n_out = 0;  // output vertices
+  const std::vector<std::array<int, 3>>& faces_out() const { return at ? at->faces : m.faces; }
+  size_t merged_of(size_t o) const { return at ? static_cast<size_t>(at->vertex[o]) : o; }
+};
+
+void check_payload_input(const PayloadInput& in) {
+  const MergedMesh& m = in.m;
+  const morph::Trajectories& tr = in.tr;
+  const DracoPatchOptions& opt = in.opt;
+  if (in.patches.empty()) throw Error(ErrorCode::kInvalidArgument, "Draco export: a payload needs at least one patch");
+  if (tr.size() != in.n || tr.start.size() != in.n)
     throw Error(ErrorCode::kInvalidArgument, "Draco export: trajectories for " + std::to_string(tr.size()) +
-                                                 " vertices, merged mesh has " + std::to_string(n));
+                                                 " vertices, merged mesh has " + std::to_string(in.n));
   if (m.face_patch.size() != m.faces.size())
     throw Error(ErrorCode::kInvalidArgument, "Draco export: the merged mesh has no face_patch for its faces");
-  if (at && at->faces.size() != m.faces.size())
+  if (in.at && in.at->faces.size() != m.faces.size())
     throw Error(ErrorCode::kInvalidArgument, "Draco export: attributes do not match the merged faces");
   for (int bits : {opt.position_bits, opt.timing_bits, opt.normal_bits, opt.uv_bits, opt.color_bits})
     if (bits < 1 || bits > 30)
       throw Error(ErrorCode::kInvalidArgument, "Draco export: quantization bits " + std::to_string(bits) + " outside 1..30");
-  const auto& faces_out = at ? at->faces : m.faces;
-  const size_t n_out = at ? at->size() : n;
-  auto merged_of = [&](size_t o) { return at ? static_cast<size_t>(at->vertex[o]) : o; };
+}
 
-  std::vector<int> local(n_out, -1);
-  std::vector<size_t> verts;  // output vertex of each local vertex
+// The points of a payload and which attribute value each takes.
+struct PayloadLayout {
+  std::vector<size_t> verts;              // output vertex of each local vertex (point)
   std::vector<std::uint32_t> vert_patch;  // patch of each local vertex
-  std::vector<std::array<int, 3>> faces;
-  for (int pp : patches) {
-   if (pp != patch) std::fill(local.begin(), local.end(), -1);
-   const size_t faces_before = faces.size();
-   for (size_t f = 0; f < m.faces.size(); ++f) {
-    if (m.face_patch[f] != pp) continue;
-    std::array<int, 3> lf{};
-    for (int k = 0; k < 3; ++k) {
-      const auto o = static_cast<size_t>(faces_out[f][static_cast<size_t>(k)]);
-      if (o >= n_out) throw Error(ErrorCode::kInvalidArgument, "Draco export: face " + std::to_string(f) + " out of range");
-      if (local[o] < 0) {
-        local[o] = static_cast<int>(verts.size());
-        verts.push_back(o);
-        vert_patch.push_back(static_cast<std::uint32_t>(pp));
-      }
-      lf[static_cast<size_t>(k)] = local[o];
-    }
-    faces.push_back(lf);
-   }
-   if (faces.size() == faces_before)
-     throw Error(ErrorCode::kInvalidArgument, "Draco export: patch " + std::to_string(pp) + " has no faces");
-  }
-  const size_t nl = verts.size();
+  std::vector<std::array<int, 3>> faces;  // over local vertices
   // Value indices: each point's merged vertex and output vertex, numbered in order of first use.
-  std::vector<std::uint32_t> value_of_merged(nl), value_of_output(nl);
+  std::vector<std::uint32_t> value_of_merged, value_of_output;
   std::vector<size_t> merged_values, output_values;  // output vertex of each value's first point
-  {
-    std::vector<int> seen_merged(n, -1), seen_output(n_out, -1);
-    for (size_t i = 0; i < nl; ++i) {
-      const size_t o = verts[i], v = merged_of(o);
-      if (seen_merged[v] < 0) seen_merged[v] = static_cast<int>(merged_values.size()), merged_values.push_back(o);
-      if (seen_output[o] < 0) seen_output[o] = static_cast<int>(output_values.size()), output_values.push_back(o);
-      value_of_merged[i] = static_cast<std::uint32_t>(seen_merged[v]);
-      value_of_output[i] = static_cast<std::uint32_t>(seen_output[o]);
-    }
-  }
-  const size_t nm = merged_values.size();
+  size_t points() const { return verts.size(); }
+};
 
-  std::vector<AttrSpec> specs;
+// The faces of every patch over local vertices; a vertex shared by two patches is a point in
+// each.
+void gather_points(const PayloadInput& in, PayloadLayout& L) {
+  const MergedMesh& m = in.m;
+  const auto& faces_out = in.faces_out();
+  const int patch = in.patches.front();
+  std::vector<int> local(in.n_out, -1);
+  for (int pp : in.patches) {
+    if (pp != patch) std::fill(local.begin(), local.end(), -1);
+    const size_t faces_before = L.faces.size();
+    for (size_t f = 0; f < m.faces.size(); ++f) {
+      if (m.face_patch[f] != pp) continue;
+      std::array<int, 3> lf{};
+      for (int k = 0; k < 3; ++k) {
+        const auto o = static_cast<size_t>(faces_out[f][static_cast<size_t>(k)]);
+        if (o >= in.n_out) throw Error(ErrorCode::kInvalidArgument, "Draco export: face " + std::to_string(f) + " out of range");
+        if (local[o] < 0) {
+          local[o] = static_cast<int>(L.verts.size());
+          L.verts.push_back(o);
+          L.vert_patch.push_back(static_cast<std::uint32_t>(pp));
+        }
+        lf[static_cast<size_t>(k)] = local[o];
+      }
+      L.faces.push_back(lf);
+    }
+    if (L.faces.size() == faces_before)
+      throw Error(ErrorCode::kInvalidArgument, "Draco export: patch " + std::to_string(pp) + " has no faces");
+  }
+}
+
+void number_values(const PayloadInput& in, PayloadLayout& L) {
+  const size_t nl = L.points();
+  L.value_of_merged.resize(nl);
+  L.value_of_output.resize(nl);
+  std::vector<int> seen_merged(in.n, -1), seen_output(in.n_out, -1);
+  for (size_t i = 0; i < nl; ++i) {
+    const size_t o = L.verts[i], v = in.merged_of(o);
+    if (seen_merged[v] < 0) seen_merged[v] = static_cast<int>(L.merged_values.size()), L.merged_values.push_back(o);
+    if (seen_output[o] < 0) seen_output[o] = static_cast<int>(L.output_values.size()), L.output_values.push_back(o);
+    L.value_of_merged[i] = static_cast<std::uint32_t>(seen_merged[v]);
+    L.value_of_output[i] = static_cast<std::uint32_t>(seen_output[o]);
+  }
+}
+
+// A 3-component float attribute: get(o) for the first output vertex o of each value.
+template <class Get>
+AttrSpec vec3_spec(const std::string& name, draco::GeometryAttribute::Type type, int bits, ValueOf of,
+                   const PayloadLayout& L, Get&& get) {
+  AttrSpec s{name, type, 3, bits, {}, {}, of};
+  const auto& outs = of == ValueOf::kMergedVertex ? L.merged_values : L.output_values;
+  s.values.reserve(outs.size() * 3);
+  for (size_t o : outs) {
+    const Vec3 v = get(o);
+    for (int c = 0; c < 3; ++c) s.values.push_back(static_cast<float>(v[c]));
+  }
+  return s;
+}
+
+// The trajectory attributes with their quantization: position_a, the control point offsets,
+// position_b and timing, per merged vertex.
+void add_trajectory_specs(const PayloadInput& in, const PayloadLayout& L, std::vector<AttrSpec>& specs) {
+  const morph::Trajectories& tr = in.tr;
+  const DracoPatchOptions& opt = in.opt;
+  const size_t nm = L.merged_values.size();
   // Control points as offsets from the straight line (zero for the default trajectories, smooth
   // blends of tangents otherwise): far fewer bytes than absolute positions. Their quantization
   // step is at most position_a's, so a reader gets P1, P2 back within about one position step.
   std::vector<Vec3> p0(nm), p3(nm), off1(nm), off2(nm);
   for (size_t i = 0; i < nm; ++i) {
-    const size_t v = merged_of(merged_values[i]);
+    const size_t v = in.merged_of(L.merged_values[i]);
     p0[i] = tr.p0[v];
     p3[i] = tr.p3[v];
     off1[i] = tr.p1[v] - (2.0 * p0[i] + p3[i]) / 3.0;
@@ -139,17 +182,8 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   const double range = opt.position_range > 0.0 ? opt.position_range : std::max(box_range(tr.p0), box_range(tr.p3));
   const double step = range / (std::ldexp(1.0, opt.position_bits) - 1.0);
   const int bits_a = bits_for_step(box_range(p0), step), bits_b = bits_for_step(box_range(p3), step);
-  auto vec3_attr = [&](const std::string& name, draco::GeometryAttribute::Type type, int bits, ValueOf of, auto&& get) {
-    AttrSpec s{name, type, 3, bits, {}, {}, of};
-    const auto& outs = of == ValueOf::kMergedVertex ? merged_values : output_values;
-    s.values.reserve(outs.size() * 3);
-    for (size_t o : outs) {
-      const Vec3 v = get(o);
-      for (int c = 0; c < 3; ++c) s.values.push_back(static_cast<float>(v[c]));
-    }
-    specs.push_back(std::move(s));
-  };
-  vec3_attr("position_a", draco::GeometryAttribute::POSITION, bits_a, ValueOf::kMergedVertex, [&](size_t o) { return tr.p0[merged_of(o)]; });
+  specs.push_back(vec3_spec("position_a", draco::GeometryAttribute::POSITION, bits_a, ValueOf::kMergedVertex, L,
+                            [&](size_t o) { return tr.p0[in.merged_of(o)]; }));
   {
     AttrSpec s1{"control_1_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off1), step), {}, {}};
     AttrSpec s2{"control_2_offset", draco::GeometryAttribute::GENERIC, 3, bits_for_step(box_range(off2), step), {}, {}};
@@ -161,32 +195,39 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
     specs.push_back(std::move(s1));
     specs.push_back(std::move(s2));
   }
-  vec3_attr("position_b", draco::GeometryAttribute::GENERIC, bits_b, ValueOf::kMergedVertex, [&](size_t o) { return tr.p3[merged_of(o)]; });
-  {
-    // Like positions, one absolute step: 1 / (2^timing_bits - 1) of the morph's duration, so the
-    // usual narrow windows (start in [0, 0.25], say) need fewer bits for the same precision.
-    // Draco quantizes both components over their larger range.
-    AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, 0, {}, {}};
-    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
-    for (size_t o : merged_values) {
-      const double t[2] = {tr.start[merged_of(o)], tr.end[merged_of(o)]};
-      for (int c = 0; c < 2; ++c) {
-        s.values.push_back(static_cast<float>(t[c]));
-        lo[c] = std::min(lo[c], t[c]);
-        hi[c] = std::max(hi[c], t[c]);
-      }
+  specs.push_back(vec3_spec("position_b", draco::GeometryAttribute::GENERIC, bits_b, ValueOf::kMergedVertex, L,
+                            [&](size_t o) { return tr.p3[in.merged_of(o)]; }));
+  // Like positions, one absolute step: 1 / (2^timing_bits - 1) of the morph's duration, so the
+  // usual narrow windows (start in [0, 0.25], say) need fewer bits for the same precision.
+  // Draco quantizes both components over their larger range.
+  AttrSpec s{"timing", draco::GeometryAttribute::GENERIC, 2, 0, {}, {}};
+  double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+  for (size_t o : L.merged_values) {
+    const double t[2] = {tr.start[in.merged_of(o)], tr.end[in.merged_of(o)]};
+    for (int c = 0; c < 2; ++c) {
+      s.values.push_back(static_cast<float>(t[c]));
+      lo[c] = std::min(lo[c], t[c]);
+      hi[c] = std::max(hi[c], t[c]);
     }
-    s.bits = bits_for_step(std::max(hi[0] - lo[0], hi[1] - lo[1]), 1.0 / (std::ldexp(1.0, opt.timing_bits) - 1.0));
-    specs.push_back(std::move(s));
   }
+  s.bits = bits_for_step(std::max(hi[0] - lo[0], hi[1] - lo[1]), 1.0 / (std::ldexp(1.0, opt.timing_bits) - 1.0));
+  specs.push_back(std::move(s));
+}
+
+// Normals, UVs and colors of A and B (per output vertex), then the id attributes.
+void add_surface_and_id_specs(const PayloadInput& in, const PayloadLayout& L, std::vector<AttrSpec>& specs) {
+  const morph::MorphAttributes* at = in.at;
+  const DracoPatchOptions& opt = in.opt;
   if (at && at->has_normals()) {
-    vec3_attr("normal_a", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, [&](size_t o) { return at->normal_a[o]; });
-    vec3_attr("normal_b", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, [&](size_t o) { return at->normal_b[o]; });
+    specs.push_back(vec3_spec("normal_a", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, L,
+                              [&](size_t o) { return at->normal_a[o]; }));
+    specs.push_back(vec3_spec("normal_b", draco::GeometryAttribute::NORMAL, opt.normal_bits, ValueOf::kOutputVertex, L,
+                              [&](size_t o) { return at->normal_b[o]; }));
   }
   if (at && at->has_uvs()) {
     for (int side = 0; side < 2; ++side) {
       AttrSpec s{side ? "uv_b" : "uv_a", draco::GeometryAttribute::TEX_COORD, 2, opt.uv_bits, {}, {}, ValueOf::kOutputVertex};
-      for (size_t o : output_values) {
+      for (size_t o : L.output_values) {
         const Vec2 uv = side ? at->uv_b[o] : at->uv_a[o];
         s.values.push_back(static_cast<float>(uv[0]));
         s.values.push_back(static_cast<float>(uv[1]));
@@ -197,7 +238,7 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   if (at && at->has_colors()) {
     for (int side = 0; side < 2; ++side) {
       AttrSpec s{side ? "color_b" : "color_a", draco::GeometryAttribute::COLOR, 4, opt.color_bits, {}, {}, ValueOf::kOutputVertex};
-      for (size_t o : output_values) {
+      for (size_t o : L.output_values) {
         const Vec4 c = side ? at->color_b[o] : at->color_a[o];
         for (int k = 0; k < 4; ++k) s.values.push_back(static_cast<float>(c[k]));
       }
@@ -206,78 +247,90 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   }
   if (opt.vertex_ids) {
     AttrSpec s{"vertex_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, {}};
-    for (size_t o : merged_values) s.ints.push_back(static_cast<std::uint32_t>(merged_of(o)));
+    for (size_t o : L.merged_values) s.ints.push_back(static_cast<std::uint32_t>(in.merged_of(o)));
     specs.push_back(std::move(s));
   }
-  if (patches.size() > 1) specs.push_back({"patch_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, vert_patch, ValueOf::kPoint});
+  if (in.patches.size() > 1) specs.push_back({"patch_id", draco::GeometryAttribute::GENERIC, 1, 0, {}, L.vert_patch, ValueOf::kPoint});
+}
 
-  draco::Mesh dm;
-  dm.set_num_points(static_cast<draco::PointIndex::ValueType>(nl));
-  for (const auto& f : faces)
-    dm.AddFace({draco::PointIndex(static_cast<std::uint32_t>(f[0])), draco::PointIndex(static_cast<std::uint32_t>(f[1])),
-                draco::PointIndex(static_cast<std::uint32_t>(f[2]))});
-  DracoPatch out;
-  out.patch = patch;
-  out.patches = patches;
-  out.vertices = nl;
-  out.faces = faces.size();
-  out.raw_bytes = faces.size() * 3 * sizeof(std::uint32_t);
-  nlohmann::json ids = nlohmann::json::object(), quant = nlohmann::json::object();
+// What the encoder needs to know about the attributes once they are in the mesh.
+struct EncoderSetup {
   std::vector<std::pair<int, int>> quantize;  // attribute id, bits
   int normal_b_id = -1, vertex_id_id = -1;
+  nlohmann::json ids = nlohmann::json::object(), quant = nlohmann::json::object();
+};
+
+// Adds one attribute to the mesh: its values, the point -> value map and its name.
+int add_attribute(draco::Mesh& dm, const AttrSpec& s, const PayloadLayout& L) {
+  draco::GeometryAttribute ga;
+  const bool is_int = s.bits == 0;
+  ga.Init(s.type, nullptr, static_cast<std::uint8_t>(s.comps), is_int ? draco::DT_UINT32 : draco::DT_FLOAT32, false,
+          static_cast<std::int64_t>((is_int ? sizeof(std::uint32_t) : sizeof(float)) * static_cast<size_t>(s.comps)), 0);
+  const size_t n_values = is_int ? s.ints.size() : s.values.size() / static_cast<size_t>(s.comps);
+  const int id = dm.AddAttribute(ga, s.of == ValueOf::kPoint, static_cast<std::uint32_t>(n_values));
+  if (id < 0) throw Error(ErrorCode::kExportFailed, "Draco export: cannot add attribute " + s.name);
+  draco::PointAttribute* pa = dm.attribute(id);
+  for (size_t i = 0; i < n_values; ++i) {
+    const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
+    if (is_int) pa->SetAttributeValue(avi, &s.ints[i]);
+    else pa->SetAttributeValue(avi, &s.values[i * static_cast<size_t>(s.comps)]);
+  }
+  if (s.of != ValueOf::kPoint) {
+    const auto& value_of = s.of == ValueOf::kMergedVertex ? L.value_of_merged : L.value_of_output;
+    for (size_t i = 0; i < L.points(); ++i)
+      pa->SetPointMapEntry(draco::PointIndex(static_cast<std::uint32_t>(i)), draco::AttributeValueIndex(value_of[i]));
+  }
+  auto md = std::make_unique<draco::AttributeMetadata>();
+  md->AddEntryString("name", s.name);
+  dm.AddAttributeMetadata(id, std::move(md));
+  return id;
+}
+
+// The Draco mesh of the payload: faces, every attribute, and the geometry metadata.
+EncoderSetup fill_mesh(draco::Mesh& dm, const std::vector<AttrSpec>& specs, const PayloadLayout& L,
+                       const std::vector<int>& patches, DracoPatch& out) {
+  const size_t nl = L.points();
+  dm.set_num_points(static_cast<draco::PointIndex::ValueType>(nl));
+  for (const auto& f : L.faces)
+    dm.AddFace({draco::PointIndex(static_cast<std::uint32_t>(f[0])), draco::PointIndex(static_cast<std::uint32_t>(f[1])),
+                draco::PointIndex(static_cast<std::uint32_t>(f[2]))});
+  out.raw_bytes = L.faces.size() * 3 * sizeof(std::uint32_t);
+  EncoderSetup es;
   for (const auto& s : specs) {
-    draco::GeometryAttribute ga;
-    const bool is_int = s.bits == 0;
-    ga.Init(s.type, nullptr, static_cast<std::uint8_t>(s.comps), is_int ? draco::DT_UINT32 : draco::DT_FLOAT32, false,
-            static_cast<std::int64_t>((is_int ? sizeof(std::uint32_t) : sizeof(float)) * static_cast<size_t>(s.comps)), 0);
-    const size_t n_values = is_int ? s.ints.size() : s.values.size() / static_cast<size_t>(s.comps);
-    const int id = dm.AddAttribute(ga, s.of == ValueOf::kPoint, static_cast<std::uint32_t>(n_values));
-    if (id < 0) throw Error(ErrorCode::kExportFailed, "Draco export: cannot add attribute " + s.name);
-    if (s.name == "normal_b") normal_b_id = id;
-    if (s.name == "vertex_id") vertex_id_id = id;
-    draco::PointAttribute* pa = dm.attribute(id);
-    for (size_t i = 0; i < n_values; ++i) {
-      const draco::AttributeValueIndex avi(static_cast<std::uint32_t>(i));
-      if (is_int) pa->SetAttributeValue(avi, &s.ints[i]);
-      else pa->SetAttributeValue(avi, &s.values[i * static_cast<size_t>(s.comps)]);
-    }
-    if (s.of != ValueOf::kPoint) {
-      const auto& value_of = s.of == ValueOf::kMergedVertex ? value_of_merged : value_of_output;
-      for (size_t i = 0; i < nl; ++i)
-        pa->SetPointMapEntry(draco::PointIndex(static_cast<std::uint32_t>(i)), draco::AttributeValueIndex(value_of[i]));
-    }
-    auto md = std::make_unique<draco::AttributeMetadata>();
-    md->AddEntryString("name", s.name);
-    dm.AddAttributeMetadata(id, std::move(md));
-    ids[s.name] = pa->unique_id();
-    if (!is_int) {
-      quantize.emplace_back(id, s.bits);
-      quant[s.name] = s.bits;
+    const int id = add_attribute(dm, s, L);
+    if (s.name == "normal_b") es.normal_b_id = id;
+    if (s.name == "vertex_id") es.vertex_id_id = id;
+    es.ids[s.name] = dm.attribute(id)->unique_id();
+    if (s.bits != 0) {
+      es.quantize.emplace_back(id, s.bits);
+      es.quant[s.name] = s.bits;
     }
     if (s.name != "patch_id") out.raw_bytes += nl * static_cast<size_t>(s.comps) * 4;  // batching's own data
   }
-  {
-    auto* gm = dm.metadata();
-    POLYMORPH_CHECK(gm != nullptr, "Draco geometry metadata");
-    gm->AddEntryString("generator", "polymorph");
-    gm->AddEntryInt("polymorph_format", kFormatVersion);
-    gm->AddEntryInt("patch", patch);
-    if (patches.size() > 1) gm->AddEntryInt("patch_count", static_cast<int>(patches.size()));
-  }
+  auto* gm = dm.metadata();
+  POLYMORPH_CHECK(gm != nullptr, "Draco geometry metadata");
+  gm->AddEntryString("generator", "polymorph");
+  gm->AddEntryInt("polymorph_format", kFormatVersion);
+  gm->AddEntryInt("patch", patches.front());
+  if (patches.size() > 1) gm->AddEntryInt("patch_count", static_cast<int>(patches.size()));
+  return es;
+}
+
+std::string encode_mesh(draco::Mesh& dm, const EncoderSetup& es, const DracoPatchOptions& opt, int patch) {
   draco::ExpertEncoder enc(dm);
-  for (auto [id, bits] : quantize) enc.SetAttributeQuantization(id, bits);
+  for (auto [id, bits] : es.quantize) enc.SetAttributeQuantization(id, bits);
   // Draco predicts a NORMAL attribute from the mesh's POSITION attribute (position_a): right for
   // normal_a; normal_b belongs to the shape at B, which that geometry does not predict, and the
   // parallelogram prediction does worse on octahedral normals than plain differences along the
   // traversal (igloo-house: 2% smaller payloads), so normal_b uses differences.
-  if (normal_b_id >= 0) {
-    const draco::Status ps = enc.SetAttributePredictionScheme(normal_b_id, draco::PREDICTION_DIFFERENCE);
+  if (es.normal_b_id >= 0) {
+    const draco::Status ps = enc.SetAttributePredictionScheme(es.normal_b_id, draco::PREDICTION_DIFFERENCE);
     if (!ps.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: normal_b prediction: " + ps.error_msg_string());
   }
   // vertex_id: merged indices of one patch are numbered together, so the difference to the
   // previous point in Draco's traversal is cheaper than a parallelogram guess.
-  if (vertex_id_id >= 0) {
-    const draco::Status ps = enc.SetAttributePredictionScheme(vertex_id_id, draco::PREDICTION_DIFFERENCE);
+  if (es.vertex_id_id >= 0) {
+    const draco::Status ps = enc.SetAttributePredictionScheme(es.vertex_id_id, draco::PREDICTION_DIFFERENCE);
     if (!ps.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: vertex_id prediction: " + ps.error_msg_string());
   }
   enc.SetSpeedOptions(opt.encoding_speed, opt.decoding_speed);
@@ -285,14 +338,38 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   draco::EncoderBuffer buf;
   const draco::Status st = enc.EncodeToBuffer(&buf);
   if (!st.ok()) throw Error(ErrorCode::kExportFailed, "Draco export: patch " + std::to_string(patch) + ": " + st.error_msg_string());
-  out.bytes.assign(buf.data(), buf.size());
+  return std::string(buf.data(), buf.size());
+}
+
+// One payload holding the faces of `patches` (their points kept apart: a chain vertex appears once
+// per patch), with a "patch_id" attribute when there are several.
+DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, const std::vector<int>& patches,
+                          const DracoPatchOptions& opt, const morph::MorphAttributes* at) {
+  const PayloadInput in{m, tr, patches, opt, at, m.n_vertices(), at ? at->size() : m.n_vertices()};
+  check_payload_input(in);
+  const int patch = patches.front();
+  PayloadLayout L;
+  gather_points(in, L);
+  number_values(in, L);
+  std::vector<AttrSpec> specs;
+  add_trajectory_specs(in, L, specs);
+  add_surface_and_id_specs(in, L, specs);
+
+  draco::Mesh dm;
+  DracoPatch out;
+  out.patch = patch;
+  out.patches = patches;
+  out.vertices = L.points();
+  out.faces = L.faces.size();
+  const EncoderSetup es = fill_mesh(dm, specs, L, patches, out);
+  out.bytes = encode_mesh(dm, es, opt, patch);
   out.header = {{"patch", patch},
                 {"patches", patches},
                 {"format", kFormatVersion},
-                {"vertices", nl},
-                {"faces", faces.size()},
-                {"attributes", ids},
-                {"quantization", quant}};
+                {"vertices", L.points()},
+                {"faces", L.faces.size()},
+                {"attributes", es.ids},
+                {"quantization", es.quant}};
   return out;
 }
 
