@@ -4,10 +4,10 @@
 #include <cstdint>
 #include <functional>
 #include <sstream>
-#include <thread>
 
 #include "glb_builder.h"
 #include "polymorph/core/error.h"
+#include "polymorph/core/parallel.h"
 
 namespace polymorph::exporter {
 namespace {
@@ -70,201 +70,239 @@ struct Target {
   }
 };
 
-}  // namespace
+// What write_morph_glb works out before and while it writes: the output vertices and faces,
+// the normals at A and B, the targets and the animation.
+struct MorphExport {
+  MorphExport(const MergedMesh& mesh, const morph::Trajectories& trajectories, const MorphGlbOptions& options)
+      : m(mesh), tr(trajectories), opt(options), at(options.attributes), n(mesh.n_vertices()), faces(&mesh.faces) {}
+  const MergedMesh& m;
+  const morph::Trajectories& tr;
+  const MorphGlbOptions& opt;
+  const morph::MorphAttributes* at;
+  const size_t n;  // merged vertices
+  int threads = 1;
+  // Output vertices (merged vertex of each: the identity without attributes) and faces.
+  const std::vector<int>* ov = nullptr;
+  const std::vector<std::array<int, 3>>* faces;
+  size_t no = 0;
+  // Normals at A and B (see prepare_normals).
+  std::vector<Vec3> va, vb;
+  const std::vector<Vec3>* src_na = nullptr;
+  const std::vector<Vec3>* src_nb = nullptr;
+  bool normals_per_output = false;
+  bool colors = false, uvs = false, crossfade = false;
+  // Targets and the animation (see make_targets).
+  bool bezier = false;
+  std::vector<Target> targets;
+  std::vector<float> times, weights;
 
-std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, const MorphGlbOptions& opt,
-                            MorphGlbInfo* info) {
-  const size_t n = m.n_vertices();
+  size_t mv(size_t i) const { return ov ? static_cast<size_t>((*ov)[i]) : i; }
+  Vec3 normal_a(size_t i) const { return unit_or_up((*src_na)[normals_per_output ? i : mv(i)]); }
+  Vec3 normal_b(size_t i) const { return unit_or_up((*src_nb)[normals_per_output ? i : mv(i)]); }
+};
+
+void check_and_index(MorphExport& e) {
+  const MergedMesh& m = e.m;
+  const morph::Trajectories& tr = e.tr;
+  const size_t n = e.n;
   if (n == 0 || m.faces.empty()) throw Error(ErrorCode::kInvalidArgument, "glTF export: the merged mesh is empty");
   if (tr.size() != n || m.pos_b.size() != n || tr.start.size() != n || tr.end.size() != n)
     throw Error(ErrorCode::kInvalidArgument, "glTF export: trajectories for " + std::to_string(tr.size()) +
                                                  " vertices, merged mesh has " + std::to_string(n));
-  if (!(opt.duration > 0.0)) throw Error(ErrorCode::kInvalidArgument, "glTF export: duration must be positive");
-  const morph::MorphAttributes* at = opt.attributes;
-  const int threads = n >= kParallelVertices ? 2 : 1;
-
-  // Output vertices (merged vertex of each: the identity without attributes) and faces.
-  const std::vector<int>* ov = nullptr;
-  const std::vector<std::array<int, 3>>* faces = &m.faces;
-  if (at) {
+  if (!(e.opt.duration > 0.0)) throw Error(ErrorCode::kInvalidArgument, "glTF export: duration must be positive");
+  e.threads = n >= kParallelVertices ? 2 : 1;
+  if (const morph::MorphAttributes* at = e.at) {
     if (at->faces.size() != m.faces.size())
       throw Error(ErrorCode::kInvalidArgument, "glTF export: attributes have " + std::to_string(at->faces.size()) +
                                                    " faces, merged mesh has " + std::to_string(m.faces.size()));
     for (int v : at->vertex)
       if (v < 0 || static_cast<size_t>(v) >= n)
         throw Error(ErrorCode::kInvalidArgument, "glTF export: attribute vertex refers to merged vertex " + std::to_string(v));
-    ov = &at->vertex;
-    faces = &at->faces;
+    e.ov = &at->vertex;
+    e.faces = &at->faces;
   }
-  const size_t no = ov ? ov->size() : n;
-  for (size_t f = 0; f < faces->size(); ++f)
-    for (int v : (*faces)[f])
-      if (v < 0 || static_cast<size_t>(v) >= no)
+  e.no = e.ov ? e.ov->size() : n;
+  for (size_t f = 0; f < e.faces->size(); ++f)
+    for (int v : (*e.faces)[f])
+      if (v < 0 || static_cast<size_t>(v) >= e.no)
         throw Error(ErrorCode::kInvalidArgument, "glTF export: face " + std::to_string(f) + " uses vertex " +
                                                      std::to_string(v) + " out of range");
-  auto mv = [ov](size_t i) { return ov ? static_cast<size_t>((*ov)[i]) : i; };
+}
 
-  // Normals at A and B: the attributes' per output vertex, or area-weighted vertex normals of
-  // the merged mesh per merged vertex (both sides at once). Unit length is taken when written.
-  std::vector<Vec3> va, vb;
-  const std::vector<Vec3>* src_na = nullptr;
-  const std::vector<Vec3>* src_nb = nullptr;
-  bool normals_per_output = false;
-  if (opt.normals) {
+// Normals at A and B: the attributes' per output vertex, or area-weighted vertex normals of
+// the merged mesh per merged vertex (both sides at once). Unit length is taken when written.
+void prepare_normals(MorphExport& e) {
+  const morph::MorphAttributes* at = e.at;
+  if (e.opt.normals) {
     if (at && at->has_normals()) {
-      src_na = &at->normal_a;
-      src_nb = &at->normal_b;
-      normals_per_output = true;
+      e.src_na = &at->normal_a;
+      e.src_nb = &at->normal_b;
+      e.normals_per_output = true;
     } else {
-      if (threads > 1) {
-        std::thread side_b([&] { vb = morph::vertex_normals(m.pos_b, m.faces); });
-        try {
-          va = morph::vertex_normals(m.pos_a, m.faces);
-        } catch (...) {
-          side_b.join();
-          throw;
-        }
-        side_b.join();
-      } else {
-        va = morph::vertex_normals(m.pos_a, m.faces);
-        vb = morph::vertex_normals(m.pos_b, m.faces);
-      }
-      src_na = &va;
-      src_nb = &vb;
+      parallel::both(
+          e.threads, [&] { e.va = morph::vertex_normals(e.m.pos_a, e.m.faces); },
+          [&] { e.vb = morph::vertex_normals(e.m.pos_b, e.m.faces); });
+      e.src_na = &e.va;
+      e.src_nb = &e.vb;
     }
   }
-  auto normal_a = [&](size_t i) { return unit_or_up((*src_na)[normals_per_output ? i : mv(i)]); };
-  auto normal_b = [&](size_t i) { return unit_or_up((*src_nb)[normals_per_output ? i : mv(i)]); };
-  const bool colors = at && at->has_colors();
-  const bool uvs = at && at->has_uvs();
-  const bool crossfade = uvs && !at->same_texture;
+  e.colors = at && at->has_colors();
+  e.uvs = at && at->has_uvs();
+  e.crossfade = e.uvs && !at->same_texture;
+}
 
-  // Targets.
-  const bool bezier = opt.keyframes <= 0 && tr.uniform_timing();
+// The morph targets and the weights animation: three Bezier control points when the timing is
+// uniform (and no keyframes were asked for), else key shapes of the curves.
+void make_targets(MorphExport& e) {
+  const morph::Trajectories& tr = e.tr;
+  const MorphGlbOptions& opt = e.opt;
+  e.bezier = opt.keyframes <= 0 && tr.uniform_timing();
   const int K = opt.keyframes > 0 ? opt.keyframes : opt.fallback_keyframes;
-  if (!bezier && K < 2) throw Error(ErrorCode::kInvalidArgument, "glTF export: keyframes must be >= 2 (got " + std::to_string(K) + ")");
-  std::vector<Target> targets;
-  std::vector<float> times, weights;
-  if (bezier) {
+  if (!e.bezier && K < 2) throw Error(ErrorCode::kInvalidArgument, "glTF export: keyframes must be >= 2 (got " + std::to_string(K) + ")");
+  if (e.bezier) {
     const std::vector<Vec3>* cps[3] = {&tr.p1, &tr.p2, &tr.p3};
     for (int k = 0; k < 3; ++k) {
       Target t;
       t.control = cps[k];
       t.const_lambda = (k + 1) / 3.0;
-      targets.push_back(std::move(t));
+      e.targets.push_back(std::move(t));
     }
     const int S = std::max(2, opt.samples);
     for (int i = 0; i < S; ++i) {
       const double time = static_cast<double>(i) / (S - 1);
       const double t = tr.parameter(0, time), r = 1.0 - t;
-      times.push_back(static_cast<float>(time * opt.duration));
-      weights.push_back(static_cast<float>(3.0 * r * r * t));
-      weights.push_back(static_cast<float>(3.0 * r * t * t));
-      weights.push_back(static_cast<float>(t * t * t));
+      e.times.push_back(static_cast<float>(time * opt.duration));
+      e.weights.push_back(static_cast<float>(3.0 * r * r * t));
+      e.weights.push_back(static_cast<float>(3.0 * r * t * t));
+      e.weights.push_back(static_cast<float>(t * t * t));
     }
   } else {
     for (int k = 1; k < K; ++k) {
       const double time = static_cast<double>(k) / (K - 1);
       Target t;
-      t.lambda.resize(n);
-      for (size_t v = 0; v < n; ++v) t.lambda[v] = tr.parameter(v, time);
-      targets.push_back(std::move(t));
+      t.lambda.resize(e.n);
+      for (size_t v = 0; v < e.n; ++v) t.lambda[v] = tr.parameter(v, time);
+      e.targets.push_back(std::move(t));
     }
     for (int k = 0; k < K; ++k) {
-      times.push_back(static_cast<float>(static_cast<double>(k) / (K - 1) * opt.duration));
-      for (int j = 1; j < K; ++j) weights.push_back(j == k ? 1.0f : 0.0f);
+      e.times.push_back(static_cast<float>(static_cast<double>(k) / (K - 1) * opt.duration));
+      for (int j = 1; j < K; ++j) e.weights.push_back(j == k ? 1.0f : 0.0f);
     }
   }
+}
 
-  GlbBuilder b;
-  auto& doc = b.doc();
-  // Shared accessors.
-  const int pos = b.add_floats(no, 3, true, true, rows_of<3>([&](size_t i) { return tr.p0[mv(i)]; }));
-  const int nrm = opt.normals ? b.add_floats(no, 3, true, false, rows_of<3>(normal_a)) : -1;
+// Accessors every primitive shares: positions, normals, their target deltas, the indices.
+struct SharedAccessors {
+  int pos = -1, nrm = -1, ind = -1;
   std::vector<int> t_pos, t_nrm;
-  for (const Target& t : targets) {
-    t_pos.push_back(b.add_floats(no, 3, true, true, rows_of<3>([&](size_t i) { return t.delta(tr, mv(i)); })));
-    if (opt.normals)
-      t_nrm.push_back(b.add_floats(no, 3, true, false, rows_of<3>([&](size_t i) {
-                                     return Vec3(t.lambda_at(mv(i)) * (normal_b(i) - normal_a(i)));
-                                   })));
+};
+
+SharedAccessors add_shared_accessors(const MorphExport& e, GlbBuilder& b) {
+  SharedAccessors s;
+  const size_t no = e.no;
+  s.pos = b.add_floats(no, 3, true, true, rows_of<3>([&e](size_t i) { return e.tr.p0[e.mv(i)]; }));
+  s.nrm = e.opt.normals ? b.add_floats(no, 3, true, false, rows_of<3>([&e](size_t i) { return e.normal_a(i); })) : -1;
+  for (const Target& t : e.targets) {
+    s.t_pos.push_back(b.add_floats(no, 3, true, true, rows_of<3>([&e, &t](size_t i) { return t.delta(e.tr, e.mv(i)); })));
+    if (e.opt.normals)
+      s.t_nrm.push_back(b.add_floats(no, 3, true, false, rows_of<3>([&e, &t](size_t i) {
+                                       return Vec3(t.lambda_at(e.mv(i)) * (e.normal_b(i) - e.normal_a(i)));
+                                     })));
   }
-  // Per primitive: colors (rgb blend; alpha 1 on A, fading in on B when cross-fading) and UVs.
-  auto color_base = [&](bool fade_in) {
-    return b.add_floats(no, 4, true, false, rows_of<4>([&, fade_in](size_t i) {
-                          Vec4 c = colors ? at->color_a[i] : Vec4(1, 1, 1, 1);
-                          c[3] = fade_in ? 0.0 : (colors ? at->color_a[i][3] : 1.0);
-                          return c;
-                        }));
-  };
-  auto color_target = [&](const Target& t, bool fade_in) {
-    return b.add_floats(no, 4, true, false, rows_of<4>([&, fade_in](size_t i) {
-                          const double l = t.lambda_at(mv(i));
-                          Vec4 d = colors ? Vec4(l * (at->color_b[i] - at->color_a[i])) : Vec4::Zero();
-                          d[3] = fade_in ? l : (colors ? l * (at->color_b[i][3] - at->color_a[i][3]) : 0.0);
-                          return d;
-                        }));
-  };
-  const int ind = b.add_indices(*faces);
+  s.ind = b.add_indices(*e.faces);
+  return s;
+}
 
-  nlohmann::json prims = nlohmann::json::array();
-  auto make_prim = [&](bool is_b) {
-    nlohmann::json attrs = {{"POSITION", pos}};
-    if (nrm >= 0) attrs["NORMAL"] = nrm;
-    const bool fade_in = crossfade && is_b;
-    const bool want_color = colors || fade_in;
-    if (want_color) attrs["COLOR_0"] = color_base(fade_in);
-    int uv_base = -1;
-    const std::vector<Vec2>* uv0 = uvs ? (is_b ? &at->uv_b : &at->uv_a) : nullptr;
-    if (uv0) {
-      uv_base = b.add_floats(no, 2, true, false, rows_of<2>([uv0](size_t i) { return (*uv0)[i]; }));
-      attrs["TEXCOORD_0"] = uv_base;
-    }
-    nlohmann::json tjs = nlohmann::json::array();
-    for (size_t k = 0; k < targets.size(); ++k) {
-      nlohmann::json tj = {{"POSITION", t_pos[k]}};
-      if (nrm >= 0) tj["NORMAL"] = t_nrm[k];
-      if (want_color) tj["COLOR_0"] = color_target(targets[k], fade_in);
-      if (uvs && !crossfade)  // one texture: UVs interpolate
-        tj["TEXCOORD_0"] = b.add_floats(no, 2, true, false, rows_of<2>([&, k](size_t i) {
-                                          return Vec2(targets[k].lambda_at(mv(i)) * (at->uv_b[i] - at->uv_a[i]));
-                                        }));
-      tjs.push_back(tj);
-    }
-    const TextureImage& img = is_b ? opt.texture_b : opt.texture_a;
-    const int mat = add_material(b, is_b ? "B" : (crossfade ? "A" : "morph"), uvs ? img : TextureImage{}, fade_in);
-    prims.push_back({{"attributes", attrs}, {"indices", ind}, {"material", mat}, {"mode", 4}, {"targets", tjs}});
-  };
-  make_prim(false);
-  if (crossfade) make_prim(true);
+// Per primitive: colors (rgb blend; alpha 1 on A, fading in on B when cross-fading) and UVs.
+int add_color_base(const MorphExport& e, GlbBuilder& b, bool fade_in) {
+  return b.add_floats(e.no, 4, true, false, rows_of<4>([&e, fade_in](size_t i) {
+                        Vec4 c = e.colors ? e.at->color_a[i] : Vec4(1, 1, 1, 1);
+                        c[3] = fade_in ? 0.0 : (e.colors ? e.at->color_a[i][3] : 1.0);
+                        return c;
+                      }));
+}
 
+int add_color_target(const MorphExport& e, GlbBuilder& b, const Target& t, bool fade_in) {
+  return b.add_floats(e.no, 4, true, false, rows_of<4>([&e, &t, fade_in](size_t i) {
+                        const double l = t.lambda_at(e.mv(i));
+                        Vec4 d = e.colors ? Vec4(l * (e.at->color_b[i] - e.at->color_a[i])) : Vec4::Zero();
+                        d[3] = fade_in ? l : (e.colors ? l * (e.at->color_b[i][3] - e.at->color_a[i][3]) : 0.0);
+                        return d;
+                      }));
+}
+
+nlohmann::json make_primitive(const MorphExport& e, GlbBuilder& b, const SharedAccessors& s, bool is_b) {
+  const morph::MorphAttributes* at = e.at;
+  nlohmann::json attrs = {{"POSITION", s.pos}};
+  if (s.nrm >= 0) attrs["NORMAL"] = s.nrm;
+  const bool fade_in = e.crossfade && is_b;
+  const bool want_color = e.colors || fade_in;
+  if (want_color) attrs["COLOR_0"] = add_color_base(e, b, fade_in);
+  const std::vector<Vec2>* uv0 = e.uvs ? (is_b ? &at->uv_b : &at->uv_a) : nullptr;
+  if (uv0) attrs["TEXCOORD_0"] = b.add_floats(e.no, 2, true, false, rows_of<2>([uv0](size_t i) { return (*uv0)[i]; }));
+  nlohmann::json tjs = nlohmann::json::array();
+  for (size_t k = 0; k < e.targets.size(); ++k) {
+    nlohmann::json tj = {{"POSITION", s.t_pos[k]}};
+    if (s.nrm >= 0) tj["NORMAL"] = s.t_nrm[k];
+    if (want_color) tj["COLOR_0"] = add_color_target(e, b, e.targets[k], fade_in);
+    if (e.uvs && !e.crossfade)  // one texture: UVs interpolate
+      tj["TEXCOORD_0"] = b.add_floats(e.no, 2, true, false, rows_of<2>([&e, k](size_t i) {
+                                        return Vec2(e.targets[k].lambda_at(e.mv(i)) * (e.at->uv_b[i] - e.at->uv_a[i]));
+                                      }));
+    tjs.push_back(tj);
+  }
+  const TextureImage& img = is_b ? e.opt.texture_b : e.opt.texture_a;
+  const int mat = add_material(b, is_b ? "B" : (e.crossfade ? "A" : "morph"), e.uvs ? img : TextureImage{}, fade_in);
+  return {{"attributes", attrs}, {"indices", s.ind}, {"material", mat}, {"mode", 4}, {"targets", tjs}};
+}
+
+// The mesh, node, scene and the weights animation.
+void add_mesh_and_animation(const MorphExport& e, GlbBuilder& b, const nlohmann::json& prims) {
+  auto& doc = b.doc();
+  const MorphGlbOptions& opt = e.opt;
   nlohmann::json names = nlohmann::json::array();
-  if (bezier) names = {"bezier_p1", "bezier_p2", "bezier_p3"};
+  if (e.bezier) names = {"bezier_p1", "bezier_p2", "bezier_p3"};
   else
-    for (size_t k = 1; k <= targets.size(); ++k) names.push_back("key_" + std::to_string(k));
+    for (size_t k = 1; k <= e.targets.size(); ++k) names.push_back("key_" + std::to_string(k));
   nlohmann::json extras = {{"targetNames", names},
-                           {"polymorph", {{"mode", bezier ? "bezier" : "keyshapes"},
+                           {"polymorph", {{"mode", e.bezier ? "bezier" : "keyshapes"},
                                           {"duration", opt.duration},
-                                          {"easing", tr.easing.to_string()},
-                                          {"crossfade", crossfade}}}};
+                                          {"easing", e.tr.easing.to_string()},
+                                          {"crossfade", e.crossfade}}}};
   doc["meshes"] = nlohmann::json::array(
-      {{{"name", opt.name}, {"primitives", prims}, {"weights", std::vector<double>(targets.size(), 0.0)}, {"extras", extras}}});
+      {{{"name", opt.name}, {"primitives", prims}, {"weights", std::vector<double>(e.targets.size(), 0.0)}, {"extras", extras}}});
   doc["nodes"] = nlohmann::json::array({{{"name", opt.name}, {"mesh", 0}}});
   doc["scenes"] = nlohmann::json::array({{{"nodes", {0}}}});
   doc["scene"] = 0;
-  const int in = b.add_floats(times, 1, false, true);
-  const int out = b.add_floats(weights, 1, false, false);
+  const int in = b.add_floats(e.times, 1, false, true);
+  const int out = b.add_floats(e.weights, 1, false, false);
   doc["animations"] = nlohmann::json::array(
       {{{"name", "morph"},
         {"samplers", {{{"input", in}, {"output", out}, {"interpolation", "LINEAR"}}}},
         {"channels", {{{"sampler", 0}, {"target", {{"node", 0}, {"path", "weights"}}}}}}}});
+}
+
+}  // namespace
+
+std::string write_morph_glb(const MergedMesh& m, const morph::Trajectories& tr, const MorphGlbOptions& opt,
+                            MorphGlbInfo* info) {
+  MorphExport e(m, tr, opt);
+  check_and_index(e);
+  prepare_normals(e);
+  make_targets(e);
+  GlbBuilder b;
+  const SharedAccessors shared = add_shared_accessors(e, b);
+  nlohmann::json prims = nlohmann::json::array();
+  prims.push_back(make_primitive(e, b, shared, false));
+  if (e.crossfade) prims.push_back(make_primitive(e, b, shared, true));
+  add_mesh_and_animation(e, b, prims);
   if (info) {
-    info->bezier = bezier;
-    info->targets = static_cast<int>(targets.size());
-    info->primitives = crossfade ? 2 : 1;
-    info->vertices = no;
+    info->bezier = e.bezier;
+    info->targets = static_cast<int>(e.targets.size());
+    info->primitives = e.crossfade ? 2 : 1;
+    info->vertices = e.no;
   }
-  return b.finish(threads);
+  return b.finish(e.threads);
 }
 
 std::string write_morph_glb(const MergedMesh& m, const MorphGlbOptions& opt) {
