@@ -1,15 +1,12 @@
 #include "glb_builder.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cstring>
-#include <exception>
 #include <limits>
-#include <mutex>
-#include <thread>
 
 #include "polymorph/core/error.h"
 #include "polymorph/core/memory.h"
+#include "polymorph/core/parallel.h"
 
 namespace polymorph::exporter::detail {
 namespace {
@@ -29,36 +26,6 @@ const char* type_name(int comps) {
   return "SCALAR";
 }
 size_t align4(size_t x) { return (x + 3) & ~size_t{3}; }
-
-// Runs task(i, scratch) for i in [0, n) on up to `threads` threads (the caller is one of them),
-// each thread with its own scratch buffer.
-template <class Task>
-void run_tasks(size_t n, int threads, Task task) {
-  if (threads <= 1 || n <= 1) {
-    std::vector<float> scratch;
-    for (size_t i = 0; i < n; ++i) task(i, scratch);
-    return;
-  }
-  std::atomic<size_t> next{0};
-  std::exception_ptr error;
-  std::mutex error_mu;
-  auto worker = [&] {
-    std::vector<float> scratch;
-    try {
-      for (size_t i; (i = next.fetch_add(1)) < n;) task(i, scratch);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mu);
-      if (!error) error = std::current_exception();
-      next.store(n);
-    }
-  };
-  std::vector<std::thread> pool;
-  const int helpers = static_cast<int>(std::min<size_t>(static_cast<size_t>(threads), n)) - 1;
-  for (int t = 0; t < helpers; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
-  if (error) std::rethrow_exception(error);
-}
 
 }  // namespace
 
@@ -202,7 +169,8 @@ std::string GlbBuilder::finish(int threads) {
   }
   // Threads only pay off for big buffers (a thread start costs about as much as 100 kB).
   const int n_threads = bin_size >= (size_t{4} << 20) ? threads : 1;
-  run_tasks(chunks.size(), n_threads, [&](size_t c, std::vector<float>& scratch) {
+  // Each worker has its own scratch buffer for the float rows.
+  parallel::for_each_index_with<std::vector<float>>(chunks.size(), n_threads, [&](size_t c, std::vector<float>& scratch) {
     const Chunk& ch = chunks[c];
     const View& v = views_[ch.view];
     v.write(ch.begin, ch.end, bin + v.offset + ch.begin * v.row_bytes, scratch);
