@@ -1,17 +1,14 @@
 #include "polymorph/morph/trajectory.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cstdint>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <mutex>
 #include <numeric>
 #include <string>
-#include <thread>
 
 #include "polymorph/core/error.h"
+#include "polymorph/core/parallel.h"
 
 namespace polymorph::morph {
 namespace {
@@ -165,31 +162,257 @@ struct PatchWeights {
   double at(size_t k, size_t j) const { return w[k * interior.size() + j]; }
 };
 
+// Faces per patch, compressed rows (in face order).
+struct PatchFaces {
+  std::vector<size_t> offsets;
+  std::vector<int> faces;
+  std::span<const int> of(int p) const {
+    return {faces.data() + offsets[static_cast<size_t>(p)], offsets[static_cast<size_t>(p) + 1] - offsets[static_cast<size_t>(p)]};
+  }
+};
+
+PatchFaces patch_faces(const MergedMesh& m, int n_patches) {
+  PatchFaces pf;
+  pf.offsets.assign(static_cast<size_t>(n_patches) + 1, 0);
+  for (int p : m.face_patch)
+    if (p >= 0) ++pf.offsets[static_cast<size_t>(p) + 1];
+  std::partial_sum(pf.offsets.begin(), pf.offsets.end(), pf.offsets.begin());
+  pf.faces.resize(pf.offsets.back());
+  std::vector<size_t> fill(pf.offsets.begin(), pf.offsets.end() - 1);
+  for (size_t f = 0; f < m.faces.size(); ++f)
+    if (m.face_patch[f] >= 0) pf.faces[fill[static_cast<size_t>(m.face_patch[f])]++] = static_cast<int>(f);
+  return pf;
+}
+
+// Per-thread buffers, reused from patch to patch.
+struct PatchScratch {
+  std::vector<int> local, verts, mark, order, rank;
+  std::vector<size_t> adj_off, fill;
+  std::vector<int> adj_to;
+  std::vector<double> adj_len, dist;
+  struct Arc {
+    double len;
+    int to;
+  };
+  std::vector<std::uint32_t> g_off;  // renumbered graph: arcs of u at g_arc[g_off[u] .. g_off[u + 1])
+  std::vector<Arc> g_arc;
+  std::vector<std::pair<double, int>> heap;
+};
+
+// What every patch's job reads and writes. Patches write only their own PatchWeights and the
+// owner entries of their own interior vertices (and `assigned` only when run in order).
+struct InteriorJob {
+  const MergedMesh& m;
+  double a, b;  // falloff
+  const PatchFaces& pf;
+  bool tagged;                                // every interior vertex has its patch
+  std::vector<char>& assigned;                // untagged: interior vertex weighted by an earlier patch
+  std::vector<std::pair<int, int>>& owner;    // (patch, column) of each interior vertex
+  std::vector<PatchWeights>& out;
+};
+
+// The patch's vertices, numbered locally in order of first use (sc.verts; sc.local the inverse).
+void gather_patch_vertices(const MergedMesh& m, std::span<const int> fs, PatchScratch& sc) {
+  const size_t n = m.n_vertices();
+  if (sc.local.size() != n) sc.local.assign(n, -1);
+  sc.verts.clear();
+  for (int f : fs)
+    for (int v : m.faces[static_cast<size_t>(f)])
+      if (sc.local[static_cast<size_t>(v)] < 0) {
+        sc.local[static_cast<size_t>(v)] = static_cast<int>(sc.verts.size());
+        sc.verts.push_back(v);
+      }
+}
+
+// Interior vertices of this patch.
+void collect_interior(const InteriorJob& job, int p, const PatchScratch& sc, PatchWeights& pw) {
+  const MergedMesh& m = job.m;
+  for (int vi : sc.verts) {
+    const auto v = static_cast<size_t>(vi);
+    if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0) continue;
+    const int pv = at_or(m.patch, v);
+    if (pv >= 0 && pv != p) continue;
+    if (!job.tagged) {
+      if (job.assigned[v]) continue;
+      job.assigned[v] = 1;
+    }
+    job.owner[v] = {p, static_cast<int>(pw.interior.size())};
+    pw.interior.push_back(static_cast<int>(v));
+  }
+}
+
+// Local adjacency from the patch's face edges: both directions of each face edge, an edge
+// shared by two faces of the patch kept once. Returns the number of arcs.
+size_t build_local_adjacency(const MergedMesh& m, std::span<const int> fs, PatchScratch& sc) {
+  const size_t nl = sc.verts.size();
+  const std::vector<int>& local = sc.local;
+  sc.adj_off.assign(nl + 1, 0);
+  for (int f : fs) {
+    const auto& t = m.faces[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) {
+      ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>(k)])]) + 1];
+      ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])]) + 1];
+    }
+  }
+  std::partial_sum(sc.adj_off.begin(), sc.adj_off.end(), sc.adj_off.begin());
+  sc.adj_to.resize(sc.adj_off[nl]);
+  sc.adj_len.resize(sc.adj_off[nl]);
+  sc.fill.assign(sc.adj_off.begin(), sc.adj_off.end() - 1);
+  for (int f : fs) {
+    const auto& t = m.faces[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k) {
+      const int i = t[static_cast<size_t>(k)], j = t[static_cast<size_t>((k + 1) % 3)];
+      const double len = edge_length(m, i, j);
+      const auto li = static_cast<size_t>(local[static_cast<size_t>(i)]), lj = static_cast<size_t>(local[static_cast<size_t>(j)]);
+      sc.adj_to[sc.fill[li]] = static_cast<int>(lj);
+      sc.adj_len[sc.fill[li]++] = len;
+      sc.adj_to[sc.fill[lj]] = static_cast<int>(li);
+      sc.adj_len[sc.fill[lj]++] = len;
+    }
+  }
+  // Drop repeated neighbours (same length both times: |x_i - x_j| = |x_j - x_i|).
+  sc.mark.assign(nl, -1);
+  size_t w_at = 0;
+  for (size_t u = 0; u < nl; ++u) {
+    const size_t b0 = sc.adj_off[u], e0 = sc.adj_off[u + 1];
+    sc.adj_off[u] = w_at;
+    for (size_t k = b0; k < e0; ++k) {
+      const int w = sc.adj_to[k];
+      if (sc.mark[static_cast<size_t>(w)] == static_cast<int>(u)) continue;
+      sc.mark[static_cast<size_t>(w)] = static_cast<int>(u);
+      sc.adj_to[w_at] = w;
+      sc.adj_len[w_at++] = sc.adj_len[k];
+    }
+  }
+  sc.adj_off[nl] = w_at;
+  return w_at;
+}
+
+// Renumber the patch's vertices in breadth-first order, so that the Dijkstra fronts below
+// touch neighbouring memory (sc.rank: old local index -> new), into the graph sc.g_off / g_arc.
+void renumber_breadth_first(const MergedMesh& m, size_t arcs, PatchScratch& sc) {
+  const size_t nl = sc.verts.size();
+  sc.order.clear();
+  sc.rank.assign(nl, -1);
+  // Starting from the first feature, so its Dijkstra front below follows the new order.
+  size_t first_feature = 0;
+  while (first_feature < nl && at_or(m.feature, static_cast<size_t>(sc.verts[first_feature])) < 0) ++first_feature;
+  if (first_feature == nl) first_feature = 0;
+  for (size_t t0 = 0; t0 < nl; ++t0) {
+    const size_t s0 = t0 == 0 ? first_feature : (t0 <= first_feature ? t0 - 1 : t0);
+    if (sc.rank[s0] >= 0) continue;
+    sc.rank[s0] = static_cast<int>(sc.order.size());
+    sc.order.push_back(static_cast<int>(s0));
+    for (size_t h = sc.order.size() - 1; h < sc.order.size(); ++h) {
+      const auto u = static_cast<size_t>(sc.order[h]);
+      for (size_t k = sc.adj_off[u]; k < sc.adj_off[u + 1]; ++k) {
+        const auto w = static_cast<size_t>(sc.adj_to[k]);
+        if (sc.rank[w] >= 0) continue;
+        sc.rank[w] = static_cast<int>(sc.order.size());
+        sc.order.push_back(static_cast<int>(w));
+      }
+    }
+  }
+  sc.g_off.resize(nl + 1);
+  sc.g_arc.resize(arcs);
+  sc.g_off[0] = 0;
+  for (size_t u = 0; u < nl; ++u) {
+    const auto old = static_cast<size_t>(sc.order[u]);
+    std::uint32_t at = sc.g_off[u];
+    for (size_t k = sc.adj_off[old]; k < sc.adj_off[old + 1]; ++k, ++at) {
+      sc.g_arc[at] = {sc.adj_len[k], sc.rank[static_cast<size_t>(sc.adj_to[k])]};
+    }
+    sc.g_off[u + 1] = at;
+  }
+}
+
+// Dijkstra from renumbered vertex src over sc.g_arc into sc.dist (exact: the distances do not
+// depend on the queue).
+void distances_from(int src, PatchScratch& sc) {
+  std::vector<double>& dist = sc.dist;
+  auto& heap = sc.heap;
+  const auto later = [](const std::pair<double, int>& x, const std::pair<double, int>& y) { return x > y; };
+  dist.assign(sc.verts.size(), std::numeric_limits<double>::infinity());
+  heap.clear();
+  dist[static_cast<size_t>(src)] = 0;
+  heap.emplace_back(0.0, src);
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), later);
+    const auto [d, u] = heap.back();
+    heap.pop_back();
+    if (d > dist[static_cast<size_t>(u)]) continue;
+    const auto* arc = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u)];
+    const auto* arc_end = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u) + 1];
+    for (; arc != arc_end; ++arc) {
+      const int w = arc->to;
+      const double nd = d + arc->len;
+      if (nd < dist[static_cast<size_t>(w)]) {
+        dist[static_cast<size_t>(w)] = nd;
+        heap.emplace_back(nd, w);
+        std::push_heap(heap.begin(), heap.end(), later);
+      }
+    }
+  }
+}
+
+// One row of falloff weights per feature of the patch (in the order met among its vertices).
+void feature_falloffs(const InteriorJob& job, PatchScratch& sc, PatchWeights& pw) {
+  const size_t ni = pw.interior.size();
+  for (size_t l = 0; l < sc.verts.size(); ++l) {
+    const int feat = at_or(job.m.feature, static_cast<size_t>(sc.verts[l]));
+    if (feat < 0) continue;
+    distances_from(sc.rank[l], sc);
+    pw.features.push_back(feat);
+    const size_t base = pw.w.size();
+    pw.w.resize(base + ni);
+    for (size_t j = 0; j < ni; ++j) {
+      const double d = sc.dist[static_cast<size_t>(sc.rank[static_cast<size_t>(sc.local[static_cast<size_t>(pw.interior[j])])])];
+      pw.w[base + j] = std::isfinite(d) ? falloff(job.a, job.b, d) : kUnreached;
+    }
+  }
+}
+
+// Normalize each interior vertex's weights (sum in feature order); none when they sum to 0.
+void normalize_columns(PatchWeights& pw) {
+  const size_t ni = pw.interior.size();
+  const size_t nf = pw.features.size();
+  for (size_t j = 0; j < ni; ++j) {
+    double sum = 0;
+    for (size_t k = 0; k < nf; ++k)
+      if (pw.w[k * ni + j] != kUnreached) sum += pw.w[k * ni + j];
+    for (size_t k = 0; k < nf; ++k) {
+      double& x = pw.w[k * ni + j];
+      if (x != kUnreached) x = sum > 0 ? x / sum : kUnreached;
+    }
+  }
+}
+
+void weigh_patch(const InteriorJob& job, int p, PatchScratch& sc) {
+  const auto fs = job.pf.of(p);
+  gather_patch_vertices(job.m, fs, sc);
+  PatchWeights& pw = job.out[static_cast<size_t>(p)];
+  collect_interior(job, p, sc, pw);
+  if (!pw.interior.empty()) {
+    const size_t arcs = build_local_adjacency(job.m, fs, sc);
+    renumber_breadth_first(job.m, arcs, sc);
+    feature_falloffs(job, sc, pw);
+    normalize_columns(pw);
+  }
+  for (int v : sc.verts) sc.local[static_cast<size_t>(v)] = -1;
+}
+
 // Interior vertices of each patch get the falloff weights of the patch's features by their
 // geodesic (edge-path) distance inside the patch. Patches are independent: with every interior
-// vertex tagged by its patch they run on two threads. owner[v] = (patch, column) of each
-// interior vertex v, else (-1, -1).
-std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double b,
+// vertex tagged by its patch they run on up to `threads` threads. owner[v] = (patch, column) of
+// each interior vertex v, else (-1, -1).
+std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double b, int threads,
                                            std::vector<std::pair<int, int>>& owner) {
   const size_t n = m.n_vertices();
   owner.assign(n, {-1, -1});
   if (m.face_patch.empty()) return {};
   int n_patches = 0;
   for (int p : m.face_patch) n_patches = std::max(n_patches, p + 1);
-  // Faces per patch, compressed rows (in face order).
-  std::vector<size_t> pf_off(static_cast<size_t>(n_patches) + 1, 0);
-  for (int p : m.face_patch)
-    if (p >= 0) ++pf_off[static_cast<size_t>(p) + 1];
-  std::partial_sum(pf_off.begin(), pf_off.end(), pf_off.begin());
-  std::vector<int> pf(pf_off.back());
-  {
-    std::vector<size_t> fill(pf_off.begin(), pf_off.end() - 1);
-    for (size_t f = 0; f < m.faces.size(); ++f)
-      if (m.face_patch[f] >= 0) pf[fill[static_cast<size_t>(m.face_patch[f])]++] = static_cast<int>(f);
-  }
-  auto faces_of = [&](int p) {
-    return std::span<const int>(pf.data() + pf_off[static_cast<size_t>(p)], pf_off[static_cast<size_t>(p) + 1] - pf_off[static_cast<size_t>(p)]);
-  };
+  const PatchFaces pf = patch_faces(m, n_patches);
 
   // A vertex off the net without a patch tag goes to the first patch that has it, so the
   // patches then depend on their order: run them in order on one thread.
@@ -197,221 +420,19 @@ std::vector<PatchWeights> interior_weights(const MergedMesh& m, double a, double
   for (size_t v = 0; v < n && tagged; ++v)
     if (at_or(m.feature, v) < 0 && at_or(m.chain, v) < 0 && m.patch[v] < 0) tagged = false;
 
-  std::vector<char> assigned(n, 0);  // interior vertex already weighted by an earlier patch (untagged case)
+  std::vector<char> assigned(n, 0);
   std::vector<PatchWeights> out(static_cast<size_t>(n_patches));
-  // Per-thread buffers, reused from patch to patch.
-  struct Scratch {
-    std::vector<int> local, verts, mark, order, rank;
-    std::vector<size_t> adj_off, fill;
-    std::vector<int> adj_to;
-    std::vector<double> adj_len, dist;
-    struct Arc {
-      double len;
-      int to;
-    };
-    std::vector<std::uint32_t> g_off;  // renumbered graph: arcs of u at g_arc[g_off[u] .. g_off[u + 1])
-    std::vector<Arc> g_arc;
-    std::vector<std::pair<double, int>> heap;
-  };
-  auto do_patch = [&](int p, Scratch& sc) {
-    const auto fs = faces_of(p);
-    std::vector<int>& local = sc.local;
-    std::vector<int>& verts = sc.verts;
-    if (local.size() != n) local.assign(n, -1);
-    verts.clear();
-    for (int f : fs)
-      for (int v : m.faces[static_cast<size_t>(f)])
-        if (local[static_cast<size_t>(v)] < 0) {
-          local[static_cast<size_t>(v)] = static_cast<int>(verts.size());
-          verts.push_back(v);
-        }
-    const size_t nl = verts.size();
-    PatchWeights& pw = out[static_cast<size_t>(p)];
-    // Interior vertices of this patch.
-    for (size_t l = 0; l < nl; ++l) {
-      const auto v = static_cast<size_t>(verts[l]);
-      if (at_or(m.feature, v) >= 0 || at_or(m.chain, v) >= 0) continue;
-      const int pv = at_or(m.patch, v);
-      if (pv >= 0 && pv != p) continue;
-      if (!tagged) {
-        if (assigned[v]) continue;
-        assigned[v] = 1;
-      }
-      owner[v] = {p, static_cast<int>(pw.interior.size())};
-      pw.interior.push_back(static_cast<int>(v));
-    }
-    if (!pw.interior.empty()) {
-      // Local adjacency from the patch's face edges: both directions of each face edge, an
-      // edge shared by two faces of the patch kept once.
-      sc.adj_off.assign(nl + 1, 0);
-      for (int f : fs) {
-        const auto& t = m.faces[static_cast<size_t>(f)];
-        for (int k = 0; k < 3; ++k) {
-          ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>(k)])]) + 1];
-          ++sc.adj_off[static_cast<size_t>(local[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])]) + 1];
-        }
-      }
-      std::partial_sum(sc.adj_off.begin(), sc.adj_off.end(), sc.adj_off.begin());
-      sc.adj_to.resize(sc.adj_off[nl]);
-      sc.adj_len.resize(sc.adj_off[nl]);
-      sc.fill.assign(sc.adj_off.begin(), sc.adj_off.end() - 1);
-      for (int f : fs) {
-        const auto& t = m.faces[static_cast<size_t>(f)];
-        for (int k = 0; k < 3; ++k) {
-          const int i = t[static_cast<size_t>(k)], j = t[static_cast<size_t>((k + 1) % 3)];
-          const double len = edge_length(m, i, j);
-          const auto li = static_cast<size_t>(local[static_cast<size_t>(i)]), lj = static_cast<size_t>(local[static_cast<size_t>(j)]);
-          sc.adj_to[sc.fill[li]] = static_cast<int>(lj);
-          sc.adj_len[sc.fill[li]++] = len;
-          sc.adj_to[sc.fill[lj]] = static_cast<int>(li);
-          sc.adj_len[sc.fill[lj]++] = len;
-        }
-      }
-      // Drop repeated neighbours (same length both times: |x_i - x_j| = |x_j - x_i|).
-      sc.mark.assign(nl, -1);
-      size_t w_at = 0;
-      for (size_t u = 0; u < nl; ++u) {
-        const size_t b0 = sc.adj_off[u], e0 = sc.adj_off[u + 1];
-        sc.adj_off[u] = w_at;
-        for (size_t k = b0; k < e0; ++k) {
-          const int w = sc.adj_to[k];
-          if (sc.mark[static_cast<size_t>(w)] == static_cast<int>(u)) continue;
-          sc.mark[static_cast<size_t>(w)] = static_cast<int>(u);
-          sc.adj_to[w_at] = w;
-          sc.adj_len[w_at++] = sc.adj_len[k];
-        }
-      }
-      sc.adj_off[nl] = w_at;
-      // Renumber the patch's vertices in breadth-first order, so that the Dijkstra fronts below
-      // touch neighbouring memory (sc.rank: old local index -> new).
-      sc.order.clear();
-      sc.rank.assign(nl, -1);
-      // Starting from the first feature, so its Dijkstra front below follows the new order.
-      size_t first_feature = 0;
-      while (first_feature < nl && at_or(m.feature, static_cast<size_t>(verts[first_feature])) < 0) ++first_feature;
-      if (first_feature == nl) first_feature = 0;
-      for (size_t t0 = 0; t0 < nl; ++t0) {
-        const size_t s0 = t0 == 0 ? first_feature : (t0 <= first_feature ? t0 - 1 : t0);
-        if (sc.rank[s0] >= 0) continue;
-        sc.rank[s0] = static_cast<int>(sc.order.size());
-        sc.order.push_back(static_cast<int>(s0));
-        for (size_t h = sc.order.size() - 1; h < sc.order.size(); ++h) {
-          const auto u = static_cast<size_t>(sc.order[h]);
-          for (size_t k = sc.adj_off[u]; k < sc.adj_off[u + 1]; ++k) {
-            const auto w = static_cast<size_t>(sc.adj_to[k]);
-            if (sc.rank[w] >= 0) continue;
-            sc.rank[w] = static_cast<int>(sc.order.size());
-            sc.order.push_back(static_cast<int>(w));
-          }
-        }
-      }
-      sc.g_off.resize(nl + 1);
-      sc.g_arc.resize(w_at);
-      sc.g_off[0] = 0;
-      for (size_t u = 0; u < nl; ++u) {
-        const auto old = static_cast<size_t>(sc.order[u]);
-        std::uint32_t at = sc.g_off[u];
-        for (size_t k = sc.adj_off[old]; k < sc.adj_off[old + 1]; ++k, ++at) {
-          sc.g_arc[at] = {sc.adj_len[k], sc.rank[static_cast<size_t>(sc.adj_to[k])]};
-        }
-        sc.g_off[u + 1] = at;
-      }
-
-      const size_t ni = pw.interior.size();
-      std::vector<double>& dist = sc.dist;
-      auto& heap = sc.heap;
-      const auto later = [](const std::pair<double, int>& x, const std::pair<double, int>& y) { return x > y; };
-      for (size_t l = 0; l < nl; ++l) {
-        const int feat = at_or(m.feature, static_cast<size_t>(verts[l]));
-        if (feat < 0) continue;
-        // Dijkstra from the feature (exact: the distances do not depend on the queue).
-        dist.assign(nl, std::numeric_limits<double>::infinity());
-        heap.clear();
-        const int src = sc.rank[l];
-        dist[static_cast<size_t>(src)] = 0;
-        heap.emplace_back(0.0, src);
-        while (!heap.empty()) {
-          std::pop_heap(heap.begin(), heap.end(), later);
-          const auto [d, u] = heap.back();
-          heap.pop_back();
-          if (d > dist[static_cast<size_t>(u)]) continue;
-          const auto* arc = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u)];
-          const auto* arc_end = sc.g_arc.data() + sc.g_off[static_cast<size_t>(u) + 1];
-          for (; arc != arc_end; ++arc) {
-            const int w = arc->to;
-            const double nd = d + arc->len;
-            if (nd < dist[static_cast<size_t>(w)]) {
-              dist[static_cast<size_t>(w)] = nd;
-              heap.emplace_back(nd, w);
-              std::push_heap(heap.begin(), heap.end(), later);
-            }
-          }
-        }
-        pw.features.push_back(feat);
-        const size_t base = pw.w.size();
-        pw.w.resize(base + ni);
-        for (size_t j = 0; j < ni; ++j) {
-          const double d = dist[static_cast<size_t>(sc.rank[static_cast<size_t>(local[static_cast<size_t>(pw.interior[j])])])];
-          pw.w[base + j] = std::isfinite(d) ? falloff(a, b, d) : kUnreached;
-        }
-      }
-      // Normalize each interior vertex's weights (sum in feature order); none when they sum to 0.
-      const size_t nf = pw.features.size();
-      for (size_t j = 0; j < ni; ++j) {
-        double sum = 0;
-        for (size_t k = 0; k < nf; ++k)
-          if (pw.w[k * ni + j] != kUnreached) sum += pw.w[k * ni + j];
-        for (size_t k = 0; k < nf; ++k) {
-          double& x = pw.w[k * ni + j];
-          if (x != kUnreached) x = sum > 0 ? x / sum : kUnreached;
-        }
-      }
-    }
-    for (int v : verts) local[static_cast<size_t>(v)] = -1;
-  };
-
-  const int n_threads = tagged && n_patches > 1 ? 2 : 1;
-  if (n_threads == 1) {
-    Scratch sc;
-    for (int p = 0; p < n_patches; ++p) do_patch(p, sc);
-    return out;
-  }
-  // Largest patches first, taken by whichever thread is free.
+  const InteriorJob job{m, a, b, pf, tagged, assigned, owner, out};
+  const int n_threads = tagged && n_patches > 1 ? threads : 1;
   std::vector<int> order(static_cast<size_t>(n_patches));
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return faces_of(x).size() > faces_of(y).size(); });
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mu;
-  auto worker = [&] {
-    Scratch sc;
-    try {
-      for (int i; (i = next.fetch_add(1)) < n_patches;) do_patch(order[static_cast<size_t>(i)], sc);
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(error_mu);
-      if (!error) error = std::current_exception();
-      next.store(n_patches);
-    }
-  };
-  std::thread helper(worker);
-  worker();
-  helper.join();
-  if (error) std::rethrow_exception(error);
+  // Largest patches first, taken by whichever thread is free.
+  if (n_threads > 1)
+    std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return pf.of(x).size() > pf.of(y).size(); });
+  parallel::for_each_index_with<PatchScratch>(order.size(), n_threads, [&](size_t i, PatchScratch& sc) {
+    weigh_patch(job, order[i], sc);
+  });
   return out;
-}
-
-Vec3 json_vec3(const nlohmann::json& j, const std::string& path) {
-  if (!j.is_array() || j.size() != 3)
-    throw Error(ErrorCode::kInvalidTrajectory, path + " must be an array of 3 numbers");
-  Vec3 v;
-  for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<size_t>(i)].is_number())
-      throw Error(ErrorCode::kInvalidTrajectory, path + "[" + std::to_string(i) + "] must be a number");
-    v[i] = j[static_cast<size_t>(i)].get<double>();
-    if (!std::isfinite(v[i]))
-      throw Error(ErrorCode::kInvalidTrajectory, path + "[" + std::to_string(i) + "] must be finite");
-  }
-  return v;
 }
 
 }  // namespace
@@ -502,7 +523,7 @@ TrajectoryWeights compute_trajectory_weights(const MergedMesh& m, const WeightOp
     if (m.feature[v] >= 0) rows[v].entries.emplace_back(m.feature[v], 1.0);
   chain_weights(m, w.feature_vertex, rows);
   std::vector<std::pair<int, int>> owner;
-  const std::vector<PatchWeights> patches = interior_weights(m, a, opt.b, owner);
+  const std::vector<PatchWeights> patches = interior_weights(m, a, opt.b, opt.threads, owner);
 
   auto row_size = [&](size_t v) {
     if (owner[v].first < 0) return rows[v].entries.size();
@@ -627,89 +648,6 @@ Trajectories compute_trajectories(const MergedMesh& m, const TrajectoryWeights& 
 
 Trajectories compute_trajectories(const MergedMesh& m, const TrajectorySettings& s, const WeightOptions& opt) {
   return compute_trajectories(m, compute_trajectory_weights(m, opt), s);
-}
-
-TrajectorySettings parse_trajectory_settings(const nlohmann::json& doc, int n_features) {
-  TrajectorySettings s;
-  if (!doc.is_object()) throw Error(ErrorCode::kInvalidTrajectory, "feature file must be a JSON object");
-  if (doc.contains("trajectories")) {
-    const auto& arr = doc["trajectories"];
-    if (!arr.is_array()) throw Error(ErrorCode::kInvalidTrajectory, "trajectories must be an array");
-    for (size_t i = 0; i < arr.size(); ++i) {
-      const auto& e = arr[i];
-      const std::string path = "trajectories[" + std::to_string(i) + "]";
-      if (!e.is_object()) throw Error(ErrorCode::kInvalidTrajectory, path + " must be an object");
-      for (const auto& [key, val] : e.items())
-        if (key != "feature" && key != "tangent_a" && key != "tangent_b" && key != "start" && key != "end")
-          throw Error(ErrorCode::kInvalidTrajectory, path + "." + key + ": unknown field");
-      FeatureTrajectory ft;
-      if (!e.contains("feature") || !e["feature"].is_number_integer())
-        throw Error(ErrorCode::kInvalidTrajectory, path + ".feature must be an integer feature index");
-      ft.feature = e["feature"].get<int>();
-      if (ft.feature < 0 || (n_features >= 0 && ft.feature >= n_features))
-        throw Error(ErrorCode::kInvalidTrajectory, path + ".feature: " + std::to_string(ft.feature) +
-                                                       " is out of range (features: " + std::to_string(n_features) + ")");
-      if (e.contains("tangent_a")) ft.tangent_a = json_vec3(e["tangent_a"], path + ".tangent_a");
-      if (e.contains("tangent_b")) ft.tangent_b = json_vec3(e["tangent_b"], path + ".tangent_b");
-      for (const char* key : {"start", "end"})
-        if (e.contains(key) && !e[key].is_number())
-          throw Error(ErrorCode::kInvalidTrajectory, path + "." + key + " must be a number");
-      ft.start = e.value("start", 0.0);
-      ft.end = e.value("end", 1.0);
-      if (!(ft.start >= 0.0 && ft.end <= 1.0 && ft.start < ft.end))
-        throw Error(ErrorCode::kInvalidTrajectory,
-                    path + ": window [" + std::to_string(ft.start) + ", " + std::to_string(ft.end) +
-                        "] must satisfy 0 <= start < end <= 1");
-      for (size_t j = 0; j < s.features.size(); ++j)
-        if (s.features[j].feature == ft.feature)
-          throw Error(ErrorCode::kInvalidTrajectory, path + ".feature: feature " + std::to_string(ft.feature) +
-                                                         " already has an entry (trajectories[" + std::to_string(j) + "])");
-      s.features.push_back(ft);
-    }
-  }
-  if (doc.contains("options") && doc["options"].is_object()) {
-    const auto& o = doc["options"];
-    if (o.contains("easing")) {
-      if (!o["easing"].is_string()) throw Error(ErrorCode::kInvalidTrajectory, "options.easing must be a string");
-      s.easing = Easing::parse(o["easing"].get<std::string>());
-    }
-    if (o.contains("tangent_blend")) {
-      const std::string b = o["tangent_blend"].is_string() ? o["tangent_blend"].get<std::string>() : "";
-      if (b == "offset") s.blend = TangentBlend::kOffset;
-      else if (b == "absolute") s.blend = TangentBlend::kAbsolute;
-      else throw Error(ErrorCode::kInvalidTrajectory, "options.tangent_blend must be \"offset\" or \"absolute\"");
-    }
-  }
-  return s;
-}
-
-WeightOptions parse_weight_options(const nlohmann::json& doc) {
-  WeightOptions w;
-  if (!doc.is_object() || !doc.contains("options") || !doc["options"].is_object()) return w;
-  const auto& o = doc["options"];
-  if (!o.contains("falloff")) return w;
-  const auto& f = o["falloff"];
-  if (!f.is_object()) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff must be an object {\"a\", \"b\"}");
-  for (const auto& [key, val] : f.items()) {
-    if (key != "a" && key != "b") throw Error(ErrorCode::kInvalidTrajectory, "options.falloff." + key + ": unknown field");
-    if (!val.is_number()) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff." + key + " must be a number");
-  }
-  w.a = f.value("a", 0.0);
-  w.b = f.value("b", 2.0);
-  if (!(w.b > 0.0)) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff.b must be positive");
-  if (w.a < 0.0) throw Error(ErrorCode::kInvalidTrajectory, "options.falloff.a must be >= 0 (0: automatic)");
-  return w;
-}
-
-nlohmann::json trajectories_to_json(const TrajectorySettings& s) {
-  nlohmann::json arr = nlohmann::json::array();
-  for (const auto& f : s.features) {
-    nlohmann::json e = {{"feature", f.feature}, {"start", f.start}, {"end", f.end}};
-    if (f.tangent_a) e["tangent_a"] = {(*f.tangent_a)[0], (*f.tangent_a)[1], (*f.tangent_a)[2]};
-    if (f.tangent_b) e["tangent_b"] = {(*f.tangent_b)[0], (*f.tangent_b)[1], (*f.tangent_b)[2]};
-    arr.push_back(e);
-  }
-  return arr;
 }
 
 }  // namespace polymorph::morph

@@ -43,6 +43,7 @@ enum class TangentBlend {
 struct WeightOptions {
   double a = 0.0;  ///< offset in length units; <= 0 picks the mean merged edge length
   double b = 2.0;  ///< exponent (> 0)
+  int threads = 2;  ///< thread budget for the per-patch interior weights (results do not depend on it)
 };
 
 struct TrajectorySettings {
