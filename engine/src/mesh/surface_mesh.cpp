@@ -5,6 +5,82 @@
 
 namespace polymorph {
 
+namespace {
+
+// The faces before the first one with a vertex out of range or repeated are built; that face
+// throws when its turn comes (after the errors of the faces before it).
+size_t buildable_prefix(const std::vector<std::array<int, 3>>& triangles, int nv) {
+  size_t n_ok = 0;
+  while (n_ok < triangles.size()) {
+    const auto& t = triangles[n_ok];
+    if (t[0] < 0 || t[0] >= nv || t[1] < 0 || t[1] >= nv || t[2] < 0 || t[2] >= nv) break;
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) break;
+    ++n_ok;
+  }
+  return n_ok;
+}
+
+// Directed edge uses (corner k of face f: t[k] -> t[k+1], slot 3f+k), grouped by their from
+// vertex and sorted by (to, slot): the earliest use of u -> w is the first entry for w.
+struct DirectedUses {
+  std::vector<std::uint32_t> off;
+  std::vector<std::uint64_t> uses;  // to << 32 | slot
+  // Slot of the earliest use of a -> b, or -1.
+  long first_use(int a, int b) const {
+    const std::uint64_t* lo = uses.data() + off[static_cast<size_t>(a)];
+    const std::uint64_t* hi = uses.data() + off[static_cast<size_t>(a) + 1];
+    const std::uint64_t* it = std::lower_bound(lo, hi, static_cast<std::uint64_t>(static_cast<std::uint32_t>(b)) << 32);
+    return it != hi && static_cast<int>(*it >> 32) == b ? static_cast<long>(static_cast<std::uint32_t>(*it)) : -1;
+  }
+};
+
+DirectedUses directed_uses(const std::vector<std::array<int, 3>>& triangles, size_t n_ok, int nv) {
+  DirectedUses d;
+  d.off.assign(static_cast<size_t>(nv) + 1, 0);
+  for (size_t f = 0; f < n_ok; ++f)
+    for (int v : triangles[f]) ++d.off[static_cast<size_t>(v) + 1];
+  for (size_t v = 0; v < static_cast<size_t>(nv); ++v) d.off[v + 1] += d.off[v];
+  d.uses.resize(3 * n_ok);
+  {
+    std::vector<std::uint32_t> fill(d.off.begin(), d.off.end() - 1);
+    for (size_t f = 0; f < n_ok; ++f)
+      for (size_t k = 0; k < 3; ++k)
+        d.uses[fill[static_cast<size_t>(triangles[f][k])]++] =
+            static_cast<std::uint64_t>(triangles[f][(k + 1) % 3]) << 32 | static_cast<std::uint32_t>(3 * f + k);
+  }
+  for (size_t v = 0; v < static_cast<size_t>(nv); ++v)
+    if (d.off[v + 1] - d.off[v] > 1) std::sort(d.uses.begin() + d.off[v], d.uses.begin() + d.off[v + 1]);
+  return d;
+}
+
+void check_face_vertices(const std::array<int, 3>& t, size_t fi, int nv) {
+  for (int k = 0; k < 3; ++k) {
+    if (t[k] < 0 || t[k] >= nv)
+      throw Error(ErrorCode::kIndexOutOfRange,
+                  "face " + std::to_string(fi) + " refers to vertex " + std::to_string(t[k]) +
+                      " but the mesh has " + std::to_string(nv) + " vertices",
+                  {{"face", fi}, {"vertex", t[k]}});
+  }
+  if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
+    throw Error(ErrorCode::kDegenerateFace,
+                "face " + std::to_string(fi) + " repeats a vertex (" + std::to_string(t[0]) +
+                    ", " + std::to_string(t[1]) + ", " + std::to_string(t[2]) + ")",
+                {{"face", fi}});
+}
+
+// a -> b was used by an earlier corner: a third face on the edge, or a flipped neighbour.
+[[noreturn]] void throw_edge_reused(size_t fi, int a, int b, bool shared_reverse) {
+  throw Error(shared_reverse ? ErrorCode::kNonManifoldEdge
+                             : ErrorCode::kInconsistentOrientation,
+              "face " + std::to_string(fi) + ": edge (" + std::to_string(a) + ", " +
+                  std::to_string(b) + ") " +
+                  (shared_reverse ? "is shared by more than two faces"
+                                  : "has the same direction in two faces (flipped neighbour)"),
+              {{"face", fi}, {"edge", {a, b}}});
+}
+
+}  // namespace
+
 SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
                                         const std::vector<std::array<int, 3>>& triangles) {
   SurfaceMesh m;
@@ -17,68 +93,18 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
   for (auto* v : {&m.he_next_, &m.he_prev_}) v->reserve(3 * nf);
   m.he_face_.reserve(3 * nf);
   m.f_he_.reserve(nf);
-  // The faces before the first one with a vertex out of range or repeated are built; that face
-  // throws when its turn comes (after the errors of the faces before it).
-  size_t n_ok = 0;
-  while (n_ok < nf) {
-    const auto& t = triangles[n_ok];
-    if (t[0] < 0 || t[0] >= nv || t[1] < 0 || t[1] >= nv || t[2] < 0 || t[2] >= nv) break;
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) break;
-    ++n_ok;
-  }
-  // Directed edge uses (corner k of face f: t[k] -> t[k+1], slot 3f+k), grouped by their from
-  // vertex and sorted by (to, slot): the earliest use of u -> w is the first entry for w.
-  std::vector<std::uint32_t> off(static_cast<size_t>(nv) + 1, 0);
-  for (size_t f = 0; f < n_ok; ++f)
-    for (int v : triangles[f]) ++off[static_cast<size_t>(v) + 1];
-  for (size_t v = 0; v < static_cast<size_t>(nv); ++v) off[v + 1] += off[v];
-  std::vector<std::uint64_t> uses(3 * n_ok);  // to << 32 | slot
-  {
-    std::vector<std::uint32_t> fill(off.begin(), off.end() - 1);
-    for (size_t f = 0; f < n_ok; ++f)
-      for (size_t k = 0; k < 3; ++k)
-        uses[fill[static_cast<size_t>(triangles[f][k])]++] =
-            static_cast<std::uint64_t>(triangles[f][(k + 1) % 3]) << 32 | static_cast<std::uint32_t>(3 * f + k);
-  }
-  for (size_t v = 0; v < static_cast<size_t>(nv); ++v)
-    if (off[v + 1] - off[v] > 1) std::sort(uses.begin() + off[v], uses.begin() + off[v + 1]);
-  // Slot of the earliest use of a -> b, or -1.
-  auto first_use = [&](int a, int b) -> long {
-    const std::uint64_t* lo = uses.data() + off[static_cast<size_t>(a)];
-    const std::uint64_t* hi = uses.data() + off[static_cast<size_t>(a) + 1];
-    const std::uint64_t* it = std::lower_bound(lo, hi, static_cast<std::uint64_t>(static_cast<std::uint32_t>(b)) << 32);
-    return it != hi && static_cast<int>(*it >> 32) == b ? static_cast<long>(static_cast<std::uint32_t>(*it)) : -1;
-  };
+  const size_t n_ok = buildable_prefix(triangles, nv);
+  const DirectedUses du = directed_uses(triangles, n_ok, nv);
   std::vector<Halfedge> he_of_slot(3 * n_ok);
   for (size_t fi = 0; fi < nf; ++fi) {
     const auto& t = triangles[fi];
-    for (int k = 0; k < 3; ++k) {
-      if (t[k] < 0 || t[k] >= nv)
-        throw Error(ErrorCode::kIndexOutOfRange,
-                    "face " + std::to_string(fi) + " refers to vertex " + std::to_string(t[k]) +
-                        " but the mesh has " + std::to_string(nv) + " vertices",
-                    {{"face", fi}, {"vertex", t[k]}});
-    }
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2])
-      throw Error(ErrorCode::kDegenerateFace,
-                  "face " + std::to_string(fi) + " repeats a vertex (" + std::to_string(t[0]) +
-                      ", " + std::to_string(t[1]) + ", " + std::to_string(t[2]) + ")",
-                  {{"face", fi}});
+    check_face_vertices(t, fi, nv);
     std::array<Halfedge, 3> hs;
     for (int k = 0; k < 3; ++k) {
       const int a = t[k], b = t[(k + 1) % 3];
       const long slot = static_cast<long>(3 * fi) + k;
-      const long same = first_use(a, b), rev = first_use(b, a);
-      if (same >= 0 && same < slot) {  // a -> b was used by an earlier corner
-        const bool shared_reverse = rev >= 0 && rev < slot;
-        throw Error(shared_reverse ? ErrorCode::kNonManifoldEdge
-                                   : ErrorCode::kInconsistentOrientation,
-                    "face " + std::to_string(fi) + ": edge (" + std::to_string(a) + ", " +
-                        std::to_string(b) + ") " +
-                        (shared_reverse ? "is shared by more than two faces"
-                                        : "has the same direction in two faces (flipped neighbour)"),
-                    {{"face", fi}, {"edge", {a, b}}});
-      }
+      const long same = du.first_use(a, b), rev = du.first_use(b, a);
+      if (same >= 0 && same < slot) throw_edge_reused(fi, a, b, rev >= 0 && rev < slot);
       if (rev >= 0 && rev < slot) {
         hs[k] = opposite(he_of_slot[static_cast<size_t>(rev)]);
         if (!m.is_boundary(hs[k]))
@@ -94,15 +120,22 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
     Face f = m.new_face();
     m.link_face(f, hs[0], hs[1], hs[2]);
   }
-  // Link boundary halfedges and choose outgoing halfedges (boundary ones first).
-  const size_t nh = m.n_halfedges();
+  m.link_boundary();
+  m.check_vertex_fans();
+  return m;
+}
+
+// Link boundary halfedges and choose outgoing halfedges (boundary ones first).
+void SurfaceMesh::link_boundary() {
+  const int nv = static_cast<int>(n_vertices());
+  const size_t nh = n_halfedges();
   std::vector<int> boundary_out_count(static_cast<size_t>(nv), 0);
   for (size_t i = 0; i < nh; ++i) {
     Halfedge h(static_cast<int>(i));
-    Vertex from = m.from_vertex(h);
-    if (!m.v_out_[idx(from)].is_valid()) m.v_out_[idx(from)] = h;
-    if (m.is_boundary(h)) {
-      m.v_out_[idx(from)] = h;
+    Vertex from = from_vertex(h);
+    if (!v_out_[idx(from)].is_valid()) v_out_[idx(from)] = h;
+    if (is_boundary(h)) {
+      v_out_[idx(from)] = h;
       ++boundary_out_count[idx(from)];
     }
   }
@@ -115,34 +148,38 @@ SurfaceMesh SurfaceMesh::from_triangles(const std::vector<Vec3>& positions,
                   {{"vertex", v}});
   for (size_t i = 0; i < nh; ++i) {
     Halfedge h(static_cast<int>(i));
-    if (!m.is_boundary(h)) continue;
-    Halfedge n = m.v_out_[idx(m.to_vertex(h))];  // the boundary halfedge leaving to_vertex
-    m.he_next_[i] = n;
-    m.he_prev_[idx(n)] = h;
+    if (!is_boundary(h)) continue;
+    Halfedge n = v_out_[idx(to_vertex(h))];  // the boundary halfedge leaving to_vertex
+    he_next_[i] = n;
+    he_prev_[idx(n)] = h;
   }
-  // A vertex whose faces form several closed fans (a pinch) is non-manifold too.
+}
+
+// A vertex whose faces form several closed fans (a pinch) is non-manifold too.
+void SurfaceMesh::check_vertex_fans() const {
+  const int nv = static_cast<int>(n_vertices());
+  const size_t nh = n_halfedges();
   std::vector<char> seen(nh, 0);
   for (int v = 0; v < nv; ++v) {
-    Halfedge start = m.v_out_[static_cast<size_t>(v)];
+    Halfedge start = v_out_[static_cast<size_t>(v)];
     if (!start.is_valid()) continue;
     size_t fan = 0;
     Halfedge h = start;
     do {
       seen[idx(h)] = 1;
       ++fan;
-      h = m.next(m.opposite(h));
+      h = next(opposite(h));
     } while (h != start && fan <= nh);
   }
   for (size_t i = 0; i < nh; ++i)
     if (!seen[i]) {
       Halfedge h(static_cast<int>(i));
-      const int v = m.from_vertex(h).idx();
+      const int v = from_vertex(h).idx();
       throw Error(ErrorCode::kNonManifoldVertex,
                   "vertex " + std::to_string(v) +
                       " joins several separate fans of faces (non-manifold vertex)",
                   {{"vertex", v}});
     }
-  return m;
 }
 
 Vertex SurfaceMesh::add_vertex(const Vec3& p) {

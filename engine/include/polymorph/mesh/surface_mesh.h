@@ -300,6 +300,9 @@ class SurfaceMesh {
   Face new_face();
   void link_face(Face f, Halfedge h0, Halfedge h1, Halfedge h2);
   void grow_halfedges();
+  // Steps of from_triangles once every face is linked.
+  void link_boundary();            // boundary next/prev and outgoing halfedges
+  void check_vertex_fans() const;  // \throw kNonManifoldVertex for a pinched vertex
 
   // Connectivity and built-in geometry.
   std::vector<Vec3> pos_;
