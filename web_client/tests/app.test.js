@@ -37,6 +37,12 @@ function fakeReport() {
 		warn: ( text ) => said.warn.push( text ),
 		error: ( e ) => said.error.push( e ),
 		clear: () => said.clears ++,
+		clearScopes: ( scopes ) => {
+
+			said.clears ++;
+			said.cleared = ( said.cleared || [] ).concat( [ scopes ] );
+
+		},
 	};
 
 }
@@ -46,6 +52,8 @@ function fakeView() {
 
 	const view = {
 		radius: 10,
+		onMiss() {},
+		onDoubleClick() {},
 		markers: [],
 		lines: [],
 		pickHandler: null,
@@ -187,7 +195,12 @@ describe( 'NetEditor', () => {
 		expect( report.said.error[ 0 ].message ).toMatch( /^Pick at least one feature pair/ );
 		editor.pick( 'a', { vertexId: 1 } );
 		editor.pick( 'b', { vertexId: 2 } );
-		expect( editor.inputs() ).toEqual( { a: 'mesh-a', b: 'mesh-b', net: { features: [ { a: 1, b: 2 } ], options: {} } } );
+		// One feature and no chain: the server would say "the net has no chains"; the page says what to do.
+		expect( editor.inputs() ).toBe( null );
+		expect( report.said.error[ 1 ].message ).toMatch( /no chains: add a second feature pair and a chain between them, or use pairs only with at least 3/ );
+		editor.pick( 'a', { vertexId: 3 } );
+		editor.pick( 'b', { vertexId: 4 } );
+		expect( editor.inputs() ).toEqual( { a: 'mesh-a', b: 'mesh-b', net: { features: [ { a: 1, b: 2 }, { a: 3, b: 4 } ], chains: [ [ 0, 1 ] ], options: {} } } );
 
 	} );
 
@@ -208,7 +221,7 @@ describe( 'NetEditor', () => {
 		const got = await editor.decompose();
 		expect( got.asked ).toEqual( [ 'mesh-a', 'mesh-b', 2 ] );
 		expect( editor.decomposition ).toBe( got );
-		expect( report.said.info ).toEqual( [ '2 patches (0 chains) in 1.3 ms' ] );
+		expect( report.said.info ).toEqual( [ '2 patches (0 chains) in 1.3 ms. Next: Run.' ] );
 		expect( report.said.warn ).toEqual( [ 'w' ] );
 		expect( report.said.clears ).toBe( 1 );
 		const asked = api.paths.length;
@@ -229,7 +242,7 @@ describe( 'NetEditor', () => {
 		expect( views.a.markers[ 0 ].highlight ).toBe( true );
 		expect( $( 'feature-list' ).children[ 0 ].className ).toBe( 'highlight' );
 		editor.clear();
-		expect( editor.highlight ).toEqual( { feature: - 1, patch: - 1 } );
+		expect( editor.highlight ).toEqual( { feature: - 1, patch: - 1, chain: null } );
 		expect( editor.net.features ).toEqual( [] );
 
 	} );
@@ -370,7 +383,7 @@ describe( 'JobController', () => {
 			[ 'showFrame', 1, { bytes: 3 } ],
 			[ 'showResult', '/api/v1/jobs/job-1/result.glb', [ 'ends' ] ],
 		] );
-		expect( report.said.info ).toEqual( [ 'Morph ready: 0 merged triangles in 2 patches.' ] );
+		expect( report.said.info ).toEqual( [ 'Morph ready: 0 merged triangles in 2 patches. Play, scrub the timeline or drag the green tangent handles.' ] );
 		expect( jobs.events.map( ( e ) => e.type ) ).toEqual( [ 'hello', 'progress', 'patch', 'patch', 'done' ] );
 
 	} );
@@ -403,7 +416,7 @@ describe( 'JobController', () => {
 		second.send( { type: 'canceled', job: { id: 'job-1', state: 'canceled' } } );
 		expect( $( 'progress-label' ).textContent ).toBe( 'canceled' );
 		expect( $( 'cancel-job' ).disabled ).toBe( true );
-		expect( second.report.said.info ).toEqual( [ 'Job canceled.' ] );
+		expect( second.report.said.info ).toEqual( [ 'Job canceled; its partial morph was dropped.' ] );
 
 	} );
 

@@ -184,6 +184,15 @@ export class ApiClient {
 
 	}
 
+	/** Every job, newest first (GET /jobs). */
+	async listJobs() {
+
+		const body = await this.request( 'GET', '/jobs', { what: 'listing jobs' } );
+		if ( ! body || ! Array.isArray( body.jobs ) ) throw new ApiError( 200, 'bad_response', PREFIX + 'GET /jobs: no "jobs" array' );
+		return body.jobs;
+
+	}
+
 	getJob( id ) {
 
 		return this.request( 'GET', '/jobs/' + encodeURIComponent( id ), { what: 'job ' + id } );

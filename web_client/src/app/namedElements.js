@@ -11,6 +11,7 @@ export function namedElements( e ) {
 	if ( Number.isInteger( d.feature ) ) out.feature = d.feature;
 	else if ( Array.isArray( d.features ) && Number.isInteger( d.features[ 0 ] ) ) out.feature = d.features[ 0 ];
 	if ( Number.isInteger( d.patch ) ) out.patch = d.patch;
+	if ( Array.isArray( d.chain ) && d.chain.length === 2 && d.chain.every( Number.isInteger ) ) out.chain = d.chain.slice();
 	const msg = e && e.message ? e.message : '';
 	if ( out.feature < 0 ) {
 

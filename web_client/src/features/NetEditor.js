@@ -1,8 +1,10 @@
 // The Feature net section: the feature pairs and chains picked on A and B (a FeatureFileBuilder,
 // edited through a PickSession), the chain previews, the feature file's save and load, and the
 // decomposition (its patches painted on both meshes). Emits
-//   'change' ()  — the net (features, chains, options or trajectories) was edited
-// (nothing listens yet; it is where keeping the net across reloads would hook in).
+//   'change' ( what )  — the net was edited: what is 'net' (features, chains, mode, options) or
+//                        'trajectory' (a tangent); App keeps the session and drops stale messages
+// Before the first try it says what the net still needs (netGuidance); after a failed net
+// completion it marks where features are most likely missing (farthestFromFeatures).
 
 import { Vector3 } from 'three';
 import { Emitter } from '../app/Emitter.js';
@@ -10,10 +12,12 @@ import { $, guarded, saveBlob } from '../app/dom.js';
 import { patchColor } from '../view/SurfaceMesh.js';
 import { paintPatches } from '../view/PatchPainter.js';
 import { FeatureFileBuilder } from './FeatureFileBuilder.js';
+import { farthestFromFeatures, netGuidance, netProblem } from './guidance.js';
 import { PickSession } from './PickSession.js';
 
 const SIDES = [ 'a', 'b' ];
-const NO_HIGHLIGHT = () => ( { feature: - 1, patch: - 1 } );
+const NO_HIGHLIGHT = () => ( { feature: - 1, patch: - 1, chain: null } );
+const DOUBLE_CLICK_MS = 600; // a pick this recent is undone by a double-click (which refits the view)
 
 export class NetEditor extends Emitter {
 
@@ -21,15 +25,19 @@ export class NetEditor extends Emitter {
 	 * @param api     the ApiClient (chain previews, decomposition)
 	 * @param views   { a, b }: the Viewports of meshes A and B (picks come from them, the net is drawn on them)
 	 * @param meshId  ( side ) => id of the mesh chosen for that side, or null
-	 * @param report  { info( text ), warn( text ), error( e ), clear() }: messages on the page
+	 * @param report  { info( text ), warn( text ), error( e, scope ), clearScopes( scopes ) }: messages on the page
+	 * @param meshRecord ( side ) => the mesh record chosen for that side ({ id, name, genus }), or null
 	 */
-	constructor( { api, views, meshId, report } ) {
+	constructor( { api, views, meshId, report, meshRecord = () => null } ) {
 
 		super();
 		this.api = api;
 		this.views = views;
 		this.meshId = meshId;
+		this.meshRecord = meshRecord;
 		this.report = report;
+		this.gaps = null; // { a, b }: vertices farthest from every feature, after a failed completion
+		this._undo = null; // { at, text, pending, selected, sequence }: the net before the last pick
 		this.net = new FeatureFileBuilder();
 		this.session = new PickSession( this.net );
 		this.pathCache = { a: new Map(), b: new Map() }; // "from-to" -> { value: path | null, promise }
@@ -44,8 +52,10 @@ export class NetEditor extends Emitter {
 
 		this.session.setMode( mode );
 		this.net.setCompleteNet( mode === 'pairs' );
+		const radio = $( 'mode' ).querySelector( 'input[value="' + mode + '"]' );
+		if ( radio ) radio.checked = true;
 		this.redraw();
-		this.emit( 'change' );
+		this.emit( 'change', 'net' );
 		return this;
 
 	}
@@ -63,18 +73,44 @@ export class NetEditor extends Emitter {
 
 		try {
 
+			this._undo = { at: Date.now(), text: JSON.stringify( this.net.toJSON() ), pending: this.session.pending, selected: this.session.selected, sequence: this.session.sequence.slice() };
 			const chainHit = this._chainAt( side, pick.vertexId );
 			const result = this.session.pick( side, pick.vertexId, chainHit );
 			this.decomposition = null;
+			this.gaps = null;
 			this.redraw();
 			if ( result && result.message ) $( 'pick-hint' ).textContent = result.message + ' ' + this.session.hint();
-			this.emit( 'change' );
+			this.emit( 'change', 'net' );
 
 		} catch ( e ) {
 
-			this.report.error( e );
+			this.report.error( e, 'net' );
 
 		}
+
+	}
+
+	/** A double-click refits the view: the pick its first click made is taken back. */
+	undoPickForDoubleClick() {
+
+		const u = this._undo;
+		this._undo = null;
+		if ( ! u || Date.now() - u.at > DOUBLE_CLICK_MS ) return false;
+		const mode = this.session.mode;
+		this.net.parse( u.text );
+		Object.assign( this.session, { pending: u.pending, selected: u.selected, sequence: u.sequence } );
+		this.session.mode = mode;
+		this.redraw();
+		$( 'pick-hint' ).textContent = 'Double-click refits the view (no pick). ' + this.session.hint();
+		this.emit( 'change', 'net' );
+		return true;
+
+	}
+
+	/** A click that hit no surface (the background or a silhouette edge). */
+	missed( side ) {
+
+		$( 'pick-hint' ).textContent = 'That click on ' + side.toUpperCase() + ' missed the surface (background or a silhouette edge): click on the mesh itself. ' + this.session.hint();
 
 	}
 
@@ -84,11 +120,11 @@ export class NetEditor extends Emitter {
 
 			this.session.finish();
 			this.redraw();
-			this.emit( 'change' );
+			this.emit( 'change', 'net' );
 
 		} catch ( e ) {
 
-			this.report.error( e );
+			$( 'pick-hint' ).textContent = e.message.replace( /^PickSession: /, '' ).replace( /^./, ( c ) => c.toUpperCase() ) + '.';
 
 		}
 
@@ -107,9 +143,10 @@ export class NetEditor extends Emitter {
 		this.net.clear();
 		this.session.reset();
 		this.decomposition = null;
+		this.gaps = null;
 		this.highlight = NO_HIGHLIGHT();
 		this.redraw();
-		this.emit( 'change' );
+		this.emit( 'change', 'net' );
 
 	}
 
@@ -117,36 +154,116 @@ export class NetEditor extends Emitter {
 	setTrajectory( feature, trajectory ) {
 
 		this.net.setTrajectory( feature, trajectory );
-		this.emit( 'change' );
+		this.emit( 'change', 'trajectory' );
 
 	}
 
 	/**
 	 * Mesh `side` is now another mesh: its previews are stale and the decomposition is gone.
-	 * (The net itself is kept.)
+	 * (App has cleared the net before, after asking; a net that still points past the mesh's
+	 * vertices is dropped here.)
 	 */
 	meshChanged( side ) {
 
 		this.pathCache[ side ].clear();
 		this.decomposition = null;
+		this.gaps = null;
+		if ( ! this.fits( side ) ) {
+
+			this.net.clear();
+			this.session.reset();
+			this.report.warn( 'The feature net did not fit mesh ' + side.toUpperCase() + ' (vertex ids past its end): cleared it.', 'net' );
+			this.emit( 'change', 'net' );
+
+		}
+
 		this.redraw();
+
+	}
+
+	/** Whether every vertex id of the net exists on the mesh shown as `side` (true without a mesh). */
+	fits( side ) {
+
+		const s = this.views[ side ].surface;
+		if ( ! s || ! Number.isInteger( s.vertexCount ) ) return true;
+		return this.net.features.every( ( f ) => ! Number.isInteger( f[ side ] ) || f[ side ] < s.vertexCount );
+
+	}
+
+	/** Puts back a net kept across a reload (feature file JSON) and its mode; false when it does not fit the meshes. */
+	restore( json, mode ) {
+
+		try {
+
+			this.net.fromJSON( json );
+
+		} catch ( e ) {
+
+			this.net.clear();
+			return false;
+
+		}
+
+		if ( ! this.fits( 'a' ) || ! this.fits( 'b' ) ) {
+
+			this.net.clear();
+			return false;
+
+		}
+
+		this.session.reset();
+		this.setMode( mode || ( this.net.options.complete_net ? 'pairs' : 'single' ) );
+		return true;
+
+	}
+
+	/** Marks, on both meshes, the vertex farthest from every feature (where one is most likely missing). */
+	showGaps() {
+
+		const out = {};
+		for ( const side of SIDES ) {
+
+			const s = this.views[ side ].surface;
+			out[ side ] = s ? farthestFromFeatures( s.positions, this.net.features.map( ( f ) => f[ side ] ) ) : - 1;
+
+		}
+
+		this.gaps = out;
+		this.redraw();
+		return out;
 
 	}
 
 	// ---- the feature file -----------------------------------------------------------------
 
-	/** Saves the net as features.json; returns its text. */
+	/**
+	 * Saves the net as features.json; returns its text. The file also names the meshes, in a
+	 * top-level "meshes": { a: { id, name }, b: { id, name } } that the page strips before it
+	 * sends a net (the server's feature parser and features.schema.json reject unknown fields).
+	 */
 	save() {
 
-		const text = JSON.stringify( this.net.toJSON(), null, 2 );
+		const meshes = {};
+		for ( const side of SIDES ) {
+
+			const r = this.meshRecord( side );
+			if ( r ) meshes[ side ] = { id: r.id, name: r.name };
+
+		}
+
+		const text = JSON.stringify( { ...this.net.toJSON(), meshes }, null, 2 );
 		saveBlob( new Blob( [ text ], { type: 'application/json' } ), 'features.json', 1000 );
 		return text;
 
 	}
 
+	/** Loads a feature file (text or a parsed object; a "meshes" field is ignored here, see App.loadFeatures). */
 	load( text ) {
 
-		this.net.parse( text );
+		const json = typeof text === 'string' ? JSON.parse( text ) : { ...text };
+		delete json.meshes;
+		this.net.fromJSON( json );
+		this.gaps = null;
 		// 3D points snap to the nearest vertex, as the engine does.
 		for ( const f of this.net.features ) {
 
@@ -160,8 +277,9 @@ export class NetEditor extends Emitter {
 		$( 'mode' ).querySelector( 'input[value="' + ( this.net.options.complete_net ? 'pairs' : 'single' ) + '"]' ).checked = true;
 		this.session.setMode( this.net.options.complete_net ? 'pairs' : 'single' );
 		this.redraw();
-		this.report.info( 'Loaded ' + this.net.features.length + ' features, ' + this.net.edges().length + ' chains.' );
-		this.emit( 'change' );
+		this.emit( 'change', 'net' );
+		this.report.info( 'Loaded ' + this.net.features.length + ' features, ' + this.net.edges().length + ' chains.', 'net' );
+		if ( ! this.fits( 'a' ) || ! this.fits( 'b' ) ) this.report.warn( 'The loaded net has vertex ids past the end of the meshes shown: choose the meshes it was made for.', 'net' );
 
 	}
 
@@ -175,14 +293,23 @@ export class NetEditor extends Emitter {
 
 		if ( ! this.meshId( 'a' ) || ! this.meshId( 'b' ) ) {
 
-			this.report.error( new Error( 'Choose or upload both meshes first.' ) );
+			this.report.error( new Error( 'Choose or upload both meshes first.' ), 'net' );
 			return null;
 
 		}
 
 		if ( this.net.features.length === 0 ) {
 
-			this.report.error( new Error( 'Pick at least one feature pair (click a vertex on A, then on B).' ) );
+			this.report.error( new Error( 'Pick at least one feature pair (click a vertex on A, then on B).' ), 'net' );
+			return null;
+
+		}
+
+		const r = this.meshRecord( 'a' );
+		const problem = netProblem( { genus: r ? r.genus : null, pairsOnly: !! this.net.options.complete_net, features: this.net.features.length, chains: this.net.edges().length } );
+		if ( problem ) {
+
+			this.report.error( new Error( problem ), 'net' );
 			return null;
 
 		}
@@ -224,7 +351,7 @@ export class NetEditor extends Emitter {
 	/** Highlights the feature or patch an error named ({ feature, patch }, -1 for none). */
 	showNamed( named ) {
 
-		this.highlight = named;
+		this.highlight = { ...NO_HIGHLIGHT(), ...named };
 		this.redraw();
 
 	}
@@ -240,8 +367,9 @@ export class NetEditor extends Emitter {
 
 	async decompose() {
 
-		this.report.clear();
+		this.report.clearScopes( [ 'net', 'decompose' ] );
 		this.resetHighlight();
+		this.gaps = null;
 		const inputs = this.inputs();
 		if ( ! inputs ) return null;
 		try {
@@ -249,13 +377,13 @@ export class NetEditor extends Emitter {
 			const d = await this.api.decompose( inputs.a, inputs.b, inputs.net );
 			this.decomposition = d;
 			this.redraw();
-			this.report.info( d.patches.length + ' patches (' + d.chains.length + ' chains' + ( d.chains.some( ( c ) => c.added ) ? ', ' + d.chains.filter( ( c ) => c.added ).length + ' added by completion' : '' ) + ') in ' + d.ms.toFixed( 1 ) + ' ms' );
-			for ( const w of d.warnings ) this.report.warn( w );
+			this.report.info( d.patches.length + ' patches (' + d.chains.length + ' chains' + ( d.chains.some( ( c ) => c.added ) ? ', ' + d.chains.filter( ( c ) => c.added ).length + ' added by completion' : '' ) + ') in ' + d.ms.toFixed( 1 ) + ' ms. Next: Run.', 'decompose' );
+			for ( const w of d.warnings ) this.report.warn( w, 'decompose' );
 			return d;
 
 		} catch ( e ) {
 
-			this.report.error( e );
+			this.report.error( e, 'decompose' );
 			this.redraw();
 			return null;
 
@@ -289,6 +417,8 @@ export class NetEditor extends Emitter {
 
 			}
 
+			if ( this.gaps && this.gaps[ side ] >= 0 ) view.addFeatureMarker( this.gaps[ side ], '✚ add a feature here', { color: 0x33ff99, gap: true } );
+
 			this.net.features.forEach( ( f, i ) => {
 
 				if ( Number.isInteger( f[ side ] ) ) {
@@ -306,6 +436,19 @@ export class NetEditor extends Emitter {
 		this._renderFeatureList();
 		$( 'pick-hint' ).textContent = this.session.hint();
 		$( 'finish' ).disabled = ! this.session.canFinish();
+		this.renderGuidance();
+
+	}
+
+	/** What the net still needs, under the mode buttons. */
+	renderGuidance() {
+
+		const ra = this.meshRecord( 'a' ), rb = this.meshRecord( 'b' );
+		const g = netGuidance( { genus: { a: ra ? ra.genus : null, b: rb ? rb.genus : null }, mode: this.session.mode, features: this.net.features.length, chains: this.net.edges().length } );
+		const el = $( 'net-guidance' );
+		el.textContent = g.text;
+		el.className = 'guidance ' + g.level;
+		return g;
 
 	}
 
@@ -314,7 +457,7 @@ export class NetEditor extends Emitter {
 
 		for ( ; ; ) {
 
-			const pending = [ ...this.pathCache.a.values(), ...this.pathCache.b.values() ].filter( ( e ) => ! e.value );
+			const pending = [ ...this.pathCache.a.values(), ...this.pathCache.b.values() ].filter( ( e ) => ! e.value && ! e.failed );
 			if ( ! pending.length ) return;
 			await Promise.all( pending.map( ( e ) => e.promise ) );
 
@@ -375,23 +518,27 @@ export class NetEditor extends Emitter {
 		let entry = this.pathCache[ side ].get( key );
 		if ( ! entry ) {
 
-			entry = { value: null, promise: null };
+			// A failed preview stays failed (it is not asked again until the mesh or the net changes
+			// it): asking again on every redraw made a request loop.
+			entry = { value: null, promise: null, failed: false };
+			const cache = this.pathCache[ side ];
 			entry.promise = this.api.path( this.meshId( side ), from, to ).then( ( p ) => {
 
 				entry.value = p;
-				this.redraw();
+				if ( cache.get( key ) === entry ) this.redraw();
 
 			} ).catch( ( e ) => {
 
-				this.pathCache[ side ].delete( key );
-				this.report.error( e );
+				entry.failed = true;
+				if ( cache.get( key ) === entry ) this.report.error( e, 'net' );
 
 			} );
 			this.pathCache[ side ].set( key, entry );
 
 		}
 
-		if ( entry.value ) this.views[ side ].addPolyline( entry.value.points, { color: 0xff8844, ids: entry.value.vertices } );
+		const named = this.highlight.chain && ( ( this.highlight.chain[ 0 ] === i && this.highlight.chain[ 1 ] === j ) || ( this.highlight.chain[ 0 ] === j && this.highlight.chain[ 1 ] === i ) );
+		if ( entry.value ) this.views[ side ].addPolyline( entry.value.points, { color: named ? 0xff2a2a : 0xff8844, ids: entry.value.vertices, width: named ? 5 : 2.5 } );
 
 	}
 
@@ -439,6 +586,13 @@ export class NetEditor extends Emitter {
 		const guard = guarded( ( e ) => this.report.error( e ) );
 		this.views.a.onPick( ( p ) => this.pick( 'a', p ) );
 		this.views.b.onPick( ( p ) => this.pick( 'b', p ) );
+		for ( const side of SIDES ) {
+
+			this.views[ side ].onMiss( () => this.missed( side ) );
+			this.views[ side ].onDoubleClick( () => this.undoPickForDoubleClick() );
+
+		}
+
 		for ( const r of document.querySelectorAll( 'input[name="mode"]' ) ) r.addEventListener( 'change', () => this.setMode( r.value ) );
 		for ( const r of document.querySelectorAll( 'input[name="tool"]' ) ) r.addEventListener( 'change', () => this.setTool( r.value ) );
 		$( 'finish' ).addEventListener( 'click', () => this.finishChain() );
@@ -449,7 +603,10 @@ export class NetEditor extends Emitter {
 
 			const file = e.target.files[ 0 ];
 			e.target.value = '';
-			if ( file ) this.load( await file.text() );
+			if ( ! file ) return;
+			const text = await file.text();
+			if ( this.onLoadFile ) await this.onLoadFile( text, file.name );
+			else this.load( text );
 
 		} ) );
 		return this;

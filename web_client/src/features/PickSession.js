@@ -52,6 +52,7 @@ export class PickSession {
 
 		this.pending = null;
 		this.selected = null;
+		if ( this.mode === 'loop' && this.sequence.length < 3 ) this.sequence = [];
 		return this;
 
 	}
@@ -116,6 +117,8 @@ export class PickSession {
 	finish() {
 
 		const seq = this.sequence;
+		// A loop of two would silently be a chain: say what a loop needs and keep the sequence.
+		if ( this.mode === 'loop' && seq.length > 0 && seq.length < 3 ) throw new Error( PREFIX + 'a loop needs at least 3 features (has ' + seq.length + '): add another, or Esc to drop it' );
 		this.sequence = [];
 		if ( this.mode === 'loop' && seq.length >= 3 ) this.net.addLoop( seq );
 		else if ( seq.length >= 2 ) this.net.addMultichain( seq );
@@ -185,7 +188,9 @@ export class PickSession {
 
 		}
 
+		const replaced = this.pending && this.pending.side === side && this.pending.vertex !== vertex ? this.pending.vertex : null;
 		this.pending = { side, vertex };
+		if ( replaced !== null ) return { message: 'Replaced the waiting pick on ' + side.toUpperCase() + ' (vertex ' + replaced + ') by vertex ' + vertex + '.' };
 		return null;
 
 	}

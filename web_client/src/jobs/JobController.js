@@ -3,6 +3,9 @@
 // `done` sends tangent edits as trajectory updates (PUT trajectories), whose new revision comes
 // over the same (follow) stream. Emits
 //   'submitting' ()  — a job is about to be submitted (the inputs were complete)
+//   'job' ( job )    — the job shown is now `job` (submitted, finished or reopened); null: none
+// A finished job can be reopened (openJob: its result.drc, no stream); the Jobs list under Morph
+// offers every finished job the server keeps (GET /jobs).
 
 import { ApiError } from '../api/ApiClient.js';
 import { Emitter } from '../app/Emitter.js';
@@ -25,7 +28,7 @@ export class JobController extends Emitter {
 	 * @param report       { info( text ), error( e ), clear() }: messages on the page
 	 * @param createStream ( url ) => a JobStream (tests pass one over a fake socket)
 	 */
-	constructor( { api, decoder, net, player, viewDirection, report, createStream = ( url ) => new JobStream( url ) } ) {
+	constructor( { api, decoder, net, player, viewDirection, report, createStream = ( url ) => new JobStream( url ), meshName = ( id ) => id.slice( 0, 8 ) } ) {
 
 		super();
 		this.api = api;
@@ -35,6 +38,8 @@ export class JobController extends Emitter {
 		this.viewDirection = viewDirection;
 		this.report = report;
 		this.createStream = createStream;
+		this.meshName = meshName;
+		this.jobList = []; // finished jobs from GET /jobs
 		this.job = null; // the newest job record (from the submit, the stream or a PUT)
 		this.stream = null;
 		this.events = []; // stream events seen (for tests and debugging)
@@ -47,12 +52,12 @@ export class JobController extends Emitter {
 
 	async runJob() {
 
-		this.report.clear();
+		// Run's own messages go; the decomposition's (and its warnings) stay.
+		this.report.clearScopes( [ 'job' ] );
 		const inputs = this.net.inputs();
 		if ( ! inputs ) return null;
 		this.emit( 'submitting' );
-		if ( this.stream ) this.stream.dispose();
-		this.player.reset();
+		this.forget();
 		this._setProgress( 0, 'submitting' );
 		try {
 
@@ -61,15 +66,77 @@ export class JobController extends Emitter {
 		} catch ( e ) {
 
 			this._setProgress( 0, 'failed' );
-			this.report.error( e );
+			this.player.reset( 'the job was refused: see the message' );
+			this.report.error( e, 'job' );
 			return null;
 
 		}
 
 		$( 'cancel-job' ).disabled = false;
 		this._setProgress( 0, this.job.state );
+		this.emit( 'job', this.job );
 		this._follow( this.job.id );
 		return this.job;
+
+	}
+
+	/** Drops the job shown (its stream, its morph): after a mesh change, before a new job. */
+	forget() {
+
+		if ( this.stream ) this.stream.dispose();
+		this.stream = null;
+		const had = this.job;
+		this.job = null;
+		this._revisionWaiters = [];
+		this.player.reset();
+		$( 'cancel-job' ).disabled = true;
+		this._setProgress( 0, 'idle' );
+		if ( had ) this.emit( 'job', null );
+
+	}
+
+	/** Shows finished job `job` (a record) again: its result.drc frames, playback on. */
+	async openJob( job ) {
+
+		if ( job.state !== 'done' ) throw new Error( 'Job ' + job.id.slice( 0, 8 ) + ' is ' + job.state + ': only finished jobs can be opened.' );
+		this.forget();
+		this.job = job;
+		this._setProgress( 1, 'loading job ' + job.id.slice( 0, 8 ) + '…' );
+		const frames = new StreamFrameParser().parseAll( await this.api.getResultDrc( job.id, job.revision || undefined ) );
+		if ( this.job !== job ) return null; // another job came meanwhile
+		await Promise.all( frames.filter( ( f ) => f.kind === FRAME_KIND_DRACO_PATCH ).map( ( f ) => this._addFrame( f ) ) );
+		await this._pendingFrames;
+		if ( this.job !== job ) return null;
+		this.player.frame( this.viewDirection() );
+		this._setProgress( 1, 'done · ' + this.player.patchCount + ' patches' );
+		this._onJobDone();
+		this.emit( 'job', job );
+		return job;
+
+	}
+
+	/** Fills the Jobs list with the finished jobs the server keeps (newest first). */
+	async refreshJobList() {
+
+		const jobs = await this.api.listJobs();
+		this.jobList = jobs.filter( ( j ) => j.state === 'done' );
+		const sel = $( 'job-list' );
+		sel.textContent = '';
+		const none = document.createElement( 'option' );
+		none.value = '';
+		none.textContent = this.jobList.length ? '— finished jobs (' + this.jobList.length + ') —' : '— no finished jobs —';
+		sel.appendChild( none );
+		for ( const j of this.jobList ) {
+
+			const o = document.createElement( 'option' );
+			o.value = j.id;
+			o.textContent = String( j.created_at || '' ).replace( 'T', ' ' ).slice( 5, 16 ) + ' · ' + this.meshName( j.mesh_a ) + ' → ' + this.meshName( j.mesh_b ) + ' · ' + ( j.patches && j.patches.total ) + ' patches' + ( j.revision > 1 ? ' · r' + j.revision : '' );
+			sel.appendChild( o );
+
+		}
+
+		sel.value = this.job && this.jobList.some( ( j ) => j.id === this.job.id ) ? this.job.id : '';
+		return this.jobList;
 
 	}
 
@@ -79,11 +146,11 @@ export class JobController extends Emitter {
 		try {
 
 			await this.api.cancelJob( this.job.id );
-			this.report.info( 'Cancel requested.' );
+			this.report.info( 'Cancel requested.', 'job' );
 
 		} catch ( e ) {
 
-			this.report.error( e );
+			this.report.error( e, 'job' );
 
 		}
 
@@ -112,7 +179,9 @@ export class JobController extends Emitter {
 		await this._pendingFrames;
 		this.player.setDownloadHref( this.api.resultGlbUrl( job.id ) + '?revision=' + job.revision );
 		this.lastTrajectoryUpdateMs = performance.now() - started;
-		this.report.info( 'Trajectories updated (revision ' + job.revision + ', ' + this.lastTrajectoryUpdateMs.toFixed( 0 ) + ' ms round trip).' );
+		this.report.clearScopes( [ 'trajectory' ] );
+		this.report.info( 'Trajectories updated (revision ' + job.revision + ', ' + this.lastTrajectoryUpdateMs.toFixed( 0 ) + ' ms round trip).', 'trajectory' );
+		this.emit( 'job', job );
 		return job;
 
 	}
@@ -161,8 +230,10 @@ export class JobController extends Emitter {
 			$( 'cancel-job' ).disabled = true;
 			this._setProgress( 1, 'done · decoding patches' );
 			await this._pendingFrames;
+			if ( this.stream !== stream ) return; // forgotten meanwhile
 			this._setProgress( 1, 'done · ' + this.player.patchCount + ' patches' );
 			this._onJobDone();
+			this.emit( 'job', this.job );
 
 		} ).on( 'revision', ( e ) => {
 
@@ -176,7 +247,8 @@ export class JobController extends Emitter {
 			this.job = e.job;
 			$( 'cancel-job' ).disabled = true;
 			this._setProgress( 0, 'failed' );
-			this.report.error( new ApiError( 422, e.error.code, e.error.message, e.error.details ) );
+			this.player.reset( 'the job failed: see the message' );
+			this.report.error( new ApiError( 422, e.error.code, e.error.message, e.error.details ), 'job' );
 
 		} ).on( 'canceled', ( e ) => {
 
@@ -184,9 +256,12 @@ export class JobController extends Emitter {
 			this.job = e.job;
 			$( 'cancel-job' ).disabled = true;
 			this._setProgress( 0, 'canceled' );
-			this.report.info( 'Job canceled.' );
+			// The partly streamed morph cannot be played: drop it rather than leave it half there.
+			this.player.reset( 'job canceled: Run again for a morph' );
+			this.report.clearScopes( [ 'job' ] );
+			this.report.info( 'Job canceled; its partial morph was dropped.', 'job' );
 
-		} ).on( 'error', ( e ) => this.report.error( e ) );
+		} ).on( 'error', ( e ) => this.report.error( e, 'job' ) );
 		stream.open();
 
 	}
@@ -201,6 +276,7 @@ export class JobController extends Emitter {
 			try {
 
 				const decoded = await this.decoder.decodeAsync( payload, PAYLOAD_DECODE_REQUEST );
+				if ( this._forgotten( frame ) ) return;
 				this.player.showFrame( frame, decoded );
 
 			} catch ( e ) {
@@ -214,10 +290,17 @@ export class JobController extends Emitter {
 
 	}
 
+	/** Whether a frame decoded after its job was dropped (forget) belongs to no shown job. */
+	_forgotten( frame ) {
+
+		return ! this.job || ( frame.jobId !== undefined && frame.jobId !== this.job.id );
+
+	}
+
 	_onJobDone() {
 
 		this.player.showResult( this.api.resultGlbUrl( this.job.id ) + ( this.job.revision ? '?revision=' + this.job.revision : '' ), this.net.featureEnds() );
-		this.report.info( 'Morph ready: ' + this.player.faceCount + ' merged triangles in ' + this.player.patchCount + ' patches.' );
+		this.report.info( 'Morph ready: ' + this.player.faceCount + ' merged triangles in ' + this.player.patchCount + ' patches. Play, scrub the timeline or drag the green tangent handles.', 'job' );
 
 	}
 
@@ -264,6 +347,7 @@ export class JobController extends Emitter {
 		const guard = guarded( ( e ) => this.report.error( e ) );
 		$( 'run-job' ).addEventListener( 'click', guard( () => this.runJob() ) );
 		$( 'cancel-job' ).addEventListener( 'click', guard( () => this.cancelJob() ) );
+		$( 'job-list' ).addEventListener( 'focus', () => this.refreshJobList().catch( ( e ) => this.report.error( e, 'job' ) ) );
 		return this;
 
 	}

@@ -2,6 +2,8 @@
 // A chosen mesh is loaded into its viewport; then the library emits
 //   'shown' ( side, record )  — mesh `record` is now side `side` (a new choice or an upload)
 // App wires that to the net editor (whose chain previews and decomposition belong to the old mesh).
+// Before a person replaces a shown mesh (a select or an upload) it asks `confirmChange( side )`:
+// false keeps the old mesh (App asks whether to drop the feature net there).
 
 import { Emitter } from '../app/Emitter.js';
 import { $, guarded } from '../app/dom.js';
@@ -16,13 +18,14 @@ export class MeshLibrary extends Emitter {
 	 * @param views          { a, b }: the two Viewports
 	 * @param report         { info( text ), warn( text ), error( e ) }: messages on the page
 	 */
-	constructor( { api, geometryLoader, views, report } ) {
+	constructor( { api, geometryLoader, views, report, confirmChange = () => true } ) {
 
 		super();
 		this.api = api;
 		this.geometryLoader = geometryLoader;
 		this.views = views;
 		this.report = report;
+		this.confirmChange = confirmChange;
 		this.meshes = []; // records from GET /meshes
 		this.selected = { a: null, b: null }; // records of the meshes shown as A and B
 		this._emptyNote = null; // "no stored meshes" note, removed by the first upload
@@ -42,11 +45,19 @@ export class MeshLibrary extends Emitter {
 
 	}
 
-	/** Lists the stored meshes and shows the two newest as A and B. */
-	async showStored() {
+	/**
+	 * Lists the stored meshes and shows `keep` ({ a, b } ids of the last session) when they are
+	 * still stored, else the two newest as A and B.
+	 */
+	async showStored( keep = null ) {
 
 		await this.refresh();
-		if ( this.meshes.length >= 2 ) {
+		const stored = ( id ) => id && this.meshes.some( ( m ) => m.id === id );
+		if ( keep && ( stored( keep.a ) || stored( keep.b ) ) ) {
+
+			await Promise.all( [ 'a', 'b' ].filter( ( s ) => stored( keep[ s ] ) ).map( ( s ) => this.select( s, keep[ s ] ) ) );
+
+		} else if ( this.meshes.length >= 2 ) {
 
 			// Newest first: show the two newest as A and B.
 			await Promise.all( [ this.select( 'a', this.meshes[ 1 ].id ), this.select( 'b', this.meshes[ 0 ].id ) ] );
@@ -93,7 +104,7 @@ export class MeshLibrary extends Emitter {
 	async upload( side, file ) {
 
 		if ( this._emptyNote ) this._emptyNote.remove();
-		const note = this.report.info( 'Uploading ' + file.name + '…' );
+		const note = this.report.info( 'Uploading ' + file.name + '…', 'mesh' );
 		let record;
 		try {
 
@@ -102,6 +113,8 @@ export class MeshLibrary extends Emitter {
 		} catch ( e ) {
 
 			note.remove();
+			// Name the file: the server's message only says what is wrong with its bytes.
+			e.message = 'Upload of ' + file.name + ' failed: ' + String( e.message || e ).replace( /^ApiClient: /, '' );
 			throw e;
 
 		}
@@ -151,12 +164,27 @@ export class MeshLibrary extends Emitter {
 		const guard = guarded( ( e ) => this.report.error( e ) );
 		for ( const side of SIDES ) {
 
-			$( 'mesh-' + side ).addEventListener( 'change', guard( ( e ) => this.select( side, e.target.value ) ) );
+			$( 'mesh-' + side ).addEventListener( 'change', guard( async ( e ) => {
+
+				const id = e.target.value;
+				if ( ! id || id === this.meshId( side ) ) return;
+				if ( ! await this.confirmChange( side ) ) {
+
+					e.target.value = this.meshId( side ) || '';
+					return;
+
+				}
+
+				await this.select( side, id );
+
+			} ) );
 			$( 'upload-' + side ).addEventListener( 'change', guard( async ( e ) => {
 
 				const file = e.target.files[ 0 ];
 				e.target.value = '';
-				if ( file ) await this.upload( side, file );
+				if ( ! file ) return;
+				if ( ! await this.confirmChange( side ) ) return;
+				await this.upload( side, file );
 
 			} ) );
 

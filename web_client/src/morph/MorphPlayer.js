@@ -64,13 +64,15 @@ export class MorphPlayer extends Emitter {
 
 	// ---- the merged mesh ------------------------------------------------------------------
 
-	/** Empties the view for a new job: no patches, no handles, time 0, controls off. */
-	reset() {
+	/** Empties the view for a new job: no patches, no handles, time 0, controls off, `label` in its title. */
+	reset( label = 'run a job to see the merged mesh' ) {
 
 		this.morph.clear();
 		this.handles.setFeatures( [] );
 		this.playback.pause().seek( 0 );
 		this._setPlaybackEnabled( false );
+		$( 'info-morph' ).textContent = label;
+		this.view.requestRender();
 
 	}
 

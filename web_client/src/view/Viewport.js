@@ -16,6 +16,9 @@ const CLICK_SLOP = 5; // pixels a press may move and still count as a click
 const DEFAULT_DIRECTION = [ 0.35, 0.25, 1 ]; // from the target towards the camera
 const FIT_MARGIN = 0.06; // fraction of the view height kept free around a fitted shape
 const TITLE_INSET = 26; // pixels at the top of a view taken by its title line
+const DOUBLE_CLICK_MS = 500; // a second click this soon and this near is the end of a double-click
+const DOUBLE_CLICK_SLOP = 6;
+const MAX_POLAR_Y = 0.995; // views straight down or up tilt this far off the pole (the orbit keeps +y up)
 
 /**
  * Camera placement that shows every point: looking along -direction with the given up vector, a
@@ -159,6 +162,9 @@ export class Viewport {
 		this._syncing = false;
 		this._dirty = true;
 		this._pickListeners = [];
+		this._missListeners = [];
+		this._doubleClickListeners = [];
+		this._lastClick = null; // { t, x, y } of the last click, to tell a double-click's second click
 		this._labelItems = [];
 		this._downAt = null;
 		this.canvas.addEventListener( 'pointerdown', ( e ) => {
@@ -167,7 +173,8 @@ export class Viewport {
 
 		} );
 		this.canvas.addEventListener( 'pointerup', ( e ) => this._onPointerUp( e ) );
-		// Double click: frame the whole shape again from the current direction.
+		// Double click: frame the whole shape again from the current direction. Its clicks are not
+		// picks: the second is skipped, the first is taken back (onDoubleClick listeners).
 		this.canvas.addEventListener( 'dblclick', () => this.fitView() );
 		// Hover: show which vertex a click would snap to.
 		this.hoverLabel = document.createElement( 'div' );
@@ -196,6 +203,22 @@ export class Viewport {
 	onPick( fn ) {
 
 		this._pickListeners.push( fn );
+		return this;
+
+	}
+
+	/** fn( { event, view } ) on a click that misses the surface (background, silhouette edge). */
+	onMiss( fn ) {
+
+		this._missListeners.push( fn );
+		return this;
+
+	}
+
+	/** fn() when a second click makes a double-click (the first click's pick should be undone). */
+	onDoubleClick( fn ) {
+
+		this._doubleClickListeners.push( fn );
 		return this;
 
 	}
@@ -240,6 +263,7 @@ export class Viewport {
 
 		const d = direction ? new Vector3().fromArray( direction ).normalize() : this.viewDirection();
 		this._setUpFor( d );
+		this._lastClick = null; // the camera moved: the next click starts afresh
 		const h = Math.max( 1, this.container.clientHeight );
 		const fit = this._fitSets && fitPoints( this._fitSets, d.toArray(), this.camera.up, this.camera.fov, this.camera.aspect, FIT_MARGIN, Math.min( 0.3, TITLE_INSET / h ) );
 		if ( ! fit ) return this;
@@ -295,10 +319,22 @@ export class Viewport {
 
 	}
 
+	/**
+	 * Keeps +y up. (OrbitControls fixes its up axis when it is made: a camera.up turned to ±z for a
+	 * view from the top made later vertical drags stop or jump.) A direction on the pole tilts a
+	 * little towards +z, where the orbit can still turn.
+	 */
 	_setUpFor( d ) {
 
-		if ( Math.abs( d.y ) > 0.99 ) this.camera.up.set( 0, 0, - Math.sign( d.y ) );
-		else this.camera.up.set( 0, 1, 0 );
+		this.camera.up.set( 0, 1, 0 );
+		if ( Math.abs( d.y ) > MAX_POLAR_Y ) {
+
+			const h = Math.hypot( d.x, d.z );
+			const r = Math.sqrt( 1 - MAX_POLAR_Y * MAX_POLAR_Y );
+			if ( h > 1e-9 ) d.set( d.x / h * r, Math.sign( d.y ) * MAX_POLAR_Y, d.z / h * r );
+			else d.set( 0, Math.sign( d.y ) * MAX_POLAR_Y, r );
+
+		}
 
 	}
 
@@ -419,16 +455,16 @@ export class Viewport {
 	}
 
 	/** A feature marker at a vertex id, labelled with the feature index. */
-	addFeatureMarker( vertexId, label, { color = 0xffcc33, selected = false, highlight = false } = {} ) {
+	addFeatureMarker( vertexId, label, { color = 0xffcc33, selected = false, highlight = false, gap = false } = {} ) {
 
 		const p = this.surface.position( vertexId );
-		const r = this.radius * ( selected || highlight ? 0.03 : 0.022 );
+		const r = this.radius * ( selected || highlight || gap ? 0.03 : 0.022 );
 		const m = new Mesh( new SphereGeometry( r, 16, 12 ), new MeshBasicMaterial( { color: highlight ? 0xff2a2a : selected ? 0x66ddff : color, depthTest: true } ) );
 		m.position.copy( p );
 		m.renderOrder = 2;
 		this.overlay.add( m );
 		const el = document.createElement( 'div' );
-		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' );
+		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' ) + ( gap ? ' gap' : '' );
 		el.textContent = label;
 		this.labels.appendChild( el );
 		this._labelItems.push( { el, point: p.clone(), normal: this.surface.normal( vertexId ).clone() } );
@@ -523,7 +559,17 @@ export class Viewport {
 			const s = this.project( item.point );
 			toCam.copy( this.camera.position ).sub( item.point );
 			const facing = toCam.dot( item.normal ) > 0;
-			item.el.style.display = s.inFront && facing ? '' : 'none';
+			// Facing the camera but behind another part of the mesh: dimmed.
+			let hidden = ! facing;
+			if ( facing && s.inFront && this.surface ) {
+
+				const hit = this.raycast( s.x, s.y );
+				hidden = !! hit && hit.distance < this.camera.position.distanceTo( item.point ) - this.radius * 0.02;
+
+			}
+
+			item.el.style.display = s.inFront && ! ( hidden && ! facing ) ? '' : 'none';
+			item.el.classList.toggle( 'occluded', hidden );
 			item.el.style.left = ( s.x - crect.left + 6 ) + 'px';
 			item.el.style.top = ( s.y - crect.top - 18 ) + 'px';
 
@@ -549,8 +595,26 @@ export class Viewport {
 		const moved = Math.hypot( e.clientX - this._downAt[ 0 ], e.clientY - this._downAt[ 1 ] );
 		this._downAt = null;
 		if ( moved > CLICK_SLOP ) return;
+		const now = performance.now();
+		const last = this._lastClick;
+		if ( last && now - last.t < DOUBLE_CLICK_MS && Math.hypot( e.clientX - last.x, e.clientY - last.y ) < DOUBLE_CLICK_SLOP ) {
+
+			// The second click of a double-click (which refits the view): no pick.
+			this._lastClick = null;
+			for ( const fn of this._doubleClickListeners ) fn();
+			return;
+
+		}
+
+		this._lastClick = { t: now, x: e.clientX, y: e.clientY };
 		const pick = this.pickAt( e.clientX, e.clientY );
-		if ( ! pick ) return;
+		if ( ! pick ) {
+
+			for ( const fn of this._missListeners ) fn( { event: e, view: this } );
+			return;
+
+		}
+
 		for ( const fn of this._pickListeners ) fn( { ...pick, event: e } );
 
 	}
@@ -558,6 +622,7 @@ export class Viewport {
 	_onControlsChange() {
 
 		this.requestRender();
+		this._lastClick = null;
 		if ( ! this.linkEnabled || this._syncing ) return;
 		const offset = new Vector3().subVectors( this.camera.position, this.controls.target );
 		const sph = new Spherical().setFromVector3( offset );
