@@ -6,7 +6,14 @@
 // blub, picks an octahedral feature net by clicking the projected positions of the meshes'
 // axis-extreme vertices (loop, multi-chain and single-chain modes), decomposes, runs the job,
 // follows the stream to done, scrubs the timeline, drags a tangent handle, downloads the .glb
-// and validates it. Screenshots go to web_client/test-output/.
+// and validates it. Then, as a person would: reloads the page (meshes, net, mode and the finished
+// job come back; the jobs list offers the job), looks from the top and double-clicks to refit
+// (no pick; a vertical drag still orbits), replaces mesh A by a torus (a confirm; the net and the
+// morph go; no failing chain-preview requests), puts a torus on B too (the genus-1 guidance is
+// there before any try; a failed completion gives a short error with details and marks where
+// features lack), and checks that messages do not go stale (one feature: what to do; an edit
+// drops the error; a failed Run resets the morph label; a junk upload names its file).
+// Screenshots go to web_client/test-output/.
 //
 // Environment: POLYMORPH_BIN (polymorphd), POLYMORPH_CHROMIUM (default: the first of
 // /usr/bin/chromium, /usr/bin/chromium-browser), POLYMORPH_E2E_MESH_A / _B (mesh files; default
@@ -37,6 +44,7 @@ const shared = process.env.POLYMORPH_SHARED_DATA || resolve( repo, '../shared/da
 const firstExisting = ( ...paths ) => paths.find( ( p ) => p && existsSync( p ) );
 const meshA = firstExisting( process.env.POLYMORPH_E2E_MESH_A, join( shared, 'genus0/small/spot_dec600.obj' ), join( repo, 'examples/spot_dec300.obj' ) );
 const meshB = firstExisting( process.env.POLYMORPH_E2E_MESH_B, join( shared, 'genus0/small/blub_dec600.obj' ), join( repo, 'examples/blub_dec300.obj' ) );
+const torus = firstExisting( process.env.POLYMORPH_E2E_TORUS, join( shared, 'genus1/small/torus_16x8.obj' ) );
 const bin = process.env.POLYMORPH_BIN || resolve( repo, 'build/release/server/polymorphd' );
 const chromiumPath = firstExisting( process.env.POLYMORPH_CHROMIUM, '/usr/bin/chromium', '/usr/bin/chromium-browser' );
 const jobTimeout = 1000 * Number( process.env.POLYMORPH_E2E_TIMEOUT || 300 );
@@ -299,7 +307,10 @@ async function main() {
 		const savedPath = join( out, 'features.json' );
 		await saved.saveAs( savedPath );
 		const savedJson = JSON.parse( readFileSync( savedPath, 'utf8' ) );
-		check( 'saved feature file equals the net', JSON.stringify( savedJson ) === JSON.stringify( net ) );
+		// The page adds the meshes' names and ids ("meshes"), which it strips before sending a net.
+		const { meshes: savedMeshes, ...savedNet } = savedJson;
+		const shownMeshes = await page.evaluate( () => ( { a: { id: window.polymorph.mesh.a.id, name: window.polymorph.mesh.a.name }, b: { id: window.polymorph.mesh.b.id, name: window.polymorph.mesh.b.name } } ) );
+		check( 'saved feature file equals the net and names its meshes', JSON.stringify( savedNet ) === JSON.stringify( net ) && JSON.stringify( savedMeshes ) === JSON.stringify( shownMeshes ), JSON.stringify( savedMeshes ) );
 
 		if ( ! caps.decompose ) {
 
@@ -455,7 +466,189 @@ async function main() {
 		if ( ! caps.trajectories ) skip( 'tangent drag', 'polymorphd has no trajectory recompute' );
 		else await dragTangent();
 		await downloadAndValidate();
+		await asAPerson();
 		return finish();
+
+		// ---- what a person does next (the checks of the new user's report) -------------------
+		async function asAPerson() {
+
+			const okFails = consoleErrors.length; // from here, refused requests are part of the test
+			const dialogs = [];
+			page.on( 'dialog', ( d ) => {
+
+				dialogs.push( d.message() );
+				d.accept();
+
+			} );
+			const pathStatus = [];
+			page.on( 'response', ( r ) => {
+
+				if ( /\/meshes\/[^/]+\/path$/.test( new URL( r.url() ).pathname ) ) pathStatus.push( r.status() );
+
+			} );
+			const errorsShown = () => page.evaluate( () => [ ...document.querySelectorAll( '#messages .msg.error' ) ].map( ( e ) => e.textContent ) );
+
+			// Reload: meshes, net, mode and the finished job come back.
+			const state = () => page.evaluate( () => {
+
+				const app = window.polymorph;
+				return { a: app.mesh.a && app.mesh.a.id, b: app.mesh.b && app.mesh.b.id, net: JSON.stringify( app.net.toJSON() ), mode: app.session.mode, job: app.job && app.job.id, revision: app.job && app.job.revision, patches: app.morph.patches.size, play: ! document.getElementById( 'play' ).disabled };
+
+			} );
+			await setRadio( 'mode', 'multi' );
+			const before = await state();
+			await page.reload();
+			await page.waitForSelector( 'body[data-ready="1"]', { timeout: 30000 } );
+			await page.waitForFunction( () => ! document.getElementById( 'play' ).disabled, null, { timeout: 30000 } ).catch( () => {} );
+			const after = await state();
+			check( 'reload restores the meshes, the net, the picking mode and the finished job', after.a === before.a && after.b === before.b && after.net === before.net && after.mode === 'multi' && after.job === before.job && after.revision === before.revision && after.patches === before.patches && after.play, JSON.stringify( { ...after, net: after.net.length + ' chars' } ) );
+			const listed = await page.evaluate( () => [ ...document.querySelectorAll( '#job-list option' ) ].map( ( o ) => o.value ) );
+			check( 'the jobs list offers the finished job', listed.includes( before.job ), listed.length - 1 + ' finished jobs listed' );
+			await setRadio( 'mode', 'single' );
+
+			// Look straight down, double-click to refit: no pick, and a vertical drag still orbits.
+			const features = await page.evaluate( () => window.polymorph.net.features.length );
+			await page.evaluate( () => {
+
+				window.polymorph.viewA.lookFrom( [ 0, 1, 0 ] );
+				window.polymorph.viewA.render( true );
+
+			} );
+			const box = await page.locator( '#view-a canvas' ).boundingBox();
+			const cx = box.x + box.width / 2, cy = box.y + box.height / 2;
+			await page.mouse.dblclick( cx, cy );
+			await page.waitForTimeout( 300 );
+			const afterDbl = await page.evaluate( () => ( { features: window.polymorph.net.features.length, pending: window.polymorph.session.pending } ) );
+			check( 'a double-click refits without placing a pick', afterDbl.features === features && ! afterDbl.pending, JSON.stringify( afterDbl ) );
+			const dir = () => page.evaluate( () => window.polymorph.viewA.viewDirection().toArray() );
+			const dirs = [ await dir() ];
+			// Dragging up turns the camera off the pole, down towards the horizon.
+			await page.mouse.move( cx - 40, cy + 80 );
+			await page.mouse.down();
+			for ( let k = 1; k <= 6; k ++ ) {
+
+				await page.mouse.move( cx - 40, cy + 80 - 25 * k );
+				dirs.push( await dir() );
+
+			}
+
+			await page.mouse.up();
+			const angle = ( p, q ) => Math.acos( Math.max( - 1, Math.min( 1, p[ 0 ] * q[ 0 ] + p[ 1 ] * q[ 1 ] + p[ 2 ] * q[ 2 ] ) ) ) * 180 / Math.PI;
+			const steps = dirs.slice( 1 ).map( ( d, k ) => angle( dirs[ k ], d ) );
+			const total = angle( dirs[ 0 ], dirs[ dirs.length - 1 ] );
+			check( 'a vertical drag orbits after a top view and a refit (moves, no jumps)', total > 15 && steps.every( ( a ) => a > 0.5 && a < 25 ) && dirs[ dirs.length - 1 ][ 1 ] < dirs[ 0 ][ 1 ] - 0.05, 'total ' + total.toFixed( 1 ) + '°, steps ' + steps.map( ( a ) => a.toFixed( 1 ) ).join( ' ' ) + ', y ' + dirs[ 0 ][ 1 ].toFixed( 3 ) + ' → ' + dirs[ dirs.length - 1 ][ 1 ].toFixed( 3 ) );
+			await page.evaluate( () => window.polymorph.viewA.lookFrom( [ 0.6, 0.35, 1 ] ) );
+
+			if ( ! torus ) {
+
+				skip( 'mesh change, genus 1, stale messages', 'no genus-1 mesh (set POLYMORPH_E2E_TORUS)' );
+				return;
+
+			}
+
+			// Replace A by a torus: a confirm, the net and the morph go, no request loop.
+			dialogs.length = 0;
+			pathStatus.length = 0;
+			await page.setInputFiles( '#upload-a', torus );
+			await page.waitForFunction( () => window.polymorph.mesh.a && /torus/.test( window.polymorph.mesh.a.name ) && window.polymorph.viewA.surface.vertexCount === window.polymorph.mesh.a.vertices, null, { timeout: 30000 } );
+			await page.waitForTimeout( 3000 );
+			const changed = await page.evaluate( () => ( {
+				features: window.polymorph.net.features.length,
+				morph: window.polymorph.morph.patches.size,
+				job: window.polymorph.job ? window.polymorph.job.id : null,
+				download: ! document.getElementById( 'download-glb' ).classList.contains( 'disabled' ),
+				label: document.getElementById( 'info-morph' ).textContent,
+				page: document.body.innerText,
+			} ) );
+			check( 'changing mesh A asks first, then clears the net and drops the old morph', dialogs.length === 1 && /clears the feature net/.test( dialogs[ 0 ] ) && changed.features === 0 && changed.morph === 0 && ! changed.job && ! changed.download && ! /patches/.test( changed.label ), JSON.stringify( { dialogs, ...changed, page: undefined } ) );
+			const failing = pathStatus.filter( ( x ) => x >= 400 ).length;
+			check( 'no failing chain-preview requests after the mesh change (3 s)', failing === 0, pathStatus.length + ' /path requests, ' + failing + ' failing; errors shown: ' + ( await errorsShown() ).length );
+			check( 'a genus mismatch is said when the mesh is chosen', /genus 1.*genus 0|genus 0.*genus 1/.test( changed.page ) && /cannot be morphed/.test( changed.page ), '' );
+
+			// B a torus too: genus-1 guidance before any try.
+			await page.setInputFiles( '#upload-b', torus );
+			await page.waitForFunction( () => window.polymorph.mesh.b && /torus/.test( window.polymorph.mesh.b.name ) && window.polymorph.viewB.surface.vertexCount === window.polymorph.mesh.b.vertices, null, { timeout: 30000 } );
+			await setRadio( 'mode', 'pairs' );
+			const guidance = await page.evaluate( () => ( document.getElementById( 'net-guidance' ) || { textContent: '' } ).textContent );
+			check( 'genus-1 guidance shown before a try (how many features and where)', /at least 7/.test( guidance ) && /hole/.test( guidance ) && /both|top and the bottom/.test( guidance ), guidance );
+
+			// Too few in pairs only: said without asking the server; a failed completion: short, with details and markers.
+			await page.evaluate( () => {
+
+				for ( let v = 0; v < 4; v ++ ) {
+
+					window.polymorph.onPick( 'a', { vertexId: v } );
+					window.polymorph.onPick( 'b', { vertexId: v } );
+
+				}
+
+			} );
+			await page.click( '#decompose', FORCE );
+			await page.waitForTimeout( 300 );
+			const few = await errorsShown();
+			check( 'pairs only with 4 features on genus 1: says 7 are needed and where', few.length === 1 && /at least 7/.test( few[ 0 ] ) && /hole/.test( few[ 0 ] ), few.join( ' | ' ) );
+			await page.evaluate( () => {
+
+				for ( let v = 4; v < 8; v ++ ) {
+
+					window.polymorph.onPick( 'a', { vertexId: v } );
+					window.polymorph.onPick( 'b', { vertexId: v } );
+
+				}
+
+			} );
+			const staleGone = await errorsShown();
+			await page.click( '#decompose', FORCE );
+			await page.waitForFunction( () => window.polymorph.decomposition || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } );
+			await page.waitForTimeout( 200 );
+			const failed = await page.evaluate( () => {
+
+				const el = document.querySelector( '#messages .msg.error' );
+				return el ? { line: el.firstChild.textContent, details: !! el.querySelector( 'details' ), full: el.querySelector( 'details pre' ) ? el.querySelector( 'details pre' ).textContent : '', gaps: [ ...document.querySelectorAll( '#view-a .feature-label.gap, #view-b .feature-label.gap' ) ].length } : null;
+
+			} );
+			await page.screenshot( { path: join( out, 'genus1-completion-failed.png' ) } );
+			check( 'an edit drops the stale error', few.length === 1 && staleGone.length === 0, staleGone.join( ' | ' ) );
+			check( 'a failed net completion: a short line, the detail one click away, markers where features lack', failed && failed.line.length < 320 && failed.details && failed.full.length > failed.line.length / 2 && failed.gaps === 2, JSON.stringify( failed ) );
+
+			// A failed Run leaves no stale morph label.
+			await page.click( '#run-job', FORCE );
+			await page.waitForFunction( () => ! window.polymorph.job || [ 'failed', 'done', 'canceled' ].includes( window.polymorph.job.state ), null, { timeout: 60000 } );
+			await page.waitForTimeout( 300 );
+			const run = await page.evaluate( () => ( { state: window.polymorph.job && window.polymorph.job.state, label: document.getElementById( 'info-morph' ).textContent, errors: [ ...document.querySelectorAll( '#messages .msg.error' ) ].length } ) );
+			check( 'a failed Run says so and leaves no stale "N / N patches" label', run.state === 'failed' && ! /\d+ \/ \d+ patches/.test( run.label ) && run.errors >= 1, JSON.stringify( run ) );
+
+			// One feature in chain mode: what to do; the next edit drops the error.
+			await page.click( '#clear-net', FORCE );
+			await setRadio( 'mode', 'single' );
+			await page.evaluate( () => {
+
+				window.polymorph.onPick( 'a', { vertexId: 0 } );
+				window.polymorph.onPick( 'b', { vertexId: 0 } );
+
+			} );
+			await page.click( '#decompose', FORCE );
+			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } );
+			const one = await errorsShown();
+			await page.evaluate( () => {
+
+				window.polymorph.onPick( 'a', { vertexId: 40 } );
+				window.polymorph.onPick( 'b', { vertexId: 40 } );
+
+			} );
+			const oneAfter = await errorsShown();
+			check( 'one feature: says to add a second pair and a chain, or pairs only with 3; gone after the next edit', one.length === 1 && /second feature pair/.test( one[ 0 ] ) && /pairs only/.test( one[ 0 ] ) && oneAfter.length === 0, one.join( ' | ' ) + ' → ' + oneAfter.length + ' errors' );
+
+			// A junk upload names its file.
+			await page.setInputFiles( '#upload-b', { name: 'junk-upload.obj', mimeType: 'model/obj', buffer: Buffer.from( 'this is not a mesh\n' ) } );
+			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } );
+			const junk = await errorsShown();
+			check( 'a junk upload names the file', junk.length >= 1 && /junk-upload\.obj/.test( junk[ 0 ] ), junk[ 0 ] );
+			// The refused requests above are the test's: the browser logs them as failed loads.
+			const mine = consoleErrors.splice( okFails );
+			consoleErrors.push( ...mine.filter( ( m ) => ! /status of 4\d\d/.test( m ) ) );
+
+		}
 
 		async function dragTangent() {
 

@@ -21,6 +21,7 @@ export function errorText( e ) {
 export function errorHint( e ) {
 
 	const msg = ( e && e.message ) || '';
+	if ( /pairs only/i.test( msg ) ) return null; // the page's own refusals say what to do already
 	if ( /has no chains/.test( msg ) ) return 'Add a second feature pair and a chain between them, or use "pairs only" with at least 3 features.';
 	const min = /needs at least (\d+) features on a genus-(\d+)/.exec( msg );
 	if ( min ) return 'Pick at least ' + min[ 1 ] + ' feature pairs' + ( min[ 2 ] === '1' ? ', spread around the hole, the outer rim and both sides.' : ', spread over the surface.' );
@@ -35,7 +36,7 @@ export function errorHint( e ) {
 export function shortText( text ) {
 
 	let s = String( text );
-	const cut = s.search( /; |\s\(|: (?=[a-z].{60})/ );
+	const cut = s.search( /; |\s\(/ );
 	if ( cut > 20 ) s = s.slice( 0, cut );
 	if ( s.length > SHORT ) s = s.slice( 0, SHORT - 1 ).replace( /\s+\S*$/, '' ) + '…';
 	return s;

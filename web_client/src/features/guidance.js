@@ -45,7 +45,7 @@ export function netProblem( { genus = null, pairsOnly = false, features = 0, cha
 	const min = completionMinimum( genus );
 	if ( pairsOnly ) {
 
-		if ( min !== null && features < min ) return 'Pairs only needs at least ' + min + ' features on genus ' + genus + ' (have ' + features + ')' + ( genus === 1 ? ': spread them around the hole, the outer rim and both sides.' : '.' );
+		if ( min !== null && features < min ) return 'Pairs only needs at least ' + min + ' features on genus ' + genus + ', the net has ' + features + ( genus === 1 ? ': spread them around the hole, the outer rim and both sides.' : ': spread them over the surface.' );
 		return null;
 
 	}

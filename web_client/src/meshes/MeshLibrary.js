@@ -114,7 +114,8 @@ export class MeshLibrary extends Emitter {
 
 			note.remove();
 			// Name the file: the server's message only says what is wrong with its bytes.
-			e.message = 'Upload of ' + file.name + ' failed: ' + String( e.message || e ).replace( /^ApiClient: /, '' );
+			const why = String( e.message || e ).replace( /^ApiClient: /, '' );
+			e.message = 'Upload of ' + file.name + ' failed: ' + ( why.startsWith( file.name + ': ' ) ? why.slice( file.name.length + 2 ) : why );
 			throw e;
 
 		}
