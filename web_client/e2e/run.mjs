@@ -466,11 +466,11 @@ async function main() {
 		if ( ! caps.trajectories ) skip( 'tangent drag', 'polymorphd has no trajectory recompute' );
 		else await dragTangent();
 		await downloadAndValidate();
-		await asAPerson();
+		await asAPerson( savedPath );
 		return finish();
 
 		// ---- what a person does next (the checks of the new user's report) -------------------
-		async function asAPerson() {
+		async function asAPerson( savedPath ) {
 
 			const okFails = consoleErrors.length; // from here, refused requests are part of the test
 			const dialogs = [];
@@ -487,6 +487,31 @@ async function main() {
 
 			} );
 			const errorsShown = () => page.evaluate( () => [ ...document.querySelectorAll( '#messages .msg.error' ) ].map( ( e ) => e.textContent ) );
+
+			// A failed Run leaves no stale morph label: a net of one chain between two features
+			// (its one patch is no disk) after the finished job, whose label said "8 / 8 patches".
+			await page.click( '#clear-net', FORCE );
+			await page.evaluate( () => {
+
+				for ( const v of [ 0, 1 ] ) {
+
+					window.polymorph.onPick( 'a', { vertexId: v } );
+					window.polymorph.onPick( 'b', { vertexId: v } );
+
+				}
+
+			} );
+			await page.click( '#run-job', FORCE );
+			await page.waitForFunction( () => ! window.polymorph.job || [ 'failed', 'done', 'canceled' ].includes( window.polymorph.job.state ), null, { timeout: 60000 } ).catch( () => {} ); // a page that never gets there fails the checks below
+			await page.waitForTimeout( 300 );
+			const run = await page.evaluate( () => ( { state: window.polymorph.job && window.polymorph.job.state, label: document.getElementById( 'info-morph' ).textContent, errors: [ ...document.querySelectorAll( '#messages .msg.error' ) ].length } ) );
+			check( 'a failed Run says so and leaves no stale "N / N patches" label', run.state === 'failed' && ! /\d+ \/ \d+ patches/.test( run.label ) && run.errors >= 1, JSON.stringify( run ) );
+
+			// The octahedral net again (Load the saved file), and its job once more: the session to keep.
+			await page.setInputFiles( '#load-features', savedPath );
+			await page.waitForFunction( () => window.polymorph.net.features.length === 6, null, { timeout: 10000 } ).catch( () => {} );
+			await page.click( '#run-job', FORCE );
+			await page.waitForFunction( () => window.polymorph.job && window.polymorph.job.state === 'done' && ! document.getElementById( 'play' ).disabled, null, { timeout: jobTimeout } ).catch( () => {} );
 
 			// Reload: meshes, net, mode and the finished job come back.
 			const state = () => page.evaluate( () => {
@@ -521,6 +546,8 @@ async function main() {
 			const afterDbl = await page.evaluate( () => ( { features: window.polymorph.net.features.length, pending: window.polymorph.session.pending } ) );
 			check( 'a double-click refits without placing a pick', afterDbl.features === features && ! afterDbl.pending, JSON.stringify( afterDbl ) );
 			const dir = () => page.evaluate( () => window.polymorph.viewA.viewDirection().toArray() );
+			const quat = () => page.evaluate( () => window.polymorph.viewA.camera.quaternion.toArray() );
+			const quats = [ await quat() ];
 			const dirs = [ await dir() ];
 			// Dragging up turns the camera off the pole, down towards the horizon.
 			await page.mouse.move( cx - 40, cy + 80 );
@@ -529,6 +556,7 @@ async function main() {
 
 				await page.mouse.move( cx - 40, cy + 80 - 25 * k );
 				dirs.push( await dir() );
+				quats.push( await quat() );
 
 			}
 
@@ -536,7 +564,9 @@ async function main() {
 			const angle = ( p, q ) => Math.acos( Math.max( - 1, Math.min( 1, p[ 0 ] * q[ 0 ] + p[ 1 ] * q[ 1 ] + p[ 2 ] * q[ 2 ] ) ) ) * 180 / Math.PI;
 			const steps = dirs.slice( 1 ).map( ( d, k ) => angle( dirs[ k ], d ) );
 			const total = angle( dirs[ 0 ], dirs[ dirs.length - 1 ] );
-			check( 'a vertical drag orbits after a top view and a refit (moves, no jumps)', total > 15 && steps.every( ( a ) => a > 0.5 && a < 25 ) && dirs[ dirs.length - 1 ][ 1 ] < dirs[ 0 ][ 1 ] - 0.05, 'total ' + total.toFixed( 1 ) + '°, steps ' + steps.map( ( a ) => a.toFixed( 1 ) ).join( ' ' ) + ', y ' + dirs[ 0 ][ 1 ].toFixed( 3 ) + ' → ' + dirs[ dirs.length - 1 ][ 1 ].toFixed( 3 ) );
+			// How far the camera turned per step (a flip of its roll is a jump even when the direction moves smoothly).
+			const turns = quats.slice( 1 ).map( ( q, k ) => 2 * Math.acos( Math.min( 1, Math.abs( q[ 0 ] * quats[ k ][ 0 ] + q[ 1 ] * quats[ k ][ 1 ] + q[ 2 ] * quats[ k ][ 2 ] + q[ 3 ] * quats[ k ][ 3 ] ) ) ) * 180 / Math.PI );
+			check( 'a vertical drag orbits after a top view and a refit (moves, no jumps)', total > 15 && steps.every( ( a ) => a > 0.5 && a < 25 ) && turns.every( ( a ) => a < 30 ) && dirs[ dirs.length - 1 ][ 1 ] < dirs[ 0 ][ 1 ] - 0.05, 'total ' + total.toFixed( 1 ) + '°, steps ' + steps.map( ( a ) => a.toFixed( 1 ) ).join( ' ' ) + ', camera turns ' + turns.map( ( a ) => a.toFixed( 1 ) ).join( ' ' ) + ', y ' + dirs[ 0 ][ 1 ].toFixed( 3 ) + ' → ' + dirs[ dirs.length - 1 ][ 1 ].toFixed( 3 ) );
 			await page.evaluate( () => window.polymorph.viewA.lookFrom( [ 0.6, 0.35, 1 ] ) );
 
 			if ( ! torus ) {
@@ -546,11 +576,15 @@ async function main() {
 
 			}
 
-			// Replace A by a torus: a confirm, the net and the morph go, no request loop.
+			// Replace A by a torus: a confirm, the net and the morph go, no request loop. (The saved
+			// net is loaded again first, for a page that did not keep it across the reload.)
+			await page.setInputFiles( '#load-features', savedPath );
+			await page.waitForFunction( () => window.polymorph.net.features.length === 6, null, { timeout: 10000 } ).catch( () => {} );
+			if ( caps.path ) await page.evaluate( () => window.polymorph.previewsSettled() );
 			dialogs.length = 0;
 			pathStatus.length = 0;
 			await page.setInputFiles( '#upload-a', torus );
-			await page.waitForFunction( () => window.polymorph.mesh.a && /torus/.test( window.polymorph.mesh.a.name ) && window.polymorph.viewA.surface.vertexCount === window.polymorph.mesh.a.vertices, null, { timeout: 30000 } );
+			await page.waitForFunction( () => window.polymorph.mesh.a && /torus/.test( window.polymorph.mesh.a.name ) && window.polymorph.viewA.surface.vertexCount === window.polymorph.mesh.a.vertices, null, { timeout: 30000 } ).catch( () => {} ); // a page that never gets there fails the checks below
 			await page.waitForTimeout( 3000 );
 			const changed = await page.evaluate( () => ( {
 				features: window.polymorph.net.features.length,
@@ -567,7 +601,7 @@ async function main() {
 
 			// B a torus too: genus-1 guidance before any try.
 			await page.setInputFiles( '#upload-b', torus );
-			await page.waitForFunction( () => window.polymorph.mesh.b && /torus/.test( window.polymorph.mesh.b.name ) && window.polymorph.viewB.surface.vertexCount === window.polymorph.mesh.b.vertices, null, { timeout: 30000 } );
+			await page.waitForFunction( () => window.polymorph.mesh.b && /torus/.test( window.polymorph.mesh.b.name ) && window.polymorph.viewB.surface.vertexCount === window.polymorph.mesh.b.vertices, null, { timeout: 30000 } ).catch( () => {} ); // a page that never gets there fails the checks below
 			await setRadio( 'mode', 'pairs' );
 			const guidance = await page.evaluate( () => ( document.getElementById( 'net-guidance' ) || { textContent: '' } ).textContent );
 			check( 'genus-1 guidance shown before a try (how many features and where)', /at least 7/.test( guidance ) && /hole/.test( guidance ) && /both|top and the bottom/.test( guidance ), guidance );
@@ -599,7 +633,7 @@ async function main() {
 			} );
 			const staleGone = await errorsShown();
 			await page.click( '#decompose', FORCE );
-			await page.waitForFunction( () => window.polymorph.decomposition || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } );
+			await page.waitForFunction( () => window.polymorph.decomposition || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } ).catch( () => {} ); // a page that never gets there fails the checks below
 			await page.waitForTimeout( 200 );
 			const failed = await page.evaluate( () => {
 
@@ -611,13 +645,6 @@ async function main() {
 			check( 'an edit drops the stale error', few.length === 1 && staleGone.length === 0, staleGone.join( ' | ' ) );
 			check( 'a failed net completion: a short line, the detail one click away, markers where features lack', failed && failed.line.length < 320 && failed.details && failed.full.length > failed.line.length / 2 && failed.gaps === 2, JSON.stringify( failed ) );
 
-			// A failed Run leaves no stale morph label.
-			await page.click( '#run-job', FORCE );
-			await page.waitForFunction( () => ! window.polymorph.job || [ 'failed', 'done', 'canceled' ].includes( window.polymorph.job.state ), null, { timeout: 60000 } );
-			await page.waitForTimeout( 300 );
-			const run = await page.evaluate( () => ( { state: window.polymorph.job && window.polymorph.job.state, label: document.getElementById( 'info-morph' ).textContent, errors: [ ...document.querySelectorAll( '#messages .msg.error' ) ].length } ) );
-			check( 'a failed Run says so and leaves no stale "N / N patches" label', run.state === 'failed' && ! /\d+ \/ \d+ patches/.test( run.label ) && run.errors >= 1, JSON.stringify( run ) );
-
 			// One feature in chain mode: what to do; the next edit drops the error.
 			await page.click( '#clear-net', FORCE );
 			await setRadio( 'mode', 'single' );
@@ -628,7 +655,7 @@ async function main() {
 
 			} );
 			await page.click( '#decompose', FORCE );
-			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } );
+			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } ).catch( () => {} ); // a page that never gets there fails the checks below
 			const one = await errorsShown();
 			await page.evaluate( () => {
 
@@ -640,10 +667,10 @@ async function main() {
 			check( 'one feature: says to add a second pair and a chain, or pairs only with 3; gone after the next edit', one.length === 1 && /second feature pair/.test( one[ 0 ] ) && /pairs only/.test( one[ 0 ] ) && oneAfter.length === 0, one.join( ' | ' ) + ' → ' + oneAfter.length + ' errors' );
 
 			// A junk upload names its file.
-			await page.setInputFiles( '#upload-b', { name: 'junk-upload.obj', mimeType: 'model/obj', buffer: Buffer.from( 'this is not a mesh\n' ) } );
-			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } );
+			await page.setInputFiles( '#upload-b', { name: 'junk-upload.png', mimeType: 'image/png', buffer: Buffer.from( 'this is not a mesh\n' ) } );
+			await page.waitForFunction( () => document.querySelector( '#messages .msg.error' ), null, { timeout: 30000 } ).catch( () => {} ); // a page that never gets there fails the checks below
 			const junk = await errorsShown();
-			check( 'a junk upload names the file', junk.length >= 1 && /junk-upload\.obj/.test( junk[ 0 ] ), junk[ 0 ] );
+			check( 'a junk upload names the file', junk.length >= 1 && /junk-upload\.png/.test( junk[ 0 ] ), junk[ 0 ] );
 			// The refused requests above are the test's: the browser logs them as failed loads.
 			const mine = consoleErrors.splice( okFails );
 			consoleErrors.push( ...mine.filter( ( m ) => ! /status of 4\d\d/.test( m ) ) );
