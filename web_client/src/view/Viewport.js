@@ -467,7 +467,7 @@ export class Viewport {
 		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' ) + ( gap ? ' gap' : '' );
 		el.textContent = label;
 		this.labels.appendChild( el );
-		this._labelItems.push( { el, point: p.clone(), normal: this.surface.normal( vertexId ).clone() } );
+		this._labelItems.push( { el, point: p.clone(), normal: this.surface.normal( vertexId ).clone(), always: gap } );
 		this.requestRender();
 		return m;
 
@@ -568,7 +568,8 @@ export class Viewport {
 
 			}
 
-			item.el.style.display = s.inFront && ! ( hidden && ! facing ) ? '' : 'none';
+			// (A gap marker shows even from behind, dimmed: it says where to look.)
+			item.el.style.display = s.inFront && ( facing || item.always ) ? '' : 'none';
 			item.el.classList.toggle( 'occluded', hidden );
 			item.el.style.left = ( s.x - crect.left + 6 ) + 'px';
 			item.el.style.top = ( s.y - crect.top - 18 ) + 'px';
