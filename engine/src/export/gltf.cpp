@@ -1,5 +1,6 @@
 #include "polymorph/export/gltf.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -110,7 +111,7 @@ void check_and_index(MorphExport& e) {
     throw Error(ErrorCode::kInvalidArgument, "glTF export: trajectories for " + std::to_string(tr.size()) +
                                                  " vertices, merged mesh has " + std::to_string(n));
   if (!(e.opt.duration > 0.0)) throw Error(ErrorCode::kInvalidArgument, "glTF export: duration must be positive");
-  e.threads = n >= kParallelVertices ? 2 : 1;
+  e.threads = n >= kParallelVertices ? std::max(e.opt.threads, 1) : 1;
   if (const morph::MorphAttributes* at = e.at) {
     if (at->faces.size() != m.faces.size())
       throw Error(ErrorCode::kInvalidArgument, "glTF export: attributes have " + std::to_string(at->faces.size()) +

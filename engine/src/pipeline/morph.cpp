@@ -127,6 +127,7 @@ nlohmann::json added_chains_json(const Decomposition& d) {
 Morph run(const SurfaceMesh& a, const SurfaceMesh& b, const MorphRequest& req, const MorphRunOptions& run) {
   Morph m;
   m.n_features = static_cast<int>(req.spec.features.size());
+  m.threads = req.pipeline.threads;
   m.output = req.output;
   m.texture_a = req.texture_a;
   m.texture_b = req.texture_b;
@@ -158,7 +159,9 @@ void retrajectory(Morph& m, const morph::TrajectorySettings& settings, const mor
                   {{"feature", f.feature}});
   if (m.weights.n_vertices() != m.merged.n_vertices() || weights.a != m.weight_options.a || weights.b != m.weight_options.b) {
     const StageClock clock;
-    m.weights = morph::compute_trajectory_weights(m.merged, weights);
+    morph::WeightOptions budgeted = weights;
+    budgeted.threads = m.threads;
+    m.weights = morph::compute_trajectory_weights(m.merged, budgeted);
     clock.record(m.stats, "trajectory_weights");
     m.weight_options = weights;
   }

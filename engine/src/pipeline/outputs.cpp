@@ -8,6 +8,7 @@ GlbOutput write_glb(const Morph& m) {
   exporter::MorphGlbOptions opt;
   opt.keyframes = m.output.keyframes;
   opt.fallback_keyframes = m.output.fallback_keyframes;
+  opt.threads = m.threads;
   opt.attributes = m.attributes ? &*m.attributes : nullptr;
   if (m.texture_a) opt.texture_a = m.texture_a->image;
   if (m.texture_b) opt.texture_b = m.texture_b->image;

@@ -37,6 +37,7 @@ struct MorphGlbOptions {
   const morph::MorphAttributes* attributes = nullptr;  ///< carried attributes; null: computed normals only
   TextureImage texture_a{}, texture_b{};  ///< base color images (used when the attributes have UVs)
   std::string name = "polymorph";
+  int threads = 2;  ///< thread budget above 50k merged vertices (normals of A and B, buffer writes); bytes do not depend on it
 };
 
 /// What write_morph_glb chose.

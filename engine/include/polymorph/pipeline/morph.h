@@ -24,6 +24,7 @@ namespace polymorph::pipeline {
 /// stats) plus trajectories and attributes.
 struct Morph : MorphResult {
   int n_features = 0;
+  int threads = 2;  ///< the request's thread budget (PipelineOptions::threads), for later stages and edits
   morph::TrajectorySettings trajectory_settings;
   morph::WeightOptions weight_options;
   morph::TrajectoryWeights weights;   ///< depends only on the merged mesh and weight_options
