@@ -5,17 +5,12 @@
 
 #include "job_json.h"
 #include "polymorph/core/error.h"
+#include "service_error.h"
 #include "util.h"
 
 namespace polymorph::server {
 
 namespace {
-
-nlohmann::json error_body(const Error& e) {
-  return {{"code", std::string(error_code_name(e.code()))},
-          {"message", std::string(e.what())},
-          {"details", e.details().is_object() ? e.details() : nlohmann::json::object()}};
-}
 
 /// Share of the whole job per engine stage, in pipeline order.
 const std::vector<std::pair<std::string, double>>& stage_weights() {
@@ -110,7 +105,7 @@ JobRecord JobQueue::submit(JobRecord rec) {
     std::lock_guard<std::mutex> lock(mu_);
     const size_t queued = queue_.size() + submitting_;
     if (queued >= cfg_.max_queued_jobs)
-      throw Error(ErrorCode::kOverloaded, "the job queue is full (" + std::to_string(queued) + " jobs waiting)",
+      throw ServiceError(ServiceCode::kOverloaded, "the job queue is full (" + std::to_string(queued) + " jobs waiting)",
                   {{"retry_after_s", 10}});
     long mine = 0;
     for (auto& [id, j] : live_)
@@ -176,8 +171,8 @@ JobRecord JobQueue::cancel(const std::string& id) {
   }
   if (!job) {
     auto stored = store_.get_job(id);
-    if (!stored) throw Error(ErrorCode::kNotFound, "job " + id + " not found", {{"job", id}});
-    throw Error(ErrorCode::kConflict, "job " + id + " has already ended (" + std::string(job_state_name(stored->state)) + ")",
+    if (!stored) throw ServiceError(ServiceCode::kNotFound, "job " + id + " not found", {{"job", id}});
+    throw ServiceError(ServiceCode::kConflict, "job " + id + " has already ended (" + std::string(job_state_name(stored->state)) + ")",
                 {{"job", id}, {"state", std::string(job_state_name(stored->state))}});
   }
   if (was_queued) {
@@ -278,6 +273,8 @@ void JobQueue::run(const Claimed& claimed) {
     complete(job, out, clock);
   } catch (const Error& e) {
     end_with_error(job, e);
+  } catch (const ServiceError& e) {
+    end_failed(job, error_body(e));  // a mesh that has gone from the store
   } catch (const std::exception& e) {
     end_failed(job, {{"code", "internal"}, {"message", std::string("internal error: ") + e.what()}, {"details", nlohmann::json::object()}});
   }
@@ -439,9 +436,9 @@ std::shared_ptr<MorphState> JobQueue::recompute_state(const JobRecord& rec) {
 JobRecord JobQueue::update_trajectories(const std::string& id, const nlohmann::json& body) {
   TrajectoryTurn turn(*this);
   auto rec = get(id);
-  if (!rec) throw Error(ErrorCode::kNotFound, "job " + id + " not found", {{"job", id}});
+  if (!rec) throw ServiceError(ServiceCode::kNotFound, "job " + id + " not found", {{"job", id}});
   if (rec->state != JobState::kDone)
-    throw Error(ErrorCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
+    throw ServiceError(ServiceCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
                 {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
   nlohmann::json features = rec->features;
   features["trajectories"] = body.at("trajectories");

@@ -40,16 +40,16 @@ class JobQueue {
   void stop();
 
   /// Queues a new job (record filled by the caller: id, meshes, features, client).
-  /// \throw Error kOverloaded (queue full), kLimitExceeded (per-client limit; details.limit).
+  /// \throw ServiceError kOverloaded (queue full), Error kLimitExceeded (per-client limit; details.limit).
   JobRecord submit(JobRecord rec);
   std::optional<JobRecord> get(const std::string& id);
-  /// Cancels a queued job at once, flags a running one. \throw kNotFound, kConflict.
+  /// Cancels a queued job at once, flags a running one. \throw ServiceError kNotFound, kConflict.
   JobRecord cancel(const std::string& id);
   /// The stored replay of a job (its newest revision's frames); nullopt when it does not exist.
   std::optional<FinishedReplay> stored_replay(const std::string& id);
   /// New trajectories for a done job: a new revision, stored and sent to the job's follow
   /// streams. Runs on the calling thread, one update at a time (revisions stay ordered).
-  /// \throw kNotFound, kConflict (not done), engine errors.
+  /// \throw ServiceError kNotFound, kConflict (not done); engine errors.
   JobRecord update_trajectories(const std::string& id, const nlohmann::json& body);
 
   size_t waiting() const;

@@ -32,17 +32,17 @@ class JobManager {
   /// the follow streams.
   void stop();
 
-  /// \throw Error kOverloaded (queue full), kLimitExceeded (per-client limit; details.limit).
+  /// \throw ServiceError kOverloaded (queue full), Error kLimitExceeded (per-client limit; details.limit).
   JobRecord submit(JobRecord rec) { return queue_.submit(std::move(rec)); }
   std::optional<JobRecord> get(const std::string& id) { return queue_.get(id); }
-  /// Cancels a queued job at once, flags a running one. \throw kNotFound, kConflict.
+  /// Cancels a queued job at once, flags a running one. \throw ServiceError kNotFound, kConflict.
   JobRecord cancel(const std::string& id) { return queue_.cancel(id); }
   /// Sends hello + finished patches, then live events. false when the job does not exist.
   /// `follow`: after `done` the sink stays open and gets every later revision (a trajectory
   /// update): its `patch` events and frames, then a `revision` event (proto/stream-frames.md).
   bool subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink, bool follow = false);
   /// New trajectories for a done job: a new revision, sent to the job's follow streams. Runs on
-  /// the calling thread. \throw kNotFound, kConflict (not done), engine errors.
+  /// the calling thread. \throw ServiceError kNotFound, kConflict (not done); engine errors.
   JobRecord update_trajectories(const std::string& id, const nlohmann::json& body) {
     return queue_.update_trajectories(id, body);
   }

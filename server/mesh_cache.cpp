@@ -1,5 +1,7 @@
 #include "mesh_cache.h"
 
+#include "service_error.h"
+
 namespace polymorph::server {
 
 io::LoadOptions load_options_for(const std::string& format) {
@@ -20,7 +22,7 @@ std::shared_ptr<MeshEntry> MeshCache::get(const std::string& id) {
       }
   }
   auto rec = store_.get_mesh(id);
-  if (!rec) throw Error(ErrorCode::kNotFound, "mesh " + id + " not found", {{"mesh", id}});
+  if (!rec) throw ServiceError(ServiceCode::kNotFound, "mesh " + id + " not found", {{"mesh", id}});
   auto bytes = store_.get_blob(rec->sha256);
   if (!bytes) throw Error(ErrorCode::kIoError, "blob " + rec->sha256 + " of mesh " + id + " is missing from the store");
   auto e = std::make_shared<MeshEntry>();

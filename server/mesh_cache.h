@@ -26,7 +26,7 @@ io::LoadOptions load_options_for(const std::string& format);
 class MeshCache {
  public:
   MeshCache(Store& store, size_t capacity) : store_(store), capacity_(capacity) {}
-  /// The loaded mesh; loads its blob on a miss. \throw Error kNotFound, or the loader's error.
+  /// The loaded mesh; loads its blob on a miss. \throw ServiceError kNotFound, or the loader's error.
   std::shared_ptr<MeshEntry> get(const std::string& id);
   void put(std::shared_ptr<MeshEntry> entry);
 

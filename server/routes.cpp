@@ -42,10 +42,13 @@ HttpResponse json_response(const HttpRequest& req, http::status status, const js
   return res;
 }
 
-HttpResponse error_for(const HttpRequest& req, const Error& e) { return error_response(req.version(), req.keep_alive(), e); }
+template <class E>
+HttpResponse error_for(const HttpRequest& req, const E& e) {
+  return error_response(req.version(), req.keep_alive(), e);
+}
 
 [[noreturn]] void not_found(const std::string& what, const std::string& id) {
-  throw Error(ErrorCode::kNotFound, what + " " + id + " not found", {{what, id}});
+  throw ServiceError(ServiceCode::kNotFound, what + " " + id + " not found", {{what, id}});
 }
 
 /// Splits "/a/b/c?x=1&y=2" into segments and query parameters (percent-decoded).
@@ -106,7 +109,7 @@ void require_method(const HttpRequest& req, std::initializer_list<http::verb> al
     if (req.method() == v) return;
   std::string allow;
   for (http::verb v : allowed) allow += (allow.empty() ? "" : ", ") + std::string(http::to_string(v));
-  throw Error(ErrorCode::kMethodNotAllowed,
+  throw ServiceError(ServiceCode::kMethodNotAllowed,
               std::string(req.method_string()) + " is not allowed on " + std::string(req.target()) + " (allowed: " + allow + ")",
               {{"allow", allow}});
 }
@@ -159,7 +162,7 @@ void check_token(App& app, const HttpRequest& req, const Target& t) {
   unsigned diff = given.size() == want.size() ? 0u : 1u;
   for (size_t i = 0; i < want.size(); ++i) diff |= static_cast<unsigned>(want[i] ^ (i < given.size() ? given[i] : 0));
   if (diff != 0)
-    throw Error(ErrorCode::kUnauthorized, given.empty() ? "this server needs \"Authorization: Bearer <token>\" on /api routes"
+    throw ServiceError(ServiceCode::kUnauthorized, given.empty() ? "this server needs \"Authorization: Bearer <token>\" on /api routes"
                                                         : "the bearer token is wrong");
 }
 
@@ -377,10 +380,10 @@ HttpResponse job_result(App& app, const HttpRequest& req, const Target& t, const
     revision = static_cast<int>(r);
   }
   if (rec->revision == 0)
-    throw Error(ErrorCode::kConflict, "job " + id + " has no result yet (state " + std::string(job_state_name(rec->state)) + ")",
+    throw ServiceError(ServiceCode::kConflict, "job " + id + " has no result yet (state " + std::string(job_state_name(rec->state)) + ")",
                 {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
   auto r = app.store->get_revision(id, revision);
-  if (!r) throw Error(ErrorCode::kNotFound, "job " + id + " has no revision " + std::to_string(revision), {{"revision", revision}});
+  if (!r) throw ServiceError(ServiceCode::kNotFound, "job " + id + " has no revision " + std::to_string(revision), {{"revision", revision}});
   const std::string& sha = glb ? r->glb_sha256 : r->drc_sha256;
   auto bytes = app.store->get_blob(sha);
   if (!bytes) throw Error(ErrorCode::kIoError, "blob " + sha + " of job " + id + " is missing from the store");
@@ -403,7 +406,7 @@ Reply put_trajectories(App& app, const HttpRequest& req, const std::string& id) 
   auto rec = app.jobs.get(id);
   if (!rec) not_found("job", id);
   if (rec->state != JobState::kDone)
-    throw Error(ErrorCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
+    throw ServiceError(ServiceCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
                 {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
   return {std::nullopt, [&app, req, id, body]() -> HttpResponse {
             return json_response(req, http::status::ok, job_json(app.jobs.update_trajectories(id, body)));
@@ -444,7 +447,7 @@ HttpResponse static_file(App& app, const HttpRequest& req, const Target& t) {
   fs::path canon_root = fs::weakly_canonical(root, ec);
   for (const auto& s : t.segs)
     if (s == ".." || s.find('\0') != std::string::npos || s.find('/') != std::string::npos)
-      throw Error(ErrorCode::kNotFound, "no file at " + t.path);
+      throw ServiceError(ServiceCode::kNotFound, "no file at " + t.path);
   fs::path p = canon_root;
   for (const auto& s : t.segs) p /= s;
   if (t.segs.empty() || fs::is_directory(p, ec)) p /= "index.html";
@@ -452,7 +455,7 @@ HttpResponse static_file(App& app, const HttpRequest& req, const Target& t) {
   if (!fs::is_regular_file(p, ec) && !t.segs.empty() && fs::path(t.segs.back()).extension().empty())
     p = canon_root / "index.html";
   if (!fs::is_regular_file(p, ec))
-    throw Error(ErrorCode::kNotFound, fs::is_directory(canon_root, ec) ? "no file at " + t.path
+    throw ServiceError(ServiceCode::kNotFound, fs::is_directory(canon_root, ec) ? "no file at " + t.path
                                                                        : "no web client here (build web_client: npm ci && npm run build)");
   std::ifstream in(p, std::ios::binary);
   std::ostringstream ss;
@@ -483,7 +486,7 @@ Reply route(App& app, const HttpRequest& req, const std::string& client) {
   if (s.empty() || s[0] != "api") return {static_file(app, req, t), {}};
 
   check_token(app, req, t);
-  if (s.size() < 3 || s[1] != "v1") throw Error(ErrorCode::kNotFound, "no API route " + t.path + " (the API is under /api/v1)");
+  if (s.size() < 3 || s[1] != "v1") throw ServiceError(ServiceCode::kNotFound, "no API route " + t.path + " (the API is under /api/v1)");
   const std::string& coll = s[2];
   if (coll == "meshes") {
     if (s.size() == 3) {
@@ -547,7 +550,7 @@ Reply route(App& app, const HttpRequest& req, const std::string& client) {
       throw Error(ErrorCode::kInvalidArgument, "GET " + t.path + " needs a WebSocket upgrade (Connection: Upgrade, Upgrade: websocket)");
     }
   }
-  throw Error(ErrorCode::kNotFound, "no API route " + t.path);
+  throw ServiceError(ServiceCode::kNotFound, "no API route " + t.path);
 }
 
 /// Wraps deferred work so it never throws.
@@ -556,6 +559,8 @@ std::function<HttpResponse()> guarded(std::function<HttpResponse()> work, unsign
     try {
       return work();
     } catch (const Error& e) {
+      return error_response(version, keep_alive, e);
+    } catch (const ServiceError& e) {
       return error_response(version, keep_alive, e);
     } catch (const std::exception& e) {
       return error_response(version, keep_alive, 500, "internal", std::string("internal error: ") + e.what());
@@ -582,18 +587,23 @@ HttpResponse error_response(unsigned version, bool keep_alive, const Error& e) {
   int status = http_status_for(e.code());
   const json& d = e.details();
   if (e.code() == ErrorCode::kLimitExceeded && d.is_object() && d.value("limit", "") == "jobs_per_client") status = 429;
-  auto res = error_response(version, keep_alive, status, error_code_name(e.code()), e.what(), d);
-  if (e.code() == ErrorCode::kMethodNotAllowed && d.is_object() && d.contains("allow"))
+  return error_response(version, keep_alive, status, error_code_name(e.code()), e.what(), d);
+}
+
+HttpResponse error_response(unsigned version, bool keep_alive, const ServiceError& e) {
+  const json& d = e.details();
+  auto res = error_response(version, keep_alive, http_status_for(e.code()), service_code_name(e.code()), e.what(), d);
+  if (e.code() == ServiceCode::kMethodNotAllowed && d.is_object() && d.contains("allow"))
     res.set(http::field::allow, d["allow"].get<std::string>());
-  if (e.code() == ErrorCode::kOverloaded)
+  if (e.code() == ServiceCode::kOverloaded)
     res.set(http::field::retry_after, std::to_string(d.is_object() ? d.value("retry_after_s", 2) : 2));
-  if (e.code() == ErrorCode::kUnauthorized) res.set(http::field::www_authenticate, "Bearer realm=\"polymorphd\"");
+  if (e.code() == ServiceCode::kUnauthorized) res.set(http::field::www_authenticate, "Bearer realm=\"polymorphd\"");
   return res;
 }
 
 HttpResponse overloaded_response(const HttpRequest& req) {
   return error_response(req.version(), req.keep_alive(),
-                        Error(ErrorCode::kOverloaded, "all workers are busy and the queue is full; retry later", {{"retry_after_s", 2}}));
+                        ServiceError(ServiceCode::kOverloaded, "all workers are busy and the queue is full; retry later", {{"retry_after_s", 2}}));
 }
 
 Reply handle_request(App& app, const HttpRequest& req, const std::string& client) {
@@ -602,6 +612,8 @@ Reply handle_request(App& app, const HttpRequest& req, const std::string& client
     if (r.later) r.later = guarded(std::move(r.later), req.version(), req.keep_alive());
     return r;
   } catch (const Error& e) {
+    return {error_for(req, e), {}};
+  } catch (const ServiceError& e) {
     return {error_for(req, e), {}};
   } catch (const std::exception& e) {
     return {error_response(req.version(), req.keep_alive(), 500, "internal", std::string("internal error: ") + e.what()), {}};
@@ -618,7 +630,7 @@ std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& re
     Target t = parse_target(req.target());
     const auto& s = t.segs;
     if (!(s.size() == 5 && s[0] == "api" && s[1] == "v1" && s[2] == "jobs" && s[4] == "stream"))
-      throw Error(ErrorCode::kNotFound, "no WebSocket route " + t.path + " (streams are at /api/v1/jobs/{id}/stream)");
+      throw ServiceError(ServiceCode::kNotFound, "no WebSocket route " + t.path + " (streams are at /api/v1/jobs/{id}/stream)");
     check_token(app, req, t);
     if (!is_id(s[3]) || !app.jobs.get(s[3])) not_found("job", s[3]);
     bool keep = false;
@@ -632,6 +644,8 @@ std::optional<HttpResponse> check_stream_upgrade(App& app, const HttpRequest& re
     if (follow) *follow = keep;
     return std::nullopt;
   } catch (const Error& e) {
+    return error_for(req, e);
+  } catch (const ServiceError& e) {
     return error_for(req, e);
   } catch (const std::exception& e) {
     return error_response(req.version(), false, 500, "internal", std::string("internal error: ") + e.what());

@@ -11,6 +11,7 @@
 
 #include "app.h"
 #include "polymorph/core/error.h"
+#include "service_error.h"
 
 namespace polymorph::server {
 
@@ -33,7 +34,10 @@ HttpResponse resolve(Reply reply);
 /// `{"error": {"code", "message", "details"}}` with the status of `code`.
 HttpResponse error_response(unsigned version, bool keep_alive, int status, std::string_view code,
                             const std::string& message, nlohmann::json details = nlohmann::json::object());
+/// An engine error or a service error with its status (and Allow, Retry-After,
+/// WWW-Authenticate where the code calls for them).
 HttpResponse error_response(unsigned version, bool keep_alive, const Error& e);
+HttpResponse error_response(unsigned version, bool keep_alive, const ServiceError& e);
 
 /// For a WebSocket upgrade: accepts only GET /api/v1/jobs/{id}/stream with a valid token and an
 /// existing job. Returns nullopt and sets job_id when the upgrade may proceed; `follow` (when

@@ -111,7 +111,7 @@ void HttpSession::on_read(beast::error_code ec, std::size_t) {
   bool queued = app_.pool.try_submit([self, work = std::move(reply.later), queued_at, limit_ms, version, keep_alive]() {
     HttpResponse res;
     if (steady_ms() - queued_at > limit_ms)
-      res = error_response(version, keep_alive, Error(ErrorCode::kTimeout, "the request waited too long for a worker; retry later"));
+      res = error_response(version, keep_alive, ServiceError(ServiceCode::kTimeout, "the request waited too long for a worker; retry later"));
     else
       res = work();
     net::post(self->stream_.get_executor(), [self, res = std::move(res)]() mutable { self->send(std::move(res)); });

@@ -31,12 +31,6 @@ std::string_view error_code_name(ErrorCode code) {
     case ErrorCode::kOverlayFailed: return "overlay_failed";
     case ErrorCode::kInvalidTrajectory: return "invalid_trajectory";
     case ErrorCode::kExportFailed: return "export_failed";
-    case ErrorCode::kNotFound: return "not_found";
-    case ErrorCode::kConflict: return "conflict";
-    case ErrorCode::kUnauthorized: return "unauthorized";
-    case ErrorCode::kMethodNotAllowed: return "method_not_allowed";
-    case ErrorCode::kOverloaded: return "overloaded";
-    case ErrorCode::kTimeout: return "timeout";
   }
   return "unknown";
 }
@@ -47,37 +41,9 @@ bool is_input_error(ErrorCode code) {
     case ErrorCode::kIoError:
     case ErrorCode::kExportFailed:
     case ErrorCode::kCanceled:
-    case ErrorCode::kOverloaded:
-    case ErrorCode::kTimeout:
       return false;
     default:
       return true;
-  }
-}
-
-int http_status_for(ErrorCode code) {
-  switch (code) {
-    case ErrorCode::kUnsupportedFormat: return 415;
-    case ErrorCode::kLimitExceeded: return 413;
-    case ErrorCode::kParseError:
-    case ErrorCode::kInvalidArgument:
-    case ErrorCode::kExternalUri:
-    case ErrorCode::kInvalidFeatures:
-    case ErrorCode::kInvalidTrajectory:
-      return 400;
-    case ErrorCode::kCanceled: return 409;
-    case ErrorCode::kNotFound: return 404;
-    case ErrorCode::kConflict: return 409;
-    case ErrorCode::kUnauthorized: return 401;
-    case ErrorCode::kMethodNotAllowed: return 405;
-    case ErrorCode::kOverloaded: return 503;
-    case ErrorCode::kTimeout: return 408;
-    case ErrorCode::kInternal:
-    case ErrorCode::kIoError:
-    case ErrorCode::kExportFailed:
-      return 500;
-    default:
-      return 422;  // well-formed input that cannot be morphed (topology, net, mapping)
   }
 }
 

@@ -11,6 +11,8 @@ namespace polymorph {
 
 /// Stable error codes. Every code has a snake_case name (error_code_name) that the CLI prints
 /// and the server returns as `error.code`. Add a code here *and* in the switch in error.cpp.
+/// The server's own codes (not found, unauthorized, overloaded, ...) and the HTTP status of
+/// every code live in server/service_error.h.
 enum class ErrorCode {
   // generic
   kInvalidArgument,
@@ -45,13 +47,6 @@ enum class ErrorCode {
   // trajectories / export
   kInvalidTrajectory,
   kExportFailed,
-  // service (polymorphd)
-  kNotFound,         ///< unknown id or path (404)
-  kConflict,         ///< the resource is not in a state that allows this (409)
-  kUnauthorized,     ///< missing or wrong bearer token (401)
-  kMethodNotAllowed, ///< route exists, method does not (405)
-  kOverloaded,       ///< worker queue full, retry later (503)
-  kTimeout,          ///< request or work took longer than allowed (408)
 };
 
 /// snake_case name of a code, e.g. "open_boundary".
@@ -59,9 +54,6 @@ std::string_view error_code_name(ErrorCode code);
 
 /// True when the code means the input was bad (CLI exit 2, HTTP 4xx); false for internal errors.
 bool is_input_error(ErrorCode code);
-
-/// HTTP status that fits a code (400, 413, 415, 422, 500, ...).
-int http_status_for(ErrorCode code);
 
 /// The exception every engine function throws for bad input or failure.
 /// `what()` is the human message; it names the element (face 12, feature 3, chains[2][1]).
