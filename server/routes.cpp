@@ -8,7 +8,6 @@
 #include "engine_bridge.h"
 #include "mesh_tools.h"
 #include "polymorph/io/load.h"
-#include "polymorph/mesh/validate.h"
 #include "util.h"
 
 #ifndef POLYMORPH_SOURCE_DIR
@@ -198,6 +197,22 @@ std::string format_from_content_type(const HttpRequest& req) {
               {{"content_type", ct}});
 }
 
+/// The uploaded bytes as a mesh ready for morphing: read, the face limit (before welding), weld,
+/// then NaN coordinates, degenerate faces, non-manifold or open input refused as the first
+/// problem, with its code, named after the upload (`opt.label`).
+io::LoadedMesh load_upload(const std::string& bytes, const io::LoadOptions& opt) {
+  try {
+    return io::load_for_morphing(bytes, opt);
+  } catch (const Error& e) {
+    const json& d = e.details();
+    if (e.code() != ErrorCode::kLimitExceeded || !d.is_object() || d.value("limit", "") != "faces") throw;
+    throw Error(ErrorCode::kLimitExceeded,
+                opt.label + " has " + std::to_string(d.value("faces", size_t{0})) + " faces; this server takes at most " +
+                    std::to_string(opt.max_faces),
+                d);
+  }
+}
+
 // --- handlers (each may throw Error) ---
 
 Reply upload_mesh(App& app, const HttpRequest& req, const Target& t) {
@@ -211,28 +226,18 @@ Reply upload_mesh(App& app, const HttpRequest& req, const Target& t) {
   if (req.body().empty()) throw Error(ErrorCode::kEmptyMesh, "the request body is empty; send the mesh file as the body");
   return {std::nullopt, [&app, req, format, name]() -> HttpResponse {
             const std::string& bytes = req.body();
-            io::MeshFormat f = format.empty() ? io::sniff_format(bytes) : io::format_from_name(format);
-            io::MeshData raw = io::read_mesh(bytes, f);
-            if (raw.triangles.size() > app.cfg.max_faces)
-              throw Error(ErrorCode::kLimitExceeded,
-                          name + " has " + std::to_string(raw.triangles.size()) + " faces; this server takes at most " +
-                              std::to_string(app.cfg.max_faces),
-                          {{"limit", "faces"}, {"max", app.cfg.max_faces}, {"faces", raw.triangles.size()}});
-            io::WeldResult w = io::weld(raw, io::LoadOptions{}.weld);
-            // NaN coordinates, degenerate faces, non-manifold or open input: the first problem, with its code.
-            try {
-              validate(w.data).throw_if_unusable();
-            } catch (const Error& e) {
-              throw Error(e.code(), name + ": " + e.what(), e.details());
-            }
+            io::LoadOptions opt;
+            opt.format = format.empty() ? io::sniff_format(bytes) : io::format_from_name(format);
+            opt.max_faces = app.cfg.max_faces;
+            opt.label = name;
             auto entry = std::make_shared<MeshEntry>();
-            entry->loaded = io::LoadedMesh{io::to_surface_mesh(w.data), raw.positions.size(), w.merged};
+            entry->loaded = load_upload(bytes, opt);
             json info = mesh_info(entry->loaded);
             require_morphable(info, name);
             MeshRecord& m = entry->record;
             m.id = random_id();
             m.name = name;
-            m.format = std::string(io::format_name(f));
+            m.format = std::string(io::format_name(opt.format));
             m.bytes = static_cast<int64_t>(bytes.size());
             m.sha256 = app.store->put_blob(bytes);
             m.created_at = now_rfc3339();

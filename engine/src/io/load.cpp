@@ -115,12 +115,29 @@ MeshFormat resolve(std::string_view bytes, MeshFormat f) {
   return f == MeshFormat::kAuto && !bytes.empty() ? sniff_format(bytes) : f;
 }
 
+void check_face_limit(const MeshData& raw, size_t max_faces) {
+  if (max_faces == 0 || raw.triangles.size() <= max_faces) return;
+  throw Error(ErrorCode::kLimitExceeded,
+              "the mesh has " + std::to_string(raw.triangles.size()) + " faces (at most " + std::to_string(max_faces) + ")",
+              {{"limit", "faces"}, {"max", max_faces}, {"faces", raw.triangles.size()}});
+}
+
+void throw_if_unusable(const MeshReport& report, const std::string& label) {
+  try {
+    report.throw_if_unusable();
+  } catch (const Error& e) {
+    if (label.empty()) throw;
+    throw Error(e.code(), label + ": " + e.what(), e.details());
+  }
+}
+
 LoadedMesh finish(const MeshData& raw, const LoadOptions& opt, bool strict) {
+  check_face_limit(raw, opt.max_faces);
   WeldResult w = weld(raw, opt.weld);
   MeshReport report = validate(w.data);
   report.welded_vertices = w.merged;
   report.unreferenced_vertices = w.unreferenced;
-  if (strict) report.throw_if_unusable();
+  if (strict) throw_if_unusable(report, opt.label);
   LoadedMesh out;
   try {
     out.mesh = to_surface_mesh(w.data);

@@ -20,6 +20,11 @@ std::string_view format_name(MeshFormat f);
 struct LoadOptions {
   MeshFormat format = MeshFormat::kAuto;
   WeldOptions weld{};
+  /// Loading refuses more triangles than this (as read, before welding) with kLimitExceeded,
+  /// details {limit: "faces", max, faces}; 0: no limit.
+  size_t max_faces = 0;
+  /// When set, the problem that blocks morphing (load_for_morphing) reads "<label>: <message>".
+  std::string label;
 };
 
 /// A loaded, welded mesh that is ready for morphing, with what loading did.
