@@ -24,7 +24,7 @@ struct LoadOptions {
   /// details {limit: "faces", max, faces}; 0: no limit.
   size_t max_faces = 0;
   /// When set, the problem that blocks morphing (load_for_morphing) reads "<label>: <message>".
-  std::string label;
+  std::string label{};
 };
 
 /// A loaded, welded mesh that is ready for morphing, with what loading did.
