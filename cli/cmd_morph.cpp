@@ -1,7 +1,6 @@
 // polymorph morph A B --features F.json -o OUT.glb: the whole morph (decompose, map, overlay,
 // checks) written as a glTF with a straight-line morph target, stats JSON on stdout.
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,7 +10,6 @@
 #include <memory>
 #include <optional>
 
-#include <time.h>
 
 #include "command.h"
 #include "polymorph/export/draco.h"
@@ -21,6 +19,7 @@
 #include "polymorph/io/load.h"
 #include "polymorph/pipeline/morph.h"
 #include "polymorph/pipeline/outputs.h"
+#include "polymorph/pipeline/stage_clock.h"
 
 namespace polymorph::cli {
 namespace {
@@ -100,21 +99,6 @@ int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
   return static_cast<int>(n);
 }
 
-// Wall and CPU time (all threads of the process) of loading, in ms, for timings_ms / cpu_ms.
-struct StageClock {
-  std::chrono::steady_clock::time_point wall = std::chrono::steady_clock::now();
-  double cpu = cpu_now();
-  static double cpu_now() {
-    timespec ts{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-  }
-  void record(nlohmann::json& stats, const std::string& stage) const {
-    stats["timings_ms"][stage] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall).count();
-    stats["cpu_ms"][stage] = cpu_now() - cpu;
-  }
-};
-
 // What `morph` writes besides the .glb (the request holds everything the engine needs).
 struct MorphOutputs {
   std::string glb_path;
@@ -168,7 +152,7 @@ struct Inputs {
 // A and B load on two threads; A's error wins when both fail, as if loaded one by one. The
 // textures join the request.
 Inputs load_inputs(const Args& args, pipeline::MorphRequest& req) {
-  const StageClock clock;
+  const pipeline::StageClock clock;
   const std::string& path_a = args.positional()[0];
   const std::string& path_b = args.positional()[1];
   auto b_future = std::async(std::launch::async, [&] { return load_input(path_b, "B"); });
@@ -206,7 +190,7 @@ pipeline::MorphRunOptions progress_to_stderr(bool quiet) {
 
 // The .glb, the Draco stream and the static frames; fills stats.output.
 void write_outputs(pipeline::Morph& m, const MorphOutputs& out) {
-  const StageClock clock;
+  const pipeline::StageClock clock;
   if (!out.quiet) std::cerr << "polymorph morph: export 0%\n";
   const pipeline::GlbOutput glb = pipeline::write_glb(m);
   io::write_file(out.glb_path, glb.bytes);

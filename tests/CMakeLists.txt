@@ -16,6 +16,13 @@ foreach(src ${POLYMORPH_ENGINE_TESTS})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
 endforeach()
 
+# The engine's shape (docs/ARCHITECTURE.md, "Shape of the code"): functions <= 150 lines, files
+# <= 800 lines, no include cycle between engine modules.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME engine_structure
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/structure/check_structure.py --root ${CMAKE_SOURCE_DIR})
+set_tests_properties(engine_structure PROPERTIES LABELS engine)
+
 # CGAL peer library and the overlay oracle test (tests/bench/peer.cmake).
 include(${CMAKE_CURRENT_SOURCE_DIR}/bench/peer.cmake)
 

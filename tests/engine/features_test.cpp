@@ -77,6 +77,12 @@ TEST(Features, ErrorsNameTheFieldPath) {
   j = issue_example();
   j["colour"] = 1;
   EXPECT_NE(error_of(j).find("colour: unknown field"), std::string::npos);
+  // The web page's saved files name their meshes; the morph ignores them, a non-object is refused.
+  j = issue_example();
+  j["meshes"] = json::parse(R"({"a": {"id": "m1", "name": "spot"}, "b": {"id": "m2", "name": "blub"}})");
+  EXPECT_EQ(parse_features(j).features.size(), issue_example()["features"].size());
+  j["meshes"] = 3;
+  EXPECT_NE(error_of(j).find("meshes: expected an object"), std::string::npos) << error_of(j);
   j = issue_example();
   j["features"][2]["c"] = 1;
   EXPECT_NE(error_of(j).find("features[2].c: unknown field"), std::string::npos);

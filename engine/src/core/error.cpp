@@ -1,6 +1,15 @@
 #include "polymorph/core/error.h"
 
+#include <nlohmann/json.hpp>
+
 namespace polymorph {
+
+Error::Error(ErrorCode code, const std::string& message) : Error(code, message, nlohmann::json::object()) {}
+
+Error::Error(ErrorCode code, const std::string& message, nlohmann::json details)
+    : std::runtime_error(message), code_(code), details_(std::make_shared<const nlohmann::json>(std::move(details))) {}
+
+const nlohmann::json& Error::details() const { return *details_; }
 
 std::string_view error_code_name(ErrorCode code) {
   switch (code) {

@@ -84,7 +84,10 @@ std::vector<int> parse_index_list(const nlohmann::json& j, const std::string& pa
 FeatureSpec parse_features(const nlohmann::json& j) {
   FeatureSpec spec;
   if (!j.is_object()) fail("(root)", "expected an object, got " + type_name(j));
-  only_keys(j, "", {"features", "chains", "multichains", "loops", "options", "trajectories"});  // trajectories: morph/trajectory.h
+  // trajectories: morph/trajectory.h; meshes: which meshes the web page saved the file for
+  // ({"a": {"id", "name"}, "b": ...}), kept for people and tools, not used by the morph.
+  only_keys(j, "", {"features", "chains", "multichains", "loops", "options", "trajectories", "meshes"});
+  if (j.contains("meshes") && !j["meshes"].is_object()) fail("meshes", "expected an object, got " + type_name(j["meshes"]));
   if (!j.contains("features")) fail("features", "is required");
   const auto& fs = j["features"];
   if (!fs.is_array()) fail("features", "expected an array, got " + type_name(fs));

@@ -4,6 +4,8 @@
 #include <limits>
 #include <queue>
 
+#include <nlohmann/json.hpp>
+
 namespace polymorph {
 
 PathFinder::PathFinder(const SurfaceMesh& mesh) : pos_(mesh.positions()) {

@@ -6,6 +6,8 @@
 #include <numeric>
 #include <unordered_map>
 
+#include <nlohmann/json.hpp>
+
 namespace polymorph::io {
 
 

@@ -5,6 +5,8 @@
 #include <cstring>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace polymorph::io {
 
 namespace {

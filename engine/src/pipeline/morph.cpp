@@ -4,30 +4,13 @@
 #include "polymorph/pipeline/morph.h"
 
 #include <algorithm>
-#include <chrono>
-
-#include <time.h>
 
 #include "polymorph/export/draco.h"
 #include "polymorph/morph/self_intersection.h"
+#include "polymorph/pipeline/stage_clock.h"
 
 namespace polymorph::pipeline {
 namespace {
-
-// Wall and CPU time (all threads of the process) of a stage, in ms, for timings_ms / cpu_ms.
-struct StageClock {
-  std::chrono::steady_clock::time_point wall = std::chrono::steady_clock::now();
-  double cpu = cpu_now();
-  static double cpu_now() {
-    timespec ts{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-  }
-  void record(nlohmann::json& stats, const std::string& stage) const {
-    stats["timings_ms"][stage] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall).count();
-    stats["cpu_ms"][stage] = cpu_now() - cpu;
-  }
-};
 
 double box_side(const SurfaceMesh& m) {
   if (m.n_vertices() == 0) return 0.0;

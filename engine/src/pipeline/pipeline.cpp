@@ -6,9 +6,8 @@
 #include <algorithm>
 #include <chrono>
 
-#include <time.h>
-
 #include "polymorph/core/parallel.h"
+#include "polymorph/pipeline/stage_clock.h"
 
 namespace polymorph::pipeline {
 namespace {
@@ -17,14 +16,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-// CPU time of the whole process (all threads), in ms: on a shared machine the wall time of a
-// stage includes waiting for a core, its CPU time does not.
-double process_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 void check_cancel(const RunOptions& run) {

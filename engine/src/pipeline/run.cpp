@@ -2,21 +2,11 @@
 
 #include <chrono>
 
-#include <time.h>
-
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/pipeline/pipeline.h"
+#include "polymorph/pipeline/stage_clock.h"
 
 namespace polymorph::pipeline {
-namespace {
-
-double process_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
-
-}  // namespace
 
 MorphResult run(const SurfaceMesh& a, const SurfaceMesh& b, const FeatureSpec& spec, const PipelineOptions& options,
                 const RunOptions& run) {

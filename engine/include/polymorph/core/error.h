@@ -1,11 +1,12 @@
 #pragma once
 // Error codes and the one exception type the engine throws across its API.
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 
-#include <nlohmann/json.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 namespace polymorph {
 
@@ -57,16 +58,19 @@ bool is_input_error(ErrorCode code);
 
 /// The exception every engine function throws for bad input or failure.
 /// `what()` is the human message; it names the element (face 12, feature 3, chains[2][1]).
+/// `details` is a JSON object naming what is wrong ({"face": 12}, {"field": "chains[3][1]"}); only
+/// the files that build or read details need <nlohmann/json.hpp>, so this header forward-declares it.
 class Error : public std::runtime_error {
  public:
-  Error(ErrorCode code, const std::string& message, nlohmann::json details = nlohmann::json::object())
-      : std::runtime_error(message), code_(code), details_(std::move(details)) {}
+  Error(ErrorCode code, const std::string& message);
+  Error(ErrorCode code, const std::string& message, nlohmann::json details);
   ErrorCode code() const { return code_; }
-  const nlohmann::json& details() const { return details_; }
+  /// The details object ({} when none were given).
+  const nlohmann::json& details() const;
 
  private:
   ErrorCode code_;
-  nlohmann::json details_;
+  std::shared_ptr<const nlohmann::json> details_;  ///< shared: exceptions are copied when thrown
 };
 
 /// Internal invariant check: throws kInternal with file:line when `cond` is false.
