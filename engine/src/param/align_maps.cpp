@@ -18,8 +18,8 @@
 #include <tuple>
 
 #include "polymorph/core/error.h"
-#include "polymorph/overlay/overlay.h"
 #include "polymorph/param/map_patches.h"
+#include "polymorph/param/polygon_border.h"
 
 namespace polymorph {
 
@@ -44,13 +44,9 @@ double AlignStats::matched_ratio() const {
 
 namespace {
 
-// Rounds to a multiple of 2^-bits, like the overlay's input snapping (bits 0: unchanged).
+// Rounds to a multiple of 2^-bits, the overlay's input snapping (bits 0: unchanged).
 // Multiples of 2^-bits stay fixed under every finer grid the overlay may fall back to.
-Vec2 snap(const Vec2& p, int bits) {
-  if (bits <= 0) return p;
-  return Vec2(std::ldexp(std::nearbyint(std::ldexp(p.x(), bits)), -bits),
-              std::ldexp(std::nearbyint(std::ldexp(p.y(), bits)), -bits));
-}
+using border::snap;
 
 /// One map of the patch with its incidences.
 class SideState {

@@ -352,12 +352,11 @@ std::string where(int p, char mesh_name) {
   return "patch " + std::to_string(p) + " (mesh " + std::string(1, mesh_name) + ")";
 }
 
-/// Maps one mesh's half of a patch.
-MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces,
-                         const std::vector<BoundaryEntry>& loop, const std::vector<Vec2>& corners,
-                         const std::vector<PolygonSide>& sides, const MappingOptions& opt, int patch,
-                         char mesh_name, PatchMapStats& stats) {
-  const std::string at = where(patch, mesh_name);
+/// The local mesh of one mesh's half of a patch: the boundary loop first (local ids 0 .. nb - 1,
+/// placed on the polygon sides by chain parameter), then the interior vertices in order of
+/// first use by `faces` (at the origin until solved). \throw kMappingFailed unless a disk.
+MappedPatchSide local_side(const SurfaceMesh& mesh, const std::vector<Face>& faces, const std::vector<BoundaryEntry>& loop,
+                           const std::vector<Vec2>& corners, const std::vector<PolygonSide>& sides, const std::string& at) {
   MappedPatchSide s;
   std::vector<int> local(mesh.n_vertices(), -1);
   const int n = static_cast<int>(corners.size());
@@ -401,110 +400,130 @@ MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces
   if (nv - ne + nf != 1)
     throw Error(ErrorCode::kMappingFailed, at + " is not a topological disk (Euler characteristic " +
                                                std::to_string(nv - ne + nf) + ")");
+  return s;
+}
 
+/// The first solve of the interior with the method's weights; for the area map, `w` returns
+/// the symmetric weights the reweighting starts from. \throw kMappingFailed when it flips.
+void solve_initial(InteriorSystem& sys, MappedPatchSide& s, MappingMethod method, std::vector<double>& w, int patch,
+                   PatchMapStats& stats, const std::string& at) {
+  std::vector<double> wu, wv;
+  bool solved = true;
+  if (method == MappingMethod::kMeanValue) {
+    sys.weights(method, wu, wv);
+    sys.solve_general(wu, wv, s.uv, at);
+  } else if (method == MappingMethod::kUniform || method == MappingMethod::kHarmonic) {
+    sys.weights(method, w, wv);
+    sys.solve_symmetric(w, s.uv, at);
+  } else {
+    // The area map starts from symmetrized mean-value weights: positive (a bijection) and,
+    // unlike Tutte's, aware of the triangles' shapes and sizes.
+    sys.weights(MappingMethod::kMeanValue, wu, wv);
+    w.resize(wu.size());
+    for (size_t e = 0; e < w.size(); ++e) w[e] = 0.5 * (wu[e] + wv[e]);
+    solved = sys.try_solve_symmetric(w, s.uv);
+    if (!solved || count_flips(s.uv, s.triangles) > 0) {
+      // Weights of a nearly degenerate patch can be too skewed for double precision; the
+      // reweighting then starts from Tutte's weights instead.
+      sys.weights(MappingMethod::kUniform, w, wv);
+      solved = sys.try_solve_symmetric(w, s.uv);
+      stats.started_from_uniform = true;
+    }
+  }
+  int flips = solved ? count_flips(s.uv, s.triangles) : static_cast<int>(s.triangles.size());
+  if (flips > 0) {
+    if (method == MappingMethod::kHarmonic)
+      throw Error(ErrorCode::kMappingFailed,
+                  at + ": the harmonic map inverts " + std::to_string(flips) +
+                      " triangles (negative cotangent weights); use mapping area or mean_value",
+                  {{"patch", patch}, {"flips", flips}});
+    throw Error(ErrorCode::kMappingFailed,
+                at + ": the " + std::string(mapping_method_name(method)) + " map has " +
+                    std::to_string(flips) + " inverted or zero-area triangles (numerical failure)",
+                {{"patch", patch}, {"flips", flips}});
+  }
+}
+
+/// Area map: iterative reweighting from the weights w of the first solve.
+/// An edge whose triangles are too large in the plane (relative to their 3D share) becomes a
+/// stiffer spring, so its region contracts and the others grow. Weights stay symmetric and
+/// positive, so every iterate is a Tutte embedding (a bijection in exact arithmetic); iterates
+/// that flip numerically, or do not improve, are rejected and the step shrinks. The best
+/// iterate is kept. Only the numerical factorization is redone per iteration.
+void reweight_area(InteriorSystem& sys, const SurfaceMesh& mesh, MappedPatchSide& s, std::vector<double>& w,
+                   const MappingOptions& opt, PatchMapStats& stats) {
+  const size_t nt = s.triangles.size();
+  std::vector<double> a3(nt);
+  double s3 = 0;
+  for (size_t f = 0; f < nt; ++f) s3 += a3[f] = mesh.face_area(s.faces[f]);
+  auto log_ratios = [&](const std::vector<Vec2>& uv, std::vector<double>& lr) {
+    double s2 = 0, sum = 0;
+    size_t cnt = 0;
+    lr.resize(nt);
+    for (size_t f = 0; f < nt; ++f) {
+      const auto& t = s.triangles[f];
+      lr[f] = tri_area_2d(uv[static_cast<size_t>(t[0])], uv[static_cast<size_t>(t[1])], uv[static_cast<size_t>(t[2])]);
+      s2 += lr[f];
+    }
+    for (size_t f = 0; f < nt; ++f) {
+      const double share3 = a3[f] / s3;
+      if (share3 > 1e-300 && lr[f] > 0) {
+        lr[f] = std::log((lr[f] / s2) / share3);
+        sum += lr[f] * lr[f];
+        ++cnt;
+      } else {
+        lr[f] = std::nan("");
+      }
+    }
+    return cnt ? std::sqrt(sum / static_cast<double>(cnt)) : 0.0;
+  };
+  std::vector<double> lr_best, lr_trial, w_trial(w.size());
+  std::vector<Vec2> trial_uv = s.uv;
+  double best = log_ratios(s.uv, lr_best);
+  double step = opt.area_exponent;
+  int accepted = 0;
+  for (int it = 0; it < opt.area_iterations && step > 1.0 / 64; ++it) {
+    for (size_t e = 0; e < w.size(); ++e) {
+      double l = 0;
+      int c = 0;
+      for (int t : sys.edge_triangles(e))
+        if (t >= 0 && !std::isnan(lr_best[static_cast<size_t>(t)])) {
+          l += lr_best[static_cast<size_t>(t)];
+          ++c;
+        }
+      w_trial[e] = w[e] * std::exp(step * std::clamp(c ? l / c : 0.0, -3.0, 3.0));
+    }
+    trial_uv = s.uv;
+    const bool ok = sys.try_solve_symmetric(w_trial, trial_uv) && count_flips(trial_uv, s.triangles) == 0;
+    const double dist = ok ? log_ratios(trial_uv, lr_trial) : 0.0;
+    if (ok && dist < best) {
+      const bool small_gain = dist > best * (1.0 - opt.area_tolerance);
+      best = dist;
+      std::swap(s.uv, trial_uv);
+      std::swap(w, w_trial);
+      std::swap(lr_best, lr_trial);
+      ++accepted;
+      if (small_gain) break;
+    } else {
+      step *= 0.5;
+    }
+  }
+  stats.iterations = accepted;
+}
+
+/// Maps one mesh's half of a patch.
+MappedPatchSide map_side(const SurfaceMesh& mesh, const std::vector<Face>& faces,
+                         const std::vector<BoundaryEntry>& loop, const std::vector<Vec2>& corners,
+                         const std::vector<PolygonSide>& sides, const MappingOptions& opt, int patch,
+                         char mesh_name, PatchMapStats& stats) {
+  const std::string at = where(patch, mesh_name);
+  MappedPatchSide s = local_side(mesh, faces, loop, corners, sides, at);
+  const int nb = static_cast<int>(loop.size());
   InteriorSystem sys(s, mesh, nb);
   if (sys.unknowns() > 0) {
-    const MappingMethod method = opt.method;
-    std::vector<double> wu, wv, w;
-    bool solved = true;
-    if (method == MappingMethod::kMeanValue) {
-      sys.weights(method, wu, wv);
-      sys.solve_general(wu, wv, s.uv, at);
-    } else if (method == MappingMethod::kUniform || method == MappingMethod::kHarmonic) {
-      sys.weights(method, w, wv);
-      sys.solve_symmetric(w, s.uv, at);
-    } else {
-      // The area map starts from symmetrized mean-value weights: positive (a bijection) and,
-      // unlike Tutte's, aware of the triangles' shapes and sizes.
-      sys.weights(MappingMethod::kMeanValue, wu, wv);
-      w.resize(wu.size());
-      for (size_t e = 0; e < w.size(); ++e) w[e] = 0.5 * (wu[e] + wv[e]);
-      solved = sys.try_solve_symmetric(w, s.uv);
-      if (!solved || count_flips(s.uv, s.triangles) > 0) {
-        // Weights of a nearly degenerate patch can be too skewed for double precision; the
-        // reweighting then starts from Tutte's weights instead.
-        sys.weights(MappingMethod::kUniform, w, wv);
-        solved = sys.try_solve_symmetric(w, s.uv);
-        stats.started_from_uniform = true;
-      }
-    }
-    int flips = solved ? count_flips(s.uv, s.triangles) : static_cast<int>(s.triangles.size());
-    if (flips > 0) {
-      if (method == MappingMethod::kHarmonic)
-        throw Error(ErrorCode::kMappingFailed,
-                    at + ": the harmonic map inverts " + std::to_string(flips) +
-                        " triangles (negative cotangent weights); use mapping area or mean_value",
-                    {{"patch", patch}, {"flips", flips}});
-      throw Error(ErrorCode::kMappingFailed,
-                  at + ": the " + std::string(mapping_method_name(method)) + " map has " +
-                      std::to_string(flips) + " inverted or zero-area triangles (numerical failure)",
-                  {{"patch", patch}, {"flips", flips}});
-    }
-    if (method == MappingMethod::kArea) {
-      // Iterative reweighting: an edge whose triangles are too large in the plane (relative to
-      // their 3D share) becomes a stiffer spring, so its region contracts and the others grow.
-      // Weights stay symmetric and positive, so every iterate is a Tutte embedding (a bijection
-      // in exact arithmetic); iterates that flip numerically, or do not improve, are rejected
-      // and the step shrinks. The best iterate is kept. Only the numerical factorization is
-      // redone per iteration.
-      const size_t nt = s.triangles.size();
-      std::vector<double> a3(nt);
-      double s3 = 0;
-      for (size_t f = 0; f < nt; ++f) s3 += a3[f] = mesh.face_area(s.faces[f]);
-      auto log_ratios = [&](const std::vector<Vec2>& uv, std::vector<double>& lr) {
-        double s2 = 0, sum = 0;
-        size_t cnt = 0;
-        lr.resize(nt);
-        for (size_t f = 0; f < nt; ++f) {
-          const auto& t = s.triangles[f];
-          lr[f] = tri_area_2d(uv[static_cast<size_t>(t[0])], uv[static_cast<size_t>(t[1])], uv[static_cast<size_t>(t[2])]);
-          s2 += lr[f];
-        }
-        for (size_t f = 0; f < nt; ++f) {
-          const double share3 = a3[f] / s3;
-          if (share3 > 1e-300 && lr[f] > 0) {
-            lr[f] = std::log((lr[f] / s2) / share3);
-            sum += lr[f] * lr[f];
-            ++cnt;
-          } else {
-            lr[f] = std::nan("");
-          }
-        }
-        return cnt ? std::sqrt(sum / static_cast<double>(cnt)) : 0.0;
-      };
-      std::vector<double> lr_best, lr_trial, w_trial(w.size());
-      std::vector<Vec2> trial_uv = s.uv;
-      double best = log_ratios(s.uv, lr_best);
-      double step = opt.area_exponent;
-      int accepted = 0;
-      for (int it = 0; it < opt.area_iterations && step > 1.0 / 64; ++it) {
-        for (size_t e = 0; e < w.size(); ++e) {
-          double l = 0;
-          int c = 0;
-          for (int t : sys.edge_triangles(e))
-            if (t >= 0 && !std::isnan(lr_best[static_cast<size_t>(t)])) {
-              l += lr_best[static_cast<size_t>(t)];
-              ++c;
-            }
-          w_trial[e] = w[e] * std::exp(step * std::clamp(c ? l / c : 0.0, -3.0, 3.0));
-        }
-        trial_uv = s.uv;
-        const bool ok = sys.try_solve_symmetric(w_trial, trial_uv) && count_flips(trial_uv, s.triangles) == 0;
-        const double dist = ok ? log_ratios(trial_uv, lr_trial) : 0.0;
-        if (ok && dist < best) {
-          const bool small_gain = dist > best * (1.0 - opt.area_tolerance);
-          best = dist;
-          std::swap(s.uv, trial_uv);
-          std::swap(w, w_trial);
-          std::swap(lr_best, lr_trial);
-          ++accepted;
-          if (small_gain) break;
-        } else {
-          step *= 0.5;
-        }
-      }
-      stats.iterations = accepted;
-    }
+    std::vector<double> w;
+    solve_initial(sys, s, opt.method, w, patch, stats, at);
+    if (opt.method == MappingMethod::kArea) reweight_area(sys, mesh, s, w, opt, stats);
   }
   refresh_mapping_stats(mesh, s, stats);
   if (stats.flips > 0)

@@ -20,6 +20,7 @@
 
 #include "polymorph/overlay/merged_mesh.h"
 #include "polymorph/param/patch_map.h"
+#include "polymorph/param/polygon_border.h"
 
 namespace polymorph {
 
@@ -67,14 +68,8 @@ struct PlanarOverlay {
   PlanarOverlayStats stats;
 };
 
-/// Point of polygon side `side` at chain parameter t (the position every boundary vertex of
-/// both inputs is snapped to, so equal parameters give identical points).
-Vec2 side_point(const PatchMap& map, int side, double t);
-
-/// Where overlay_patch puts a border vertex (polygon side `side`, chain parameter t, a corner
-/// or not) when it snaps to the 2^-snap_bits grid: identical doubles (alignment uses it to put
-/// points exactly on edges that end at the border).
-Vec2 overlay_border_point(const PatchMap& map, int side, double t, bool corner, int snap_bits);
+// side_point and overlay_border_point (the polygon border points both inputs are snapped to)
+// are in polymorph/param/polygon_border.h.
 
 /// Overlays the two triangulations of `map`.
 /// \pre map.a and map.b triangulate the convex polygon map.corners, counter-clockwise, with
