@@ -2,6 +2,8 @@
 
 #include "polymorph/pipeline/outputs.h"
 
+#include <optional>
+
 namespace polymorph::pipeline {
 
 GlbOutput write_glb(const Morph& m) {
@@ -20,8 +22,16 @@ GlbOutput write_glb(const Morph& m) {
 DracoOutput encode_draco(const Morph& m) {
   exporter::DracoPatchOptions opt;
   opt.batch_points = m.output.draco_batch_points;
+  // The stream always carries normals of A and B (the page shades with them): the carried
+  // attributes when an input has any, else area-weighted vertex normals of the refined inputs.
+  std::optional<morph::MorphAttributes> normals;
+  if (!m.attributes) {
+    morph::AttributeOptions only_normals;
+    only_normals.colors = only_normals.uvs = false;
+    normals = morph::carry_attributes(m.merged, m.decomposition.mesh_a, m.decomposition.mesh_b, only_normals);
+  }
   DracoOutput out;
-  out.payloads = exporter::encode_draco_patches(m.merged, m.trajectories, opt, m.attributes ? &*m.attributes : nullptr);
+  out.payloads = exporter::encode_draco_patches(m.merged, m.trajectories, opt, m.attributes ? &*m.attributes : &*normals);
   for (const auto& p : out.payloads) {
     out.raw_float32_bytes += p.raw_bytes;
     out.payload_bytes += p.bytes.size();

@@ -32,7 +32,8 @@ struct DracoOutput {
   size_t frame_bytes = 0;                      ///< payloads plus one stream frame header each
 };
 
-/// The morph's final Draco payloads (what the stream and `--draco` carry).
+/// The morph's final Draco payloads (what the stream and `--draco` carry), with normals of A and
+/// B always (the carried attributes, else area-weighted vertex normals).
 DracoOutput encode_draco(const Morph& morph);
 
 /// The stream of PMPF frames of `draco` for trajectory revision `revision` (`--draco`'s file,
