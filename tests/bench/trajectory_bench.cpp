@@ -1,4 +1,4 @@
-// Trajectory edits on a ~100k-vertex merged mesh (DESIGN.md bar: < 50 ms per edit).
+// Trajectory edits on a ~100k-vertex merged mesh (bar: < 50 ms per edit).
 // The mesh is a cube-sphere (6 patches, 8 features on the cube corners, 12 chains on its edges)
 // morphing to a twisted, squashed copy, so every weight kind (feature, chain, interior) occurs.
 
