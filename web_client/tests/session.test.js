@@ -146,6 +146,8 @@ describe( 'net guidance', () => {
 		expect( netGuidance( { genus: { a: 0, b: 0 }, mode: 'pairs', features: 1 } ).text ).toMatch( /at least 3/ );
 		expect( netGuidance( { genus: { a: 0, b: 0 }, mode: 'single', features: 1 } ).text ).toMatch( /at least 2 feature pairs/ );
 		expect( netGuidance( { genus: { a: 0, b: 0 }, mode: 'single', features: 2, chains: 1 } ).text ).toMatch( /Decompose/ );
+		// after a decomposition the next step is Run, not Decompose again
+		expect( netGuidance( { genus: { a: 0, b: 0 }, mode: 'single', features: 6, chains: 12, decomposed: true } ).text ).toMatch( /Run computes the morph/ );
 
 	} );
 

@@ -444,7 +444,7 @@ export class NetEditor extends Emitter {
 	renderGuidance() {
 
 		const ra = this.meshRecord( 'a' ), rb = this.meshRecord( 'b' );
-		const g = netGuidance( { genus: { a: ra ? ra.genus : null, b: rb ? rb.genus : null }, mode: this.session.mode, features: this.net.features.length, chains: this.net.edges().length } );
+		const g = netGuidance( { genus: { a: ra ? ra.genus : null, b: rb ? rb.genus : null }, mode: this.session.mode, features: this.net.features.length, chains: this.net.edges().length, decomposed: !! this.decomposition } );
 		const el = $( 'net-guidance' );
 		el.textContent = g.text;
 		el.className = 'guidance ' + g.level;

@@ -11,14 +11,16 @@ export function completionMinimum( genus ) {
 
 /**
  * One or two short sentences: what to pick next. `genus` { a, b } (null: not chosen), `mode`
- * (single, multi, loop, pairs), `features` and `chains` counts. Returns { text, level } with
+ * (single, multi, loop, pairs), `features` and `chains` counts, `decomposed` (the net as it is now
+ * has patches). Returns { text, level } with
  * level 'warn' when the meshes cannot be morphed as chosen.
  */
-export function netGuidance( { genus = { a: null, b: null }, mode = 'single', features = 0, chains = 0 } ) {
+export function netGuidance( { genus = { a: null, b: null }, mode = 'single', features = 0, chains = 0, decomposed = false } ) {
 
 	const ga = genus.a, gb = genus.b;
 	if ( ga === null || ga === undefined || gb === null || gb === undefined ) return { text: 'Choose or upload meshes A and B.', level: 'info' };
 	if ( ga !== gb ) return { text: 'A has genus ' + ga + ', B genus ' + gb + ': they cannot be morphed. Choose two meshes of the same genus.', level: 'warn' };
+	if ( decomposed ) return { text: 'Patches ready: Run computes the morph (an edit of the net needs a new Decompose).', level: 'info' };
 	const have = features + ' feature' + ( features === 1 ? '' : 's' ) + ( chains ? ', ' + chains + ' chain' + ( chains === 1 ? '' : 's' ) : '' ) + ' so far.';
 	if ( ga > 1 ) return { text: 'Genus ' + ga + ': draw every chain yourself (pairs only works on genus 0 and 1). ' + have, level: 'info' };
 	if ( ga === 1 ) {

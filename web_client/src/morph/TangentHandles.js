@@ -22,6 +22,10 @@ export class TangentHandles extends Group {
 		this._listeners = [];
 		this._drag = null;
 		this._handles = [];
+		// With many features the handles bury the morph: only the focused feature's (the one under
+		// the pointer or last dragged) are drawn solid, the rest faded; every handle stays draggable.
+		this.focus = null;
+		this.fadeAbove = 4;
 		const canvas = viewport.canvas;
 		this._onDown = ( e ) => this._pointerDown( e );
 		this._onMove = ( e ) => this._pointerMove( e );
@@ -80,6 +84,42 @@ export class TangentHandles extends Group {
 
 	}
 
+	/** Draws this feature's handles solid and fades the others (null: all faded when many). */
+	focusFeature( feature ) {
+
+		if ( this.focus === feature ) return this;
+		this.focus = feature;
+		this._applyFocus();
+		this.viewport.requestRender();
+		return this;
+
+	}
+
+	/** Opacity of a feature's handles: 1 when few features or focused, else faded. */
+	opacityOf( feature ) {
+
+		if ( this.features.length <= this.fadeAbove || feature === this.focus ) return 1;
+		return 0.22;
+
+	}
+
+	_applyFocus() {
+
+		for ( const f of this.features ) {
+
+			const o = this.opacityOf( f.feature );
+			for ( const obj of f.objects || [] ) {
+
+				const base = obj.userData.baseOpacity ?? 1;
+				obj.material.transparent = true;
+				obj.material.opacity = base * o;
+
+			}
+
+		}
+
+	}
+
 	dispose() {
 
 		const canvas = this.viewport.canvas;
@@ -110,6 +150,7 @@ export class TangentHandles extends Group {
 		const green = 0x33dd55;
 		for ( const f of this.features ) {
 
+			f.objects = [];
 			for ( const side of [ 'a', 'b' ] ) {
 
 				const handle = new Mesh( new SphereGeometry( this.size, 14, 10 ), new MeshBasicMaterial( { color: green, depthTest: false } ) );
@@ -120,6 +161,7 @@ export class TangentHandles extends Group {
 				this._handles.push( handle );
 				const arm = this._line( [ side === 'a' ? f.p0 : f.p3, side === 'a' ? f.p1 : f.p2 ], green );
 				handle.userData.arm = arm;
+				f.objects.push( handle, arm );
 
 			}
 
@@ -133,9 +175,12 @@ export class TangentHandles extends Group {
 			end2.position.fromArray( f.p3 );
 			this.add( end2 );
 			f.curve = this._line( this._curvePoints( f ), 0xffffff, 0.6 );
+			f.curve.userData.baseOpacity = 0.6;
+			f.objects.push( end, end2, f.curve );
 
 		}
 
+		this._applyFocus();
 		this.viewport.requestRender();
 
 	}
@@ -169,10 +214,9 @@ export class TangentHandles extends Group {
 
 	}
 
-	_pointerDown( e ) {
+	/** Generous hit test in screen space: the nearest handle within 12 px of the pointer, or null. */
+	_nearestHandle( e ) {
 
-		if ( ! this.visible || e.button !== 0 || ! this._handles.length ) return;
-		// Generous hit test in screen space: the nearest handle within 12 px.
 		let best = null, bestD = 12;
 		for ( const h of this._handles ) {
 
@@ -187,7 +231,16 @@ export class TangentHandles extends Group {
 
 		}
 
+		return best;
+
+	}
+
+	_pointerDown( e ) {
+
+		if ( ! this.visible || e.button !== 0 || ! this._handles.length ) return;
+		const best = this._nearestHandle( e );
 		if ( ! best ) return;
+		this.focusFeature( best.userData.feature );
 		e.stopImmediatePropagation(); // before OrbitControls' own listener on the canvas
 		e.preventDefault();
 		const normal = new Vector3();
@@ -200,7 +253,18 @@ export class TangentHandles extends Group {
 
 	_pointerMove( e ) {
 
-		if ( ! this._drag ) return;
+		if ( ! this._drag ) {
+
+			if ( this.visible && this._handles.length > 0 && e.buttons === 0 ) {
+
+				const near = this._nearestHandle( e );
+				if ( near ) this.focusFeature( near.userData.feature );
+
+			}
+
+			return;
+
+		}
 		const hit = new Vector3();
 		if ( ! this._ray( e ).ray.intersectPlane( this._drag.plane, hit ) ) return;
 		const { handle } = this._drag;
