@@ -132,6 +132,15 @@ pipeline::MorphRequest parse_request(const Args& args, MorphOutputs& out) {
   req.output.self_intersection_samples =
       args.has("--check-self-intersections") ? int_flag(args, "--check-self-intersections", 2, 10000) : 0;
   if (args.has("--complete-net")) req.spec.options.complete_net = true;
+  if (args.has("--interpolation")) {
+    const std::string i = args.get("--interpolation");
+    if (i != "linear" && i != "rigid") throw UsageError{"--interpolation expects linear or rigid, got '" + i + "'"};
+    req.interpolation.mode = morph::parse_interpolation(i);
+  }
+  if (args.has("--pose-scale")) {
+    if (req.interpolation.mode != morph::Interpolation::kRigid) throw UsageError{"--pose-scale needs --interpolation rigid"};
+    req.interpolation.scale = true;
+  }
   if (args.has("--routing")) {
     const std::string r = args.get("--routing");
     if (r == "consistent") req.spec.options.routing = Routing::kConsistent;
@@ -221,8 +230,9 @@ void write_outputs(pipeline::Morph& m, const MorphOutputs& out) {
 int run_morph(const std::vector<std::string>& argv) {
   Args args(argv,
             {"--features", "-o", "--out", "--stats", "--mapping", "--align", "--routing", "--threads", "--frames", "--frames-dir",
-             "--frames-format", "--keyframes", "--draco", "--check-self-intersections", "--texture-a", "--texture-b"},
-            {"--quiet", "--complete-net"});
+             "--frames-format", "--keyframes", "--draco", "--check-self-intersections", "--texture-a", "--texture-b",
+             "--interpolation"},
+            {"--quiet", "--complete-net", "--pose-scale"});
   MorphOutputs out;
   pipeline::MorphRequest req = parse_request(args, out);
   const Inputs in = load_inputs(args, req);
@@ -255,7 +265,8 @@ POLYMORPH_REGISTER_COMMAND(
     "                      [--threads N] [--quiet] [--keyframes K] [--draco OUT.drc]\n"
     "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
     "                      [--check-self-intersections K] [--complete-net]\n"
-    "                      [--texture-a IMAGE] [--texture-b IMAGE]\n\n"
+    "                      [--texture-a IMAGE] [--texture-b IMAGE]\n"
+    "                      [--interpolation linear|rigid [--pose-scale]]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
     "polygon (--mapping, default area), aligns the two maps (--align vertices, the default, moves\n"
     "interior vertices of A and B onto common points, keeping both maps bijective; none skips it),\n"
@@ -271,6 +282,13 @@ POLYMORPH_REGISTER_COMMAND(
     "timing differs per feature). --draco writes the Draco stream (PMPF frames; patches under\n"
     "4096 points together share a frame; proto/stream-frames.md). --frames writes N static frames. --check-self-intersections K\n"
     "reports in the stats whether the surface crosses itself at K sampled times (and where).\n"
+    "--interpolation linear (default) keeps the trajectories above; rigid fits the rotation and\n"
+    "translation taking A's features onto B's (Kabsch; --pose-scale also a uniform scale) and moves\n"
+    "every vertex with it (slerped rotation, centroid path, its own straight path in the moving\n"
+    "frame; needs >= 3 non-collinear features), stored as a cubic Bezier per vertex through the\n"
+    "rigid path at t = 1/3 and 2/3 (stats interpolation.bezier_max_deviation). Every run reports\n"
+    "stats quality: volume_ratio_min (volume(t) over the blend of A's and B's volumes, 17 samples)\n"
+    "and its t, flipped_faces_max (faces whose normal opposes both end normals) and its t.\n"
     "Textures: a glTF input's base color texture (embedded, or a file beside the .gltf) is kept;\n"
     "--texture-a/-b IMAGE (PNG or JPEG) give or replace one (e.g. for OBJ inputs with UVs). One\n"
     "image for both: the UVs interpolate. Two different images: the .glb keeps both (two\n"

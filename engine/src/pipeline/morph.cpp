@@ -4,8 +4,10 @@
 #include "polymorph/pipeline/morph.h"
 
 #include <algorithm>
+#include <optional>
 
 #include "polymorph/export/draco.h"
+#include "polymorph/morph/quality.h"
 #include "polymorph/morph/self_intersection.h"
 #include "polymorph/pipeline/stage_clock.h"
 
@@ -114,6 +116,7 @@ Morph run(const SurfaceMesh& a, const SurfaceMesh& b, const MorphRequest& req, c
   m.output = req.output;
   m.texture_a = req.texture_a;
   m.texture_b = req.texture_b;
+  m.interpolation = req.interpolation;
   merge(m, a, b, req, run);
   for (const auto& w : req.warnings) m.stats["warnings"].push_back(w);
   if (!m.invariants.ok())
@@ -149,8 +152,24 @@ void retrajectory(Morph& m, const morph::TrajectorySettings& settings, const mor
     m.weight_options = weights;
   }
   const StageClock clock;
-  m.trajectories = morph::compute_trajectories(m.merged, m.weights, settings);
+  morph::Trajectories trajectories = morph::compute_trajectories(m.merged, m.weights, settings);
   clock.record(m.stats, "trajectories");
+  std::optional<morph::RigidFit> rigid;
+  if (m.interpolation.mode == morph::Interpolation::kRigid) {
+    const StageClock rigid_clock;
+    const morph::RigidPose pose = morph::fit_rigid_pose(m.merged, m.weights.feature_vertex, m.interpolation.scale);
+    rigid = morph::make_rigid(m.merged, pose, trajectories, m.threads);
+    rigid_clock.record(m.stats, "interpolation");
+  }
+  m.trajectories = std::move(trajectories);
+  m.stats["interpolation"] = morph::interpolation_to_json(m.interpolation, rigid ? &*rigid : nullptr);
+  {
+    const StageClock quality_clock;
+    morph::QualityOptions qopt;
+    qopt.threads = m.threads;
+    m.stats["quality"] = morph::to_json(morph::measure_quality(m.merged.faces, m.trajectories, qopt));
+    quality_clock.record(m.stats, "quality");
+  }
   m.trajectory_settings = settings;
   m.stats["trajectories"] = {{"entries", settings.features.size()},
                              {"easing", m.trajectories.easing.to_string()},

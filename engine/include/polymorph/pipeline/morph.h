@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polymorph/morph/attributes.h"
+#include "polymorph/morph/interpolation.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/pipeline/morph_request.h"
 #include "polymorph/pipeline/pipeline.h"
@@ -29,6 +30,7 @@ struct Morph : MorphResult {
   morph::WeightOptions weight_options;
   morph::TrajectoryWeights weights;   ///< depends only on the merged mesh and weight_options
   morph::Trajectories trajectories;
+  morph::InterpolationOptions interpolation;  ///< kept for edits: retrajectory() applies it again
   std::optional<morph::MorphAttributes> attributes;  ///< when an input has normals, UVs or colors per corner
   std::optional<InputTexture> texture_a, texture_b;
   OutputOptions output;
@@ -51,16 +53,19 @@ struct MorphRunOptions {
 };
 
 /// The whole morph. Stats (Morph::stats) are those of MorphResult plus "trajectories",
-/// "added_chains", "warnings", "self_intersections" (when asked) and timings of
-/// trajectory_weights, trajectories, attributes.
+/// "added_chains", "warnings", "self_intersections" (when asked), "interpolation" (mode; rigid: the
+/// pose and the Bezier fit's deviation), "quality" (morph/quality.h) and timings of
+/// trajectory_weights, trajectories, interpolation (rigid), quality, attributes.
 /// \throw Error for invalid input and from the stages (see run() in pipeline.h); kInternal
 ///        when the merged mesh breaks an invariant (details: {"stats": the stats so far});
 ///        kCanceled.
 Morph run(const SurfaceMesh& a, const SurfaceMesh& b, const MorphRequest& request, const MorphRunOptions& run = {});
 
 /// New trajectory settings and falloff on a finished morph: recomputes the weights only when the
-/// falloff changed, then the trajectories. Never touches the overlay.
-/// \throw Error kInvalidTrajectory (a feature index past the morph's features).
+/// falloff changed, then the trajectories (with Morph::interpolation) and the quality stats.
+/// Never touches the overlay.
+/// \throw Error kInvalidTrajectory (a feature index past the morph's features); kInvalidArgument
+///        when rigid interpolation has fewer than 3 non-collinear features.
 void retrajectory(Morph& morph, const morph::TrajectorySettings& settings, const morph::WeightOptions& weights);
 
 }  // namespace polymorph::pipeline

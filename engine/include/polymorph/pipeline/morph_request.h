@@ -13,6 +13,7 @@
 
 #include "polymorph/export/gltf.h"
 #include "polymorph/features/feature_spec.h"
+#include "polymorph/morph/interpolation.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/pipeline/pipeline.h"
 
@@ -36,6 +37,7 @@ struct MorphRequest {
   FeatureSpec spec;                        ///< features, chains, net options
   morph::TrajectorySettings trajectories;  ///< per-feature tangents and timing, easing
   morph::WeightOptions weights;            ///< Beier-Neely falloff of the trajectory blend
+  morph::InterpolationOptions interpolation;  ///< linear (the Beziers as they are) or rigid (--interpolation)
   PipelineOptions pipeline;                ///< mapping, align, overlay, threads, checks
   std::optional<InputTexture> texture_a, texture_b;
   OutputOptions output;

@@ -1,0 +1,39 @@
+#pragma once
+// How well a morph keeps its shape, measured on every run (stats "quality"): the enclosed volume
+// along the morph against the straight blend of A's and B's volumes, and the triangles that turn
+// over (their normal at t points against both their normal at t = 0 and at t = 1).
+// O(samples x (vertices + faces)); the samples run in parallel.
+
+#include <array>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "polymorph/morph/trajectory.h"
+
+namespace polymorph::morph {
+
+struct QualityOptions {
+  int samples = 17;  ///< times k / (samples - 1), k = 0..samples-1 (>= 2)
+  int threads = 1;   ///< thread budget over the samples
+};
+
+struct MorphQuality {
+  std::vector<double> times;
+  std::vector<double> volume_ratio;  ///< volume(t) / ((1 - t) volume(A) + t volume(B)) per sample
+  std::vector<size_t> flipped;       ///< faces flipped at each sample
+  double volume_a = 0.0, volume_b = 0.0;
+  double volume_ratio_min = 1.0, volume_ratio_min_t = 0.0;
+  size_t flipped_faces_max = 0;
+  double flipped_faces_max_t = 0.0;
+};
+
+/// The measures of `trajectories` over the triangles `faces` (counter-clockwise from outside).
+MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const Trajectories& trajectories,
+                             const QualityOptions& opt = {});
+
+/// {"samples", "volume_a", "volume_b", "volume_ratio_min", "volume_ratio_min_t", "flipped_faces_max",
+///  "flipped_faces_max_t", "times": [...], "volume_ratio": [...], "flipped_faces": [...]}
+nlohmann::json to_json(const MorphQuality& q);
+
+}  // namespace polymorph::morph
