@@ -15,10 +15,25 @@ Vec3 face_normal(const std::vector<Vec3>& p, const std::array<int, 3>& f) {
   return (p[static_cast<size_t>(f[1])] - a).cross(p[static_cast<size_t>(f[2])] - a);
 }
 
-double volume(const std::vector<Vec3>& p, const std::vector<std::array<int, 3>>& faces) {
-  double v = 0.0;
-  for (const auto& f : faces) v += p[static_cast<size_t>(f[0])].dot(p[static_cast<size_t>(f[1])].cross(p[static_cast<size_t>(f[2])]));
-  return v / 6.0;
+// Enclosed volume (sum of signed tetrahedra a . (b x c) / 6) and, in the same pass over the faces,
+// each face's normal (into `normals`) or, given the end normals, how many faces point against both.
+struct Pass {
+  double volume = 0.0;
+  size_t flipped = 0;
+};
+
+Pass measure(const std::vector<Vec3>& p, const std::vector<std::array<int, 3>>& faces, std::vector<Vec3>* normals,
+             const std::vector<Vec3>* n0, const std::vector<Vec3>* n1) {
+  Pass out;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const Vec3& a = p[static_cast<size_t>(faces[f][0])];
+    out.volume += a.dot(p[static_cast<size_t>(faces[f][1])].cross(p[static_cast<size_t>(faces[f][2])]));
+    const Vec3 nt = face_normal(p, faces[f]);
+    if (normals) (*normals)[f] = nt;
+    if (n0 && nt.dot((*n0)[f]) < 0.0 && nt.dot((*n1)[f]) < 0.0) ++out.flipped;
+  }
+  out.volume /= 6.0;
+  return out;
 }
 
 }  // namespace
@@ -36,30 +51,20 @@ MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const
   for (size_t k = 0; k < n; ++k) q.times[k] = static_cast<double>(k) / static_cast<double>(n - 1);
   q.volume_ratio.assign(n, 1.0);
   q.flipped.assign(n, 0);
-  // The ends first: their normals decide what flipped means.
+  // The ends first: their normals decide what flipped means. At t = 0 and t = 1 the positions are
+  // the ends themselves (ratio 1, nothing flipped), so only the inner samples are evaluated.
   std::vector<Vec3> n0(faces.size()), n1(faces.size());
   parallel::both(
-      opt.threads,
-      [&] {
-        const std::vector<Vec3>& p = tr.p0;
-        q.volume_a = volume(p, faces);
-        for (size_t f = 0; f < faces.size(); ++f) n0[f] = face_normal(p, faces[f]);
-      },
-      [&] {
-        const std::vector<Vec3>& p = tr.p3;
-        q.volume_b = volume(p, faces);
-        for (size_t f = 0; f < faces.size(); ++f) n1[f] = face_normal(p, faces[f]);
-      });
+      opt.threads, [&] { q.volume_a = measure(tr.p0, faces, &n0, nullptr, nullptr).volume; },
+      [&] { q.volume_b = measure(tr.p3, faces, &n1, nullptr, nullptr).volume; });
   std::vector<double> vol(n, 0.0);
-  parallel::for_each_index(n, opt.threads, [&](size_t k) {
-    const std::vector<Vec3> p = tr.positions(q.times[k]);
-    vol[k] = volume(p, faces);
-    size_t flipped = 0;
-    for (size_t f = 0; f < faces.size(); ++f) {
-      const Vec3 nt = face_normal(p, faces[f]);
-      if (nt.dot(n0[f]) < 0.0 && nt.dot(n1[f]) < 0.0) ++flipped;
-    }
-    q.flipped[k] = flipped;
+  vol.front() = q.volume_a;
+  vol.back() = q.volume_b;
+  parallel::for_each_index(n - 2, opt.threads, [&](size_t i) {
+    const size_t k = i + 1;
+    const Pass pass = measure(tr.positions(q.times[k]), faces, nullptr, &n0, &n1);
+    vol[k] = pass.volume;
+    q.flipped[k] = pass.flipped;
   });
   for (size_t k = 0; k < n; ++k) {
     const double t = q.times[k];
