@@ -109,10 +109,17 @@ namespace {
 MorphOutput write_outputs(const pipeline::Morph& m, const MorphCallbacks* cb) {
   const double t0 = steady_ms();
   if (cb && cb->on_progress) cb->on_progress("export", 0.0);
+  // A cancel that arrives while the outputs are written still ends the job as canceled.
+  auto check_cancel = [cb] {
+    if (cb && cb->cancel && cb->cancel->load()) throw Error(ErrorCode::kCanceled, "canceled during export");
+  };
+  check_cancel();
   MorphOutput out;
   const pipeline::GlbOutput glb = pipeline::write_glb(m);
   out.glb = glb.bytes;
+  check_cancel();
   const pipeline::DracoOutput draco = pipeline::encode_draco(m);
+  check_cancel();
   for (const auto& e : draco.payloads) out.payloads.push_back({e.patches, e.bytes});
   out.patches_total = static_cast<int>(m.decomposition.patches.size());
   out.stats = m.stats;

@@ -1,6 +1,7 @@
 #include "job_queue.h"
 
 #include <algorithm>
+#include <iostream>
 #include <limits>
 #include <tuple>
 
@@ -230,7 +231,13 @@ JobRecord JobQueue::snapshot(const Job& job) {
 void JobQueue::run_next() {
   auto claimed = claim();
   if (!claimed) return;
-  run(*claimed);
+  // A store write that fails while the job starts or while its failure is recorded (a full disk)
+  // must not end the worker thread, nor leave the job counted against its client.
+  try {
+    run(*claimed);
+  } catch (const std::exception& e) {
+    std::cerr << "polymorphd: job " << claimed->job->id << ": " << e.what() << '\n';
+  }
   release(claimed->job);
 }
 
@@ -279,7 +286,7 @@ void JobQueue::run(const Claimed& claimed) {
   } catch (const ServiceError& e) {
     end_failed(job, error_body(e));  // a mesh that has gone from the store
   } catch (const std::exception& e) {
-    end_failed(job, {{"code", "internal"}, {"message", std::string("internal error: ") + e.what()}, {"details", nlohmann::json::object()}});
+    end_failed(job, error_body(Error(ErrorCode::kInternal, std::string("internal error: ") + e.what())));
   }
 }
 
