@@ -1,6 +1,7 @@
 #include "job_queue.h"
 
 #include <algorithm>
+#include <exception>
 #include <iostream>
 #include <limits>
 #include <tuple>
@@ -163,7 +164,7 @@ JobRecord JobQueue::cancel(const std::string& id) {
       if (was_queued) {
         queue_.erase(std::remove(queue_.begin(), queue_.end(), job), queue_.end());
         job->rec.state = JobState::kCanceled;
-        job->rec.error = {{"code", "canceled"}, {"message", "job " + id + " was canceled before it started"}, {"details", nlohmann::json::object()}};
+        job->rec.error = error_body(Error(ErrorCode::kCanceled, "job " + id + " was canceled before it started"));
         job->rec.updated_at = now_rfc3339();
       } else {
         job->cancel = true;
@@ -178,9 +179,17 @@ JobRecord JobQueue::cancel(const std::string& id) {
                 {{"job", id}, {"state", std::string(job_state_name(stored->state))}});
   }
   if (was_queued) {
-    store_.put_job(rec);
+    // The job is canceled in memory already: its stream closes and it stops counting against its
+    // client even when the record cannot be written (the error still reaches the caller).
+    std::exception_ptr store_error;
+    try {
+      store_.put_job(rec);
+    } catch (...) {
+      store_error = std::current_exception();
+    }
     hub_.close(rec, final_event(rec), false);
     release(job);
+    if (store_error) std::rethrow_exception(store_error);
   }
   return rec;
 }
