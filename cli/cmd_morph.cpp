@@ -128,17 +128,20 @@ pipeline::MorphRequest parse_request(const Args& args, MorphOutputs& out) {
   out.frames_dir = args.get("--frames-dir", "");
   out.frames_format = args.get("--frames-format", "glb");
   if (out.frames_format != "glb" && out.frames_format != "obj") throw UsageError{"--frames-format expects glb or obj"};
-  req.output.keyframes = args.has("--keyframes") ? int_flag(args, "--keyframes", 2, 1000) : 0;
+  if (args.has("--keyframes")) req.output.keyframes = int_flag(args, "--keyframes", 2, 1000);
   req.output.self_intersection_samples =
       args.has("--check-self-intersections") ? int_flag(args, "--check-self-intersections", 2, 10000) : 0;
   if (args.has("--complete-net")) req.spec.options.complete_net = true;
   if (args.has("--interpolation")) {
     const std::string i = args.get("--interpolation");
-    if (i != "linear" && i != "rigid") throw UsageError{"--interpolation expects linear or rigid, got '" + i + "'"};
+    if (i != "linear" && i != "rigid" && i != "arap")
+      throw UsageError{"--interpolation expects linear, rigid or arap, got '" + i + "'"};
     req.interpolation.mode = morph::parse_interpolation(i);
   }
+  if (req.interpolation.mode == morph::Interpolation::kArap && req.output.keyframes > morph::kMaxArapKeyframes)
+    throw UsageError{"--keyframes with --interpolation arap takes 2.." + std::to_string(morph::kMaxArapKeyframes)};
   if (args.has("--pose-scale")) {
-    if (req.interpolation.mode != morph::Interpolation::kRigid) throw UsageError{"--pose-scale needs --interpolation rigid"};
+    if (req.interpolation.mode == morph::Interpolation::kLinear) throw UsageError{"--pose-scale needs --interpolation rigid or arap"};
     req.interpolation.scale = true;
   }
   if (args.has("--routing")) {
@@ -266,7 +269,7 @@ POLYMORPH_REGISTER_COMMAND(
     "                      [--frames N --frames-dir DIR [--frames-format glb|obj]]\n"
     "                      [--check-self-intersections K] [--complete-net]\n"
     "                      [--texture-a IMAGE] [--texture-b IMAGE]\n"
-    "                      [--interpolation linear|rigid [--pose-scale]]\n\n"
+    "                      [--interpolation linear|rigid|arap [--pose-scale]]\n\n"
     "Routes the feature net of F.json on meshes A and B, maps every patch pair onto a regular\n"
     "polygon (--mapping, default area), aligns the two maps (--align vertices, the default, moves\n"
     "interior vertices of A and B onto common points, keeping both maps bijective; none skips it),\n"
@@ -286,7 +289,12 @@ POLYMORPH_REGISTER_COMMAND(
     "translation taking A's features onto B's (Kabsch; --pose-scale also a uniform scale) and moves\n"
     "every vertex with it (slerped rotation, centroid path, its own straight path in the moving\n"
     "frame; needs >= 3 non-collinear features), stored as a cubic Bezier per vertex through the\n"
-    "rigid path at t = 1/3 and 2/3 (stats interpolation.bezier_max_deviation). Every run reports\n"
+    "rigid path at t = 1/3 and 2/3 (stats interpolation.bezier_max_deviation). arap (as rigid as\n"
+    "possible) turns and stretches every merged triangle from its A shape to its B shape (polar\n"
+    "decomposition, rotations consistent across neighbours) and solves the positions by least\n"
+    "squares, the features held on their rigid paths (tangents and timing still apply); the output\n"
+    "is K solved key shapes (--keyframes K, 2..64, default 17), and stats interpolation.arap gives\n"
+    "the solver's figures. Every run reports\n"
     "stats quality: volume_ratio_min (volume(t) over the blend of A's and B's volumes, 17 samples)\n"
     "and its t, flipped_faces_max (faces whose normal opposes both end normals) and its t.\n"
     "Textures: a glTF input's base color texture (embedded, or a file beside the .gltf) is kept;\n"

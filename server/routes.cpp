@@ -313,9 +313,10 @@ JobInput parse_job_input(App& app, const HttpRequest& req) {
   json body = parse_json_body(req);
   for (auto it = body.begin(); it != body.end(); ++it)
     if (it.key() != "mesh_a" && it.key() != "mesh_b" && it.key() != "features" && it.key() != "dry_run" &&
-        it.key() != "complete_net")
+        it.key() != "complete_net" && it.key() != "interpolation" && it.key() != "pose_scale" && it.key() != "keyframes")
       throw Error(ErrorCode::kInvalidArgument,
-                  "unknown field '" + it.key() + "' (expected mesh_a, mesh_b, features, dry_run, complete_net)",
+                  "unknown field '" + it.key() +
+                      "' (expected mesh_a, mesh_b, features, dry_run, complete_net, interpolation, pose_scale, keyframes)",
                   {{"field", it.key()}});
   JobInput in;
   for (const char* k : {"mesh_a", "mesh_b"}) {
@@ -338,6 +339,29 @@ JobInput parse_job_input(App& app, const HttpRequest& req) {
     if (!body["complete_net"].is_boolean())
       throw Error(ErrorCode::kInvalidArgument, "field 'complete_net' must be true or false", {{"field", "complete_net"}});
     if (body["complete_net"].get<bool>()) in.features["options"]["complete_net"] = true;
+  }
+  // How vertices travel: job-level values of the feature file's options of the same names
+  // (checked here so a bad value is a 400 naming the job field, before the job is queued).
+  if (body.contains("interpolation")) {
+    const json& v = body["interpolation"];
+    if (!v.is_string() || (v != "linear" && v != "rigid" && v != "arap"))
+      throw Error(ErrorCode::kInvalidArgument, "field 'interpolation' must be \"linear\", \"rigid\" or \"arap\"", {{"field", "interpolation"}});
+    in.features["options"]["interpolation"] = v;
+  }
+  if (body.contains("pose_scale")) {
+    if (!body["pose_scale"].is_boolean())
+      throw Error(ErrorCode::kInvalidArgument, "field 'pose_scale' must be true or false", {{"field", "pose_scale"}});
+    in.features["options"]["pose_scale"] = body["pose_scale"];
+  }
+  if (body.contains("keyframes")) {
+    const json& v = body["keyframes"];
+    const bool arap = in.features.contains("options") && in.features["options"].is_object() &&
+                      in.features["options"].value("interpolation", "") == "arap";
+    const long long most = arap ? 64 : 1000;
+    if (!v.is_number_integer() || v.get<long long>() < 2 || v.get<long long>() > most)
+      throw Error(ErrorCode::kInvalidArgument, "field 'keyframes' must be an integer in 2.." + std::to_string(most) + (arap ? " for arap" : ""),
+                  {{"field", "keyframes"}});
+    in.features["options"]["keyframes"] = v;
   }
   return in;
 }

@@ -191,7 +191,7 @@ TEST(Rigid, CliRunsAndRejectsBadValues) {
   expect_quality_in_range(st["quality"]);
   const std::string err = dir + "/interp_err.txt";
   EXPECT_EQ(exit_code_of(base + " --interpolation wobbly > /dev/null 2> " + err), 2);
-  EXPECT_NE(io::read_file(err).find("--interpolation expects linear or rigid, got 'wobbly'"), std::string::npos);
+  EXPECT_NE(io::read_file(err).find("--interpolation expects linear, rigid or arap, got 'wobbly'"), std::string::npos);
   EXPECT_EQ(exit_code_of(base + " --pose-scale > /dev/null 2> " + err), 2);
   EXPECT_NE(io::read_file(err).find("--pose-scale needs --interpolation rigid"), std::string::npos);
 }

@@ -17,7 +17,9 @@ namespace polymorph::exporter {
 namespace {
 
 // 1: control_1/control_2 absolute. 2: control_1_offset/control_2_offset from the straight line.
+// 3: solved key shapes (key_offsets from the straight line, rotation), written only for them.
 constexpr int kFormatVersion = 2;
+constexpr int kKeyframeFormat = 3;
 
 // What one value of an attribute belongs to. Values are stored once per merged vertex (or per
 // output vertex, for attributes split at seams), and Draco maps points to them: a chain vertex
@@ -84,6 +86,9 @@ void check_payload_input(const PayloadInput& in) {
                                                  " vertices, merged mesh has " + std::to_string(in.n));
   if (m.face_patch.size() != m.faces.size())
     throw Error(ErrorCode::kInvalidArgument, "Draco export: the merged mesh has no face_patch for its faces");
+  if (opt.keyframes && (opt.keyframes->count() < 2 || opt.keyframes->n_vertices() != in.n || opt.keyframes->rotation.size() != in.n))
+    throw Error(ErrorCode::kInvalidArgument, "Draco export: " + std::to_string(opt.keyframes->count()) + " key shapes of " +
+                                                 std::to_string(opt.keyframes->n_vertices()) + " vertices for " + std::to_string(in.n));
   if (in.at && in.at->faces.size() != m.faces.size())
     throw Error(ErrorCode::kInvalidArgument, "Draco export: attributes do not match the merged faces");
   for (int bits : {opt.position_bits, opt.timing_bits, opt.normal_bits, opt.uv_bits, opt.color_bits})
@@ -214,6 +219,55 @@ void add_trajectory_specs(const PayloadInput& in, const PayloadLayout& L, std::v
   specs.push_back(std::move(s));
 }
 
+// Format 3, solved key shapes: position_a and position_b (keys 0 and K-1), the inner keys as
+// offsets from the straight line in one attribute of 3 (K - 2) components (quantized with the
+// position step, like format 2's control offsets), and each vertex's rotation vector (normals).
+void add_keyframe_specs(const PayloadInput& in, const PayloadLayout& L, std::vector<AttrSpec>& specs) {
+  const morph::Keyframes& keys = *in.opt.keyframes;
+  const morph::Trajectories& tr = in.tr;
+  const DracoPatchOptions& opt = in.opt;
+  const int K = keys.count();
+  const size_t nm = L.merged_values.size();
+  std::vector<Vec3> p0(nm), p3(nm);
+  for (size_t i = 0; i < nm; ++i) {
+    const size_t v = in.merged_of(L.merged_values[i]);
+    p0[i] = tr.p0[v];
+    p3[i] = tr.p3[v];
+  }
+  const double range = opt.position_range > 0.0 ? opt.position_range : std::max(box_range(tr.p0), box_range(tr.p3));
+  const double step = range / (std::ldexp(1.0, opt.position_bits) - 1.0);
+  specs.push_back(vec3_spec("position_a", draco::GeometryAttribute::POSITION, bits_for_step(box_range(p0), step),
+                            ValueOf::kMergedVertex, L, [&](size_t o) { return tr.p0[in.merged_of(o)]; }));
+  specs.push_back(vec3_spec("position_b", draco::GeometryAttribute::GENERIC, bits_for_step(box_range(p3), step),
+                            ValueOf::kMergedVertex, L, [&](size_t o) { return tr.p3[in.merged_of(o)]; }));
+  if (K > 2) {
+    AttrSpec s{"key_offsets", draco::GeometryAttribute::GENERIC, 3 * (K - 2), 0, {}, {}};
+    s.values.reserve(nm * static_cast<size_t>(s.comps));
+    double lo = 1e300, hi = -1e300;
+    for (size_t i = 0; i < nm; ++i) {
+      const size_t v = in.merged_of(L.merged_values[i]);
+      for (int k = 1; k + 1 < K; ++k) {
+        const double t = keys.time(k);
+        const Vec3 off = keys.keys[static_cast<size_t>(k)][v].cast<double>() - ((1.0 - t) * p0[i] + t * p3[i]);
+        for (int c = 0; c < 3; ++c) {
+          s.values.push_back(static_cast<float>(off[c]));
+          lo = std::min(lo, off[c]);
+          hi = std::max(hi, off[c]);
+        }
+      }
+    }
+    s.bits = bits_for_step(hi - lo, step);
+    specs.push_back(std::move(s));
+  }
+  // Rotation vectors: a step of 2 pi / 4095 over their own range (normals need no more).
+  AttrSpec r = vec3_spec("rotation", draco::GeometryAttribute::GENERIC, 1, ValueOf::kMergedVertex, L,
+                         [&](size_t o) { return keys.rotation[in.merged_of(o)]; });
+  double lo = 1e300, hi = -1e300;
+  for (float x : r.values) lo = std::min(lo, static_cast<double>(x)), hi = std::max(hi, static_cast<double>(x));
+  r.bits = bits_for_step(hi - lo, 2.0 * 3.14159265358979323846 / 4095.0);
+  specs.push_back(std::move(r));
+}
+
 // Normals, UVs and colors of A and B (per output vertex), then the id attributes.
 void add_surface_and_id_specs(const PayloadInput& in, const PayloadLayout& L, std::vector<AttrSpec>& specs) {
   const morph::MorphAttributes* at = in.at;
@@ -288,7 +342,7 @@ int add_attribute(draco::Mesh& dm, const AttrSpec& s, const PayloadLayout& L) {
 
 // The Draco mesh of the payload: faces, every attribute, and the geometry metadata.
 EncoderSetup fill_mesh(draco::Mesh& dm, const std::vector<AttrSpec>& specs, const PayloadLayout& L,
-                       const std::vector<int>& patches, DracoPatch& out) {
+                       const std::vector<int>& patches, int keyframes, DracoPatch& out) {
   const size_t nl = L.points();
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(nl));
   for (const auto& f : L.faces)
@@ -310,7 +364,8 @@ EncoderSetup fill_mesh(draco::Mesh& dm, const std::vector<AttrSpec>& specs, cons
   auto* gm = dm.metadata();
   POLYMORPH_CHECK(gm != nullptr, "Draco geometry metadata");
   gm->AddEntryString("generator", "polymorph");
-  gm->AddEntryInt("polymorph_format", kFormatVersion);
+  gm->AddEntryInt("polymorph_format", keyframes > 0 ? kKeyframeFormat : kFormatVersion);
+  if (keyframes > 0) gm->AddEntryInt("keyframes", keyframes);
   gm->AddEntryInt("patch", patches.front());
   if (patches.size() > 1) gm->AddEntryInt("patch_count", static_cast<int>(patches.size()));
   return es;
@@ -352,7 +407,9 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   gather_points(in, L);
   number_values(in, L);
   std::vector<AttrSpec> specs;
-  add_trajectory_specs(in, L, specs);
+  const int keyframes = opt.keyframes ? opt.keyframes->count() : 0;
+  if (keyframes > 0) add_keyframe_specs(in, L, specs);
+  else add_trajectory_specs(in, L, specs);
   add_surface_and_id_specs(in, L, specs);
 
   draco::Mesh dm;
@@ -361,11 +418,11 @@ DracoPatch encode_payload(const MergedMesh& m, const morph::Trajectories& tr, co
   out.patches = patches;
   out.vertices = L.points();
   out.faces = L.faces.size();
-  const EncoderSetup es = fill_mesh(dm, specs, L, patches, out);
+  const EncoderSetup es = fill_mesh(dm, specs, L, patches, keyframes, out);
   out.bytes = encode_mesh(dm, es, opt, patch);
   out.header = {{"patch", patch},
                 {"patches", patches},
-                {"format", kFormatVersion},
+                {"format", keyframes > 0 ? kKeyframeFormat : kFormatVersion},
                 {"vertices", L.points()},
                 {"faces", L.faces.size()},
                 {"attributes", es.ids},
@@ -482,9 +539,12 @@ DecodedDracoPatch decode_draco_patch(std::string_view bytes) {
     throw Error(ErrorCode::kParseError, "Draco patch: no polymorph metadata (format, patch)");
   int count = 1;
   gm->GetEntryInt("patch_count", &count);
-  if (format < 1 || format > kFormatVersion)
+  if (format < 1 || format > kKeyframeFormat)
     throw Error(ErrorCode::kParseError, "Draco patch: format " + std::to_string(format) + " (this build reads 1.." +
-                                            std::to_string(kFormatVersion) + ")");
+                                            std::to_string(kKeyframeFormat) + ")");
+  out.format = format;
+  if (format == kKeyframeFormat && (!gm->GetEntryInt("keyframes", &out.keyframes) || out.keyframes < 2))
+    throw Error(ErrorCode::kParseError, "Draco patch: format 3 without a keyframes count >= 2");
   for (draco::FaceIndex f(0); f < dm->num_faces(); ++f) {
     const auto& face = dm->face(f);
     out.faces.push_back({static_cast<int>(face[0].value()), static_cast<int>(face[1].value()), static_cast<int>(face[2].value())});

@@ -61,12 +61,17 @@ int add_material(GlbBuilder& b, const std::string& name, const TextureImage& ima
 // One morph target. Per merged vertex v: the position delta (Bezier: control point - P0; key
 // shape: the curve at the shape's parameter - P0) and the factor lambda with which linear
 // attributes (normals, colors, UVs) move: attribute = A + lambda (B - A).
+// Solved key shapes (morph/keyframes.h): the key's positions, lambda = the key's time for every
+// vertex, and normals turned by each vertex's rotation (the straight blend would pass through
+// zero when a part turns by pi).
 struct Target {
   const std::vector<Vec3>* control = nullptr;  // Bezier: P1, P2 or P3
-  double const_lambda = 0;                     // Bezier: k / 3
+  double const_lambda = 0;                     // Bezier: k / 3; solved key: its time
   std::vector<double> lambda;                  // key shape: the curve parameter per merged vertex
-  double lambda_at(size_t v) const { return control ? const_lambda : lambda[v]; }
+  const std::vector<Eigen::Vector3f>* key = nullptr;  // solved key shape
+  double lambda_at(size_t v) const { return control || key ? const_lambda : lambda[v]; }
   Vec3 delta(const morph::Trajectories& tr, size_t v) const {
+    if (key) return (*key)[v].cast<double>() - tr.p0[v];
     return control ? Vec3((*control)[v] - tr.p0[v]) : Vec3(tr.point(v, lambda[v]) - tr.p0[v]);
   }
 };
@@ -157,6 +162,24 @@ void prepare_normals(MorphExport& e) {
 void make_targets(MorphExport& e) {
   const morph::Trajectories& tr = e.tr;
   const MorphGlbOptions& opt = e.opt;
+  if (const morph::Keyframes* keys = opt.keyframes_solved) {
+    e.bezier = false;
+    const int K = keys->count();
+    if (K < 2 || keys->n_vertices() != e.n || keys->rotation.size() != e.n)
+      throw Error(ErrorCode::kInvalidArgument, "glTF export: " + std::to_string(K) + " key shapes of " +
+                                                   std::to_string(keys->n_vertices()) + " vertices for " + std::to_string(e.n));
+    for (int k = 1; k < K; ++k) {
+      Target t;
+      t.key = &keys->keys[static_cast<size_t>(k)];
+      t.const_lambda = keys->time(k);
+      e.targets.push_back(std::move(t));
+    }
+    for (int k = 0; k < K; ++k) {
+      e.times.push_back(static_cast<float>(keys->time(k) * opt.duration));
+      for (int j = 1; j < K; ++j) e.weights.push_back(j == k ? 1.0f : 0.0f);
+    }
+    return;
+  }
   e.bezier = opt.keyframes <= 0 && tr.uniform_timing();
   const int K = opt.keyframes > 0 ? opt.keyframes : opt.fallback_keyframes;
   if (!e.bezier && K < 2) throw Error(ErrorCode::kInvalidArgument, "glTF export: keyframes must be >= 2 (got " + std::to_string(K) + ")");
@@ -205,7 +228,13 @@ SharedAccessors add_shared_accessors(const MorphExport& e, GlbBuilder& b) {
   s.nrm = e.opt.normals ? b.add_floats(no, 3, true, false, rows_of<3>([&e](size_t i) { return e.normal_a(i); })) : -1;
   for (const Target& t : e.targets) {
     s.t_pos.push_back(b.add_floats(no, 3, true, true, rows_of<3>([&e, &t](size_t i) { return t.delta(e.tr, e.mv(i)); })));
-    if (e.opt.normals)
+    if (e.opt.normals && t.key)
+      s.t_nrm.push_back(b.add_floats(no, 3, true, false, rows_of<3>([&e, &t](size_t i) {
+                                       const Vec3 na = e.normal_a(i);
+                                       return Vec3(morph::keyframe_normal(na, e.normal_b(i), e.opt.keyframes_solved->rotation[e.mv(i)],
+                                                                          t.const_lambda) - na);
+                                     })));
+    else if (e.opt.normals)
       s.t_nrm.push_back(b.add_floats(no, 3, true, false, rows_of<3>([&e, &t](size_t i) {
                                        return Vec3(t.lambda_at(e.mv(i)) * (e.normal_b(i) - e.normal_a(i)));
                                      })));

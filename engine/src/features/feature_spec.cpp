@@ -141,7 +141,10 @@ FeatureSpec parse_features(const nlohmann::json& j) {
   if (j.contains("options")) {
     const auto& o = j["options"];
     if (!o.is_object()) fail("options", "expected an object, got " + type_name(o));
-    only_keys(o, "options", {"routing", "straighten", "complete_net", "easing", "tangent_blend", "falloff"});  // the last three: morph/trajectory.h
+    // easing, tangent_blend, falloff: morph/trajectory.h; interpolation, pose_scale, keyframes:
+    // pipeline/morph_request.h
+    only_keys(o, "options",
+              {"routing", "straighten", "complete_net", "easing", "tangent_blend", "falloff", "interpolation", "pose_scale", "keyframes"});
     if (o.contains("routing")) {
       const auto& r = o["routing"];
       if (!r.is_string()) fail("options.routing", "expected \"consistent\" or \"sequential\", got " + type_name(r));

@@ -52,12 +52,21 @@ double spread(const std::vector<Vec3>& pts, const Vec3& c) {
 
 }  // namespace
 
-const char* interpolation_name(Interpolation mode) { return mode == Interpolation::kRigid ? "rigid" : "linear"; }
+const char* interpolation_name(Interpolation mode) {
+  switch (mode) {
+    case Interpolation::kRigid: return "rigid";
+    case Interpolation::kArap: return "arap";
+    case Interpolation::kLinear: break;
+  }
+  return "linear";
+}
 
 Interpolation parse_interpolation(std::string_view name) {
   if (name == "linear") return Interpolation::kLinear;
   if (name == "rigid") return Interpolation::kRigid;
-  throw Error(ErrorCode::kInvalidArgument, "interpolation expects linear or rigid, got '" + std::string(name) + "'");
+  if (name == "arap") return Interpolation::kArap;
+  throw Error(ErrorCode::kInvalidArgument, "interpolation expects linear, rigid or arap, got '" + std::string(name) + "'",
+              {{"field", "interpolation"}});
 }
 
 double RigidPose::angle_deg() const {
@@ -172,12 +181,13 @@ RigidFit make_rigid(const MergedMesh& mesh, const RigidPose& pose, Trajectories&
 
 nlohmann::json interpolation_to_json(const InterpolationOptions& opt, const RigidFit* fit) {
   nlohmann::json j = {{"mode", interpolation_name(opt.mode)}};
-  if (opt.mode != Interpolation::kRigid || !fit) return j;
+  if (opt.mode == Interpolation::kLinear || !fit) return j;
   j["scale_fitted"] = opt.scale;
   j["features"] = fit->pose.features;
   j["rotation_deg"] = fit->pose.angle_deg();
   j["scale"] = fit->pose.scale;
   j["rms_residual"] = fit->pose.rms_residual;
+  if (opt.mode != Interpolation::kRigid) return j;
   j["bezier_max_deviation"] = fit->max_deviation;
   j["bezier_relative_deviation"] = fit->relative_deviation;
   return j;

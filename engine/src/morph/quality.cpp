@@ -39,12 +39,20 @@ Pass measure(const std::vector<Vec3>& p, const std::vector<std::array<int, 3>>& 
 }  // namespace
 
 MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const Trajectories& tr, const QualityOptions& opt) {
+  return measure_quality(faces, tr.p0, tr.p3, [&tr](double t) { return tr.positions(t); }, opt);
+}
+
+MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const std::vector<Vec3>& at_a,
+                             const std::vector<Vec3>& at_b, const PositionsAt& positions, const QualityOptions& opt) {
+  if (at_a.size() != at_b.size())
+    throw Error(ErrorCode::kInvalidArgument, "quality: " + std::to_string(at_a.size()) + " positions at A, " +
+                                                 std::to_string(at_b.size()) + " at B");
   if (opt.samples < 2) throw Error(ErrorCode::kInvalidArgument, "quality needs at least 2 samples, got " + std::to_string(opt.samples));
   for (size_t f = 0; f < faces.size(); ++f)
     for (int v : faces[f])
-      if (v < 0 || static_cast<size_t>(v) >= tr.size())
+      if (v < 0 || static_cast<size_t>(v) >= at_a.size())
         throw Error(ErrorCode::kInvalidArgument, "quality: face " + std::to_string(f) + " has vertex " + std::to_string(v) +
-                                                     " of " + std::to_string(tr.size()));
+                                                     " of " + std::to_string(at_a.size()));
   const size_t n = static_cast<size_t>(opt.samples);
   MorphQuality q;
   q.times.resize(n);
@@ -55,14 +63,14 @@ MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const
   // the ends themselves (ratio 1, nothing flipped), so only the inner samples are evaluated.
   std::vector<Vec3> n0(faces.size()), n1(faces.size());
   parallel::both(
-      opt.threads, [&] { q.volume_a = measure(tr.p0, faces, &n0, nullptr, nullptr).volume; },
-      [&] { q.volume_b = measure(tr.p3, faces, &n1, nullptr, nullptr).volume; });
+      opt.threads, [&] { q.volume_a = measure(at_a, faces, &n0, nullptr, nullptr).volume; },
+      [&] { q.volume_b = measure(at_b, faces, &n1, nullptr, nullptr).volume; });
   std::vector<double> vol(n, 0.0);
   vol.front() = q.volume_a;
   vol.back() = q.volume_b;
   parallel::for_each_index(n - 2, opt.threads, [&](size_t i) {
     const size_t k = i + 1;
-    const Pass pass = measure(tr.positions(q.times[k]), faces, nullptr, &n0, &n1);
+    const Pass pass = measure(positions(q.times[k]), faces, nullptr, &n0, &n1);
     vol[k] = pass.volume;
     q.flipped[k] = pass.flipped;
   });

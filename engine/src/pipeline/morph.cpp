@@ -100,6 +100,21 @@ void carry(Morph& m) {
   }
 }
 
+// Key shapes an arap morph solves: the output's count when it asks for one, else the default.
+int arap_keyframes(const Morph& m) {
+  const int k = m.output.keyframes > 0 ? m.output.keyframes : m.interpolation.arap_keyframes;
+  if (k < 2 || k > morph::kMaxArapKeyframes)
+    throw Error(ErrorCode::kInvalidArgument,
+                "arap interpolation takes 2.." + std::to_string(morph::kMaxArapKeyframes) + " keyframes, got " + std::to_string(k),
+                {{"field", "keyframes"}});
+  return k;
+}
+
+// Positions at a morph time: the key shapes of an arap morph, else the trajectories.
+std::vector<Vec3> positions_at(const Morph& m, double time) {
+  return m.keyframes ? m.keyframes->positions(time) : m.trajectories.positions(time);
+}
+
 nlohmann::json added_chains_json(const Decomposition& d) {
   nlohmann::json added = nlohmann::json::array();
   for (size_t i = 0; i < d.chains.size(); ++i)
@@ -128,7 +143,13 @@ Morph run(const SurfaceMesh& a, const SurfaceMesh& b, const MorphRequest& req, c
   carry(m);
   if (req.output.self_intersection_samples > 0) {
     const StageClock clock;
-    const auto si = morph::check_self_intersections(m.trajectories, m.merged.faces, req.output.self_intersection_samples);
+    std::vector<morph::SelfIntersectionResult> si;
+    const int samples = req.output.self_intersection_samples;
+    for (int k = 0; k < samples; ++k) {
+      const double time = samples > 1 ? static_cast<double>(k) / (samples - 1) : 0.0;
+      si.push_back(morph::find_self_intersections(positions_at(m, time), m.merged.faces));
+      si.back().time = time;
+    }
     m.stats["self_intersections"] = morph::self_intersections_json(si);
     clock.record(m.stats, "self_intersections");
   }
@@ -155,19 +176,48 @@ void retrajectory(Morph& m, const morph::TrajectorySettings& settings, const mor
   morph::Trajectories trajectories = morph::compute_trajectories(m.merged, m.weights, settings);
   clock.record(m.stats, "trajectories");
   std::optional<morph::RigidFit> rigid;
+  std::string no_pose;  // arap without a feature pose: why
+  const StageClock interp_clock;
   if (m.interpolation.mode == morph::Interpolation::kRigid) {
-    const StageClock rigid_clock;
     const morph::RigidPose pose = morph::fit_rigid_pose(m.merged, m.weights.feature_vertex, m.interpolation.scale);
     rigid = morph::make_rigid(m.merged, pose, trajectories, m.threads);
-    rigid_clock.record(m.stats, "interpolation");
+  } else if (m.interpolation.mode == morph::Interpolation::kArap) {
+    std::optional<morph::RigidPose> pose;
+    try {
+      pose = morph::fit_rigid_pose(m.merged, m.weights.feature_vertex, m.interpolation.scale);
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kInvalidArgument) throw;
+      no_pose = e.what();
+    }
+    // The pose only splits each face's rotation (which way round); the features are not put on
+    // its rigid paths (they follow the solved shape).
+    if (pose) rigid = morph::RigidFit{*pose, 0.0, 0.0};
+    if (!m.arap)
+      m.arap = std::make_shared<const morph::ArapInterpolator>(m.merged, m.weights.feature_vertex, pose ? *pose : morph::RigidPose{},
+                                                               m.threads);
+    m.keyframes = m.arap->solve(m.merged, trajectories, arap_keyframes(m));
   }
+  if (m.interpolation.mode != morph::Interpolation::kArap) m.keyframes.reset(), m.arap.reset();
+  if (m.interpolation.mode != morph::Interpolation::kLinear) interp_clock.record(m.stats, "interpolation");
   m.trajectories = std::move(trajectories);
-  m.stats["interpolation"] = morph::interpolation_to_json(m.interpolation, rigid ? &*rigid : nullptr);
+  nlohmann::json interp = morph::interpolation_to_json(m.interpolation, rigid ? &*rigid : nullptr);
+  if (m.arap) {
+    interp["keyframes"] = m.keyframes->count();
+    interp["arap"] = morph::to_json(m.arap->stats());
+    if (!rigid) interp["pose"] = "none: " + no_pose;
+  }
+  m.stats["interpolation"] = std::move(interp);
   {
     const StageClock quality_clock;
     morph::QualityOptions qopt;
     qopt.threads = m.threads;
-    m.stats["quality"] = morph::to_json(morph::measure_quality(m.merged.faces, m.trajectories, qopt));
+    if (m.keyframes) {
+      qopt.samples = m.keyframes->count();  // exactly the keys
+      m.stats["quality"] = morph::to_json(morph::measure_quality(m.merged.faces, m.merged.pos_a, m.merged.pos_b,
+                                                                 [&m](double t) { return m.keyframes->positions(t); }, qopt));
+    } else {
+      m.stats["quality"] = morph::to_json(morph::measure_quality(m.merged.faces, m.trajectories, qopt));
+    }
     quality_clock.record(m.stats, "quality");
   }
   m.trajectory_settings = settings;

@@ -12,6 +12,7 @@ GlbOutput write_glb(const Morph& m) {
   opt.fallback_keyframes = m.output.fallback_keyframes;
   opt.threads = m.threads;
   opt.attributes = m.attributes ? &*m.attributes : nullptr;
+  opt.keyframes_solved = m.keyframes ? &*m.keyframes : nullptr;
   if (m.texture_a) opt.texture_a = m.texture_a->image;
   if (m.texture_b) opt.texture_b = m.texture_b->image;
   GlbOutput out;
@@ -22,6 +23,7 @@ GlbOutput write_glb(const Morph& m) {
 DracoOutput encode_draco(const Morph& m) {
   exporter::DracoPatchOptions opt;
   opt.batch_points = m.output.draco_batch_points;
+  opt.keyframes = m.keyframes ? &*m.keyframes : nullptr;
   // The stream always carries normals of A and B (the page shades with them): the carried
   // attributes when an input has any, else area-weighted vertex normals of the refined inputs.
   std::optional<morph::MorphAttributes> normals;
@@ -44,7 +46,9 @@ std::string draco_stream(const DracoOutput& draco, std::uint32_t revision) {
   return exporter::stream_frames(draco.payloads, revision);
 }
 
-std::vector<Vec3> frame_positions(const Morph& m, double time) { return m.trajectories.positions(time); }
+std::vector<Vec3> frame_positions(const Morph& m, double time) {
+  return m.keyframes ? m.keyframes->positions(time) : m.trajectories.positions(time);
+}
 
 nlohmann::json output_stats(const Morph& m, const GlbOutput& glb, const DracoOutput* draco) {
   nlohmann::json out = {{"bytes", glb.bytes.size()},

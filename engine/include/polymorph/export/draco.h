@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "polymorph/morph/attributes.h"
+#include "polymorph/morph/keyframes.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/overlay/merged_mesh.h"
 
@@ -42,6 +43,9 @@ struct DracoPatchOptions {
   /// this many points (a patch bigger than that stays alone), saving Draco's per-mesh overhead
   /// on small patches; 0: one payload per patch.
   size_t batch_points = 0;
+  /// Solved key shapes (arap interpolation): payloads of format 3 (position_a, position_b,
+  /// key_offsets, rotation; no control offsets or timing). Null: format 2 from the trajectories.
+  const morph::Keyframes* keyframes = nullptr;
 };
 
 /// One encoded patch.
@@ -99,6 +103,8 @@ std::string stream_frames(const std::vector<DracoPatch>& patches, std::uint32_t 
 /// A decoded payload (for tests and tools): faces, and every named attribute as float rows.
 struct DecodedDracoPatch {
   int patch = -1;
+  int format = 0;     ///< polymorph_format
+  int keyframes = 0;  ///< format 3: K
   std::vector<int> patches;  ///< the payload's patches (one unless batched; from "patch_id")
   std::vector<std::array<int, 3>> faces;
   /// name -> per point values; format 2's control_1/control_2 are rebuilt from their offsets

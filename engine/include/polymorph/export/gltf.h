@@ -5,7 +5,8 @@
 // three morph targets hold P1-P0, P2-P0, P3-P0, and an animation drives their weights with
 // the Bernstein values 3(1-t)^2 t, 3(1-t) t^2, t^3 of t = easing(time), so each sample time shows
 // the exact Bezier positions. Key-shape mode (per-feature timing differs, or asked for): K shapes
-// sampled at times k / (K-1) become K-1 targets, played with LINEAR weights.
+// sampled at times k / (K-1) become K-1 targets, played with LINEAR weights; solved key shapes
+// (morph/keyframes.h, arap interpolation) are written the same way.
 // Normals, colors and UVs blend linearly in t through the same targets (Bernstein's linear
 // precision: sum_k (k/3) b_k(t) = t). Two different textures give two primitives: A opaque, and
 // B blended on top with a vertex alpha that goes 0 -> 1 (a cross-fade).
@@ -16,6 +17,7 @@
 
 #include "polymorph/mesh/surface_mesh.h"
 #include "polymorph/morph/attributes.h"
+#include "polymorph/morph/keyframes.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/overlay/merged_mesh.h"
 
@@ -32,6 +34,9 @@ struct MorphGlbOptions {
   int samples = 61;              ///< animation samples of the Bezier weights (exact at each)
   int keyframes = 0;             ///< > 0: always K sampled key shapes; 0: automatic
   int fallback_keyframes = 16;   ///< K when timing differs per vertex and `keyframes` is 0
+  /// Solved key shapes (arap interpolation): the K - 1 targets are these, normals turned by each
+  /// vertex's rotation; `keyframes` and the trajectories' inner control points are then unused.
+  const morph::Keyframes* keyframes_solved = nullptr;
   double duration = 2.0;         ///< seconds from A to B
   bool normals = true;           ///< write NORMAL (and per-target normal deltas)
   const morph::MorphAttributes* attributes = nullptr;  ///< carried attributes; null: computed normals only

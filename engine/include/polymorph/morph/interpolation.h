@@ -21,14 +21,20 @@
 
 namespace polymorph::morph {
 
-enum class Interpolation { kLinear, kRigid };
+enum class Interpolation { kLinear, kRigid, kArap };
 
 struct InterpolationOptions {
   Interpolation mode = Interpolation::kLinear;
-  bool scale = false;  ///< rigid only: also fit a uniform scale (--pose-scale)
+  bool scale = false;  ///< rigid and arap: also fit a uniform scale to the feature pose (--pose-scale)
+  /// arap: key shapes solved (times k / (K - 1)) when the output asks for no count itself
+  int arap_keyframes = 17;
 };
 
-/// "linear" / "rigid".
+/// Most key shapes an arap morph takes (the stream's key_offsets attribute holds 3 (K - 2)
+/// components, and Draco allows 255).
+constexpr int kMaxArapKeyframes = 64;
+
+/// "linear" / "rigid" / "arap".
 const char* interpolation_name(Interpolation mode);
 /// \throw Error kInvalidArgument naming the value and the accepted ones.
 Interpolation parse_interpolation(std::string_view name);

@@ -5,6 +5,7 @@
 // O(samples x (vertices + faces)); the samples run in parallel.
 
 #include <array>
+#include <functional>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -31,6 +32,13 @@ struct MorphQuality {
 /// The measures of `trajectories` over the triangles `faces` (counter-clockwise from outside).
 MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const Trajectories& trajectories,
                              const QualityOptions& opt = {});
+
+/// Vertex positions at a morph time in [0, 1] (called from several threads at once).
+using PositionsAt = std::function<std::vector<Vec3>(double time)>;
+
+/// The same measures of any morph (key shapes): `at_a` and `at_b` are its ends.
+MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const std::vector<Vec3>& at_a,
+                             const std::vector<Vec3>& at_b, const PositionsAt& positions, const QualityOptions& opt = {});
 
 /// {"samples", "volume_a", "volume_b", "volume_ratio_min", "volume_ratio_min_t", "flipped_faces_max",
 ///  "flipped_faces_max_t", "times": [...], "volume_ratio": [...], "flipped_faces": [...]}

@@ -13,7 +13,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <memory>
+
+#include "polymorph/morph/arap.h"
 #include "polymorph/morph/attributes.h"
+#include "polymorph/morph/keyframes.h"
 #include "polymorph/morph/interpolation.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/pipeline/morph_request.h"
@@ -31,6 +35,10 @@ struct Morph : MorphResult {
   morph::TrajectoryWeights weights;   ///< depends only on the merged mesh and weight_options
   morph::Trajectories trajectories;
   morph::InterpolationOptions interpolation;  ///< kept for edits: retrajectory() applies it again
+  /// arap: the solved key shapes every output plays (the trajectories then only steer them:
+  /// the features' paths, and each vertex's timing), and the factored solver edits reuse.
+  std::optional<morph::Keyframes> keyframes;
+  std::shared_ptr<const morph::ArapInterpolator> arap;
   std::optional<morph::MorphAttributes> attributes;  ///< when an input has normals, UVs or colors per corner
   std::optional<InputTexture> texture_a, texture_b;
   OutputOptions output;

@@ -50,6 +50,11 @@ struct MorphRequest {
 /// \throw Error kInvalidFeatures / kInvalidTrajectory naming the field path.
 MorphRequest parse_morph_request(const nlohmann::json& feature_doc);
 
+/// The feature file's "options": "interpolation" (linear | rigid | arap), "pose_scale" (bool) and
+/// "keyframes" (2..1000; arap 2..64) into `req` (what polymorphd's job fields of the same names
+/// become). Absent keys keep what `req` has. \throw Error kInvalidFeatures naming the field.
+void parse_interpolation_options(const nlohmann::json& feature_doc, MorphRequest& req);
+
 /// The base color texture of a glTF input held in memory (an upload): the image its first
 /// material uses. nullopt when there is none. When the image cannot be used from these bytes
 /// alone (a separate image file, a separate .bin buffer) a warning naming it is appended to
