@@ -15,6 +15,7 @@
 
 #include "harness.h"
 #include "net_cases.h"
+#include "polymorph/export/draco.h"
 #include "polymorph/io/load.h"
 
 namespace pt = polymorph::test;
@@ -54,8 +55,10 @@ std::string upload(int port, const std::string& path, const std::string& type) {
   return a.json().value("id", "");
 }
 
-Result run_job(int port, const std::string& a, const std::string& type_a, const std::string& b, const json& features) {
-  const json body = {{"mesh_a", upload(port, a, type_a)}, {"mesh_b", upload(port, b, "model/obj")}, {"features", features}};
+Result run_job(int port, const std::string& a, const std::string& type_a, const std::string& b, const json& features,
+               const json& fields = json::object()) {
+  json body = {{"mesh_a", upload(port, a, type_a)}, {"mesh_b", upload(port, b, "model/obj")}, {"features", features}};
+  for (const auto& [k, v] : fields.items()) body[k] = v;
   auto sub = pt::post_json(port, "/api/v1/jobs", body);
   EXPECT_EQ(sub.status, 202u) << sub.body;
   if (sub.status != 202u) return {};
@@ -142,3 +145,45 @@ TEST(Parity, GltfUploadKeepsItsTextureAndCrossFades) {
 }
 
 }  // namespace
+
+TEST(Parity, ArapJobFieldsGiveTheCliMorphAndKeyShapeFrames) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data");
+  const std::string a = kData + "/genus0/small/spot_dec300.obj", b = kData + "/genus0/small/blub_dec300.obj";
+  const json features = json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_facing.json"));
+  // The job fields become the feature file's options of the same names, which the CLI reads.
+  json with_options = features;
+  with_options["options"]["interpolation"] = "arap";
+  with_options["options"]["keyframes"] = 9;
+  const Result cli = run_cli(a, b, with_options, dir);
+  const Result job = run_job(d.port(), a, "model/obj", b, features, {{"interpolation", "arap"}, {"keyframes", 9}});
+  expect_same(cli, job);
+  EXPECT_EQ(job.stats["interpolation"]["mode"], "arap");
+  EXPECT_EQ(job.stats["interpolation"]["keyframes"], 9);
+  EXPECT_GE(job.stats["quality"]["volume_ratio_min"].get<double>(), 0.8);
+  EXPECT_EQ(job.stats["output"]["mode"], "keyshapes");
+  for (const auto& f : pt::parse_frames(job.drc)) {
+    const auto p = polymorph::exporter::decode_draco_patch(f.payload);
+    EXPECT_EQ(p.format, 3);
+    EXPECT_EQ(p.keyframes, 9);
+  }
+  // Bad values are refused before anything is queued, naming the field.
+  const json ids = {{"mesh_a", upload(d.port(), a, "model/obj")}, {"mesh_b", upload(d.port(), b, "model/obj")}, {"features", features}};
+  for (const auto& [field, value, text] : {std::tuple{"interpolation", json("wobbly"), "'interpolation' must be"},
+                                           std::tuple{"pose_scale", json(1), "must be true or false"},
+                                           std::tuple{"keyframes", json(1), "must be an integer in 2..1000"}}) {
+    json body = ids;
+    body[field] = value;
+    auto r = pt::post_json(d.port(), "/api/v1/jobs", body);
+    EXPECT_EQ(r.status, 400u) << field << ": " << r.body;
+    EXPECT_EQ(r.json()["error"]["details"]["field"], field) << r.body;
+    EXPECT_NE(r.body.find(text), std::string::npos) << r.body;
+  }
+  json many = ids;
+  many["interpolation"] = "arap";
+  many["keyframes"] = 65;
+  auto r = pt::post_json(d.port(), "/api/v1/jobs", many);
+  EXPECT_EQ(r.status, 400u) << r.body;
+  EXPECT_NE(r.body.find("2..64 for arap"), std::string::npos) << r.body;
+}
+

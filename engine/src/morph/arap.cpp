@@ -427,9 +427,7 @@ nlohmann::json to_json(const ArapStats& s) {
           {"degenerate_faces", s.degenerate_faces},
           {"reflected_faces", s.reflected_faces},
           {"max_local_angle_deg", s.max_local_angle_deg},
-          {"setup_ms", s.setup_ms},
-          {"factor_ms", s.factor_ms},
-          {"solve_ms_per_key", s.solve_ms_per_key},
+          {"ms", {{"setup", s.setup_ms}, {"factor", s.factor_ms}, {"solve_per_key", s.solve_ms_per_key}}},
           {"keys", s.keys_solved},
           {"tangent_solves", s.tangent_solves}};
 }

@@ -69,7 +69,7 @@ class ArapInterpolator {
 };
 
 /// {"vertices", "faces", "held", "degenerate_faces", "reflected_faces", "max_local_angle_deg",
-///  "setup_ms", "factor_ms", "solve_ms_per_key", "keys"}
+///  "keys", "tangent_solves", "ms": {"setup", "factor", "solve_per_key"}}
 nlohmann::json to_json(const ArapStats& s);
 
 }  // namespace polymorph::morph
