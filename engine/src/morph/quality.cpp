@@ -20,6 +20,7 @@ Vec3 face_normal(const std::vector<Vec3>& p, const std::array<int, 3>& f) {
 struct Pass {
   double volume = 0.0;
   size_t flipped = 0;
+  double area = 0.0, flipped_area = 0.0;
 };
 
 Pass measure(const std::vector<Vec3>& p, const std::vector<std::array<int, 3>>& faces, std::vector<Vec3>* normals,
@@ -30,7 +31,9 @@ Pass measure(const std::vector<Vec3>& p, const std::vector<std::array<int, 3>>& 
     out.volume += a.dot(p[static_cast<size_t>(faces[f][1])].cross(p[static_cast<size_t>(faces[f][2])]));
     const Vec3 nt = face_normal(p, faces[f]);
     if (normals) (*normals)[f] = nt;
-    if (n0 && nt.dot((*n0)[f]) < 0.0 && nt.dot((*n1)[f]) < 0.0) ++out.flipped;
+    const double area = 0.5 * nt.norm();
+    out.area += area;
+    if (n0 && nt.dot((*n0)[f]) < 0.0 && nt.dot((*n1)[f]) < 0.0) ++out.flipped, out.flipped_area += area;
   }
   out.volume /= 6.0;
   return out;
@@ -59,6 +62,7 @@ MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const
   for (size_t k = 0; k < n; ++k) q.times[k] = static_cast<double>(k) / static_cast<double>(n - 1);
   q.volume_ratio.assign(n, 1.0);
   q.flipped.assign(n, 0);
+  q.flipped_area.assign(n, 0.0);
   // The ends first: their normals decide what flipped means. At t = 0 and t = 1 the positions are
   // the ends themselves (ratio 1, nothing flipped), so only the inner samples are evaluated.
   std::vector<Vec3> n0(faces.size()), n1(faces.size());
@@ -73,6 +77,7 @@ MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const
     const Pass pass = measure(positions(q.times[k]), faces, nullptr, &n0, &n1);
     vol[k] = pass.volume;
     q.flipped[k] = pass.flipped;
+    q.flipped_area[k] = pass.area > 0.0 ? pass.flipped_area / pass.area : 0.0;
   });
   for (size_t k = 0; k < n; ++k) {
     const double t = q.times[k];
@@ -80,6 +85,7 @@ MorphQuality measure_quality(const std::vector<std::array<int, 3>>& faces, const
     q.volume_ratio[k] = expected != 0.0 ? vol[k] / expected : 0.0;
     if (k == 0 || q.volume_ratio[k] < q.volume_ratio_min) q.volume_ratio_min = q.volume_ratio[k], q.volume_ratio_min_t = t;
     if (q.flipped[k] > q.flipped_faces_max) q.flipped_faces_max = q.flipped[k], q.flipped_faces_max_t = t;
+    q.flipped_area_max = std::max(q.flipped_area_max, q.flipped_area[k]);
   }
   return q;
 }
@@ -92,9 +98,11 @@ nlohmann::json to_json(const MorphQuality& q) {
           {"volume_ratio_min_t", q.volume_ratio_min_t},
           {"flipped_faces_max", q.flipped_faces_max},
           {"flipped_faces_max_t", q.flipped_faces_max_t},
+          {"flipped_area_max", q.flipped_area_max},
           {"times", q.times},
           {"volume_ratio", q.volume_ratio},
-          {"flipped_faces", q.flipped}};
+          {"flipped_faces", q.flipped},
+          {"flipped_area", q.flipped_area}};
 }
 
 }  // namespace polymorph::morph
