@@ -24,6 +24,7 @@
 #include "polymorph/features/feature_spec.h"
 #include "polymorph/features/path_finder.h"
 #include "polymorph/io/load.h"
+#include "polymorph/morph/arap.h"
 #include "polymorph/morph/trajectory.h"
 #include "polymorph/overlay/overlay.h"
 #include "polymorph/param/map_patches.h"
@@ -50,6 +51,7 @@ struct CaseState {
   std::vector<PatchMap> maps;
   std::unique_ptr<MergedMesh> merged;
   std::unique_ptr<morph::Trajectories> traj;
+  std::unique_ptr<pipeline::MorphResult> aligned;  ///< the whole pipeline's result (what arap runs on)
 };
 
 std::unique_ptr<CaseState> g_current;  // one case at a time, so large cases do not pile up
@@ -171,6 +173,53 @@ void stage_trajectories(benchmark::State& st, const CaseDef& def) {
   st.counters["merged_vertices"] = static_cast<double>(m.n_vertices());
 }
 
+// as-rigid-as-possible interpolation (morph/arap.h) on the merged mesh of the whole pipeline (as
+// e2e, with alignment): the set-up and factorization, then the 15 inner keys of a 17-key morph
+// (counter ms_per_key: the wall time of all keys on the pipeline's 2 threads over 15).
+std::vector<int> feature_vertices(const MergedMesh& m) {
+  std::vector<int> held;
+  for (size_t v = 0; v < m.n_vertices(); ++v)
+    if (m.feature[v] >= 0) held.push_back(static_cast<int>(v));
+  return held;
+}
+
+// The merged mesh a morph gets (the pipeline with its alignment, as e2e), built once per case.
+const MergedMesh& aligned_merged(CaseState& s) {
+  if (!s.aligned) s.aligned = std::make_unique<pipeline::MorphResult>(pipeline::run(s.a, s.b, s.spec));
+  return s.aligned->merged;
+}
+
+void stage_arap_factor(benchmark::State& st, const CaseDef& def) {
+  CaseState& s = state_of(def);
+  const MergedMesh& m = aligned_merged(s);
+  const std::vector<int> held = feature_vertices(m);
+  for (auto _ : st) {
+    morph::ArapInterpolator arap(m, held, morph::RigidPose{}, 2);
+    benchmark::DoNotOptimize(&arap);
+  }
+  size_counters(st, s);
+  st.counters["merged_vertices"] = static_cast<double>(m.n_vertices());
+}
+
+void stage_arap_keys(benchmark::State& st, const CaseDef& def) {
+  CaseState& s = state_of(def);
+  const MergedMesh& m = aligned_merged(s);
+  const morph::Trajectories t = morph::compute_trajectories(m, morph::TrajectorySettings{});
+  const morph::ArapInterpolator arap(m, feature_vertices(m), morph::RigidPose{}, 2);
+  double ms = 0.0;
+  int runs = 0;
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const morph::Keyframes k = arap.solve(m, t, 17);
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ++runs;
+    benchmark::DoNotOptimize(k.keys.data());
+  }
+  size_counters(st, s);
+  st.counters["merged_vertices"] = static_cast<double>(m.n_vertices());
+  st.counters["ms_per_key"] = runs ? ms / runs / 15.0 : 0.0;
+}
+
 void stage_glb(benchmark::State& st, const CaseDef& def) {
   CaseState& s = state_of(def);
   const MergedMesh& m = merged(s);
@@ -262,7 +311,8 @@ bool register_all() {
   const std::vector<std::pair<std::string, Fn>> stages = {
       {"load", stage_load},           {"decompose", stage_decompose}, {"map", stage_map},
       {"overlay", stage_overlay},     {"trajectories", stage_trajectories}, {"glb", stage_glb},
-      {"draco", stage_draco},         {"e2e", stage_e2e}};
+      {"draco", stage_draco},         {"arap_factor", stage_arap_factor}, {"arap_keys", stage_arap_keys},
+      {"e2e", stage_e2e}};
   for (const CaseDef& c : cases()) {
     const bool big = c.blob_a >= 141 || c.name == "real_large";
     for (const auto& [stage, fn] : stages) {
