@@ -83,6 +83,58 @@ Vec3 spring_metric(double twice_area, double squared_edges) {
 // Edges of a face as (from, to) corner pairs.
 constexpr int kEdge[3][2] = {{0, 1}, {1, 2}, {2, 0}};
 
+// Branch walk: breadth-first over faces sharing an edge, from the face turning least; each face
+// takes the branch of its rotation closest to the face it was reached from. A flat face (no
+// rotation of its own) takes its neighbour's rotation and stretch.
+void walk_branches(const std::vector<std::array<int, 3>>& faces, size_t n, const std::vector<char>& degenerate,
+                 std::vector<Vec3>& r_local, std::vector<Eigen::Matrix3d>& axes, std::vector<Vec3>& values) {
+  const size_t nf = faces.size();
+  std::vector<std::array<std::int64_t, 2>> edge_face;  // (edge key, face)
+  edge_face.reserve(3 * nf);
+  for (size_t f = 0; f < nf; ++f)
+    for (const auto& e : kEdge) {
+      const auto i = static_cast<std::int64_t>(faces[f][static_cast<size_t>(e[0])]);
+      const auto j = static_cast<std::int64_t>(faces[f][static_cast<size_t>(e[1])]);
+      edge_face.push_back({std::min(i, j) * static_cast<std::int64_t>(n) + std::max(i, j), static_cast<std::int64_t>(f)});
+    }
+  std::sort(edge_face.begin(), edge_face.end());
+  std::vector<std::vector<int>> nbr(nf);
+  for (size_t i = 0; i + 1 < edge_face.size();) {
+    size_t j = i + 1;
+    while (j < edge_face.size() && edge_face[j][0] == edge_face[i][0]) ++j;
+    for (size_t x = i; x < j; ++x)
+      for (size_t y = i; y < j; ++y)
+        if (x != y) nbr[static_cast<size_t>(edge_face[x][1])].push_back(static_cast<int>(edge_face[y][1]));
+    i = j;
+  }
+  std::vector<char> seen(nf, 0);
+  std::vector<size_t> order(nf);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+    if (degenerate[x] != degenerate[y]) return degenerate[x] < degenerate[y];
+    return r_local[x].squaredNorm() < r_local[y].squaredNorm();
+  });
+  std::deque<size_t> queue;
+  for (size_t start : order) {
+    if (seen[start]) continue;
+    seen[start] = 1;
+    queue.push_back(start);
+    while (!queue.empty()) {
+      const size_t f = queue.front();
+      queue.pop_front();
+      for (int g : nbr[f]) {
+        const auto gi = static_cast<size_t>(g);
+        if (seen[gi]) continue;
+        seen[gi] = 1;
+        // A flat face has no rotation of its own: it takes its neighbour's.
+        r_local[gi] = degenerate[gi] ? r_local[f] : closest_branch(r_local[gi], r_local[f]);
+        if (degenerate[gi]) axes[gi] = axes[f], values[gi] = values[f];
+        queue.push_back(gi);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 // The least-squares system with some vertices fixed: each vertex's unknown (-1 when fixed) and
@@ -265,54 +317,7 @@ ArapInterpolator::ArapInterpolator(const MergedMesh& mesh, const std::vector<int
     for (size_t f = 0; f < nf; ++f) d.metric[f] += Vec3(floor, 0.5 * floor, floor);
   }
 
-  // Branch walk: breadth-first over faces sharing an edge, from the face turning least; each
-  // face takes the branch of its rotation closest to the face it was reached from.
-  {
-    std::vector<std::array<std::int64_t, 2>> edge_face;  // (edge key, face)
-    edge_face.reserve(3 * nf);
-    for (size_t f = 0; f < nf; ++f)
-      for (const auto& e : kEdge) {
-        const auto i = static_cast<std::int64_t>(mesh.faces[f][static_cast<size_t>(e[0])]);
-        const auto j = static_cast<std::int64_t>(mesh.faces[f][static_cast<size_t>(e[1])]);
-        edge_face.push_back({std::min(i, j) * static_cast<std::int64_t>(d.n) + std::max(i, j), static_cast<std::int64_t>(f)});
-      }
-    std::sort(edge_face.begin(), edge_face.end());
-    std::vector<std::vector<int>> nbr(nf);
-    for (size_t i = 0; i + 1 < edge_face.size();) {
-      size_t j = i + 1;
-      while (j < edge_face.size() && edge_face[j][0] == edge_face[i][0]) ++j;
-      for (size_t x = i; x < j; ++x)
-        for (size_t y = i; y < j; ++y)
-          if (x != y) nbr[static_cast<size_t>(edge_face[x][1])].push_back(static_cast<int>(edge_face[y][1]));
-      i = j;
-    }
-    std::vector<char> seen(nf, 0);
-    std::vector<size_t> order(nf);
-    std::iota(order.begin(), order.end(), size_t{0});
-    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) {
-      if (degenerate[x] != degenerate[y]) return degenerate[x] < degenerate[y];
-      return d.r_local[x].squaredNorm() < d.r_local[y].squaredNorm();
-    });
-    std::deque<size_t> queue;
-    for (size_t start : order) {
-      if (seen[start]) continue;
-      seen[start] = 1;
-      queue.push_back(start);
-      while (!queue.empty()) {
-        const size_t f = queue.front();
-        queue.pop_front();
-        for (int g : nbr[f]) {
-          const auto gi = static_cast<size_t>(g);
-          if (seen[gi]) continue;
-          seen[gi] = 1;
-          // A flat face has no rotation of its own: it takes its neighbour's.
-          d.r_local[gi] = degenerate[gi] ? d.r_local[f] : closest_branch(d.r_local[gi], d.r_local[f]);
-          if (degenerate[gi]) d.stretch_axes[gi] = d.stretch_axes[f], d.stretch_values[gi] = d.stretch_values[f];
-          queue.push_back(gi);
-        }
-      }
-    }
-  }
+  walk_branches(mesh.faces, d.n, degenerate, d.r_local, d.stretch_axes, d.stretch_values);
   // Per vertex: the area-weighted mean of its faces' local rotations, composed with the pose's
   // and put on the branch next to their sum (for normals).
   {
