@@ -247,6 +247,13 @@ TEST(ExportDraco, BatchedPatchesKeepTheirFacesApart) {
   const auto single = exporter::encode_draco_patches(m, tr);
   const auto batched = exporter::encode_draco_patches(m, tr, {.batch_points = 1000000});
   ASSERT_EQ(single.size(), 8u);
+  // Payloads encoded on several threads are the same bytes, in patch order.
+  const auto threaded = exporter::encode_draco_patches(m, tr, {.threads = 3});
+  ASSERT_EQ(threaded.size(), single.size());
+  for (size_t i = 0; i < single.size(); ++i) {
+    EXPECT_EQ(threaded[i].patch, single[i].patch);
+    EXPECT_TRUE(threaded[i].bytes == single[i].bytes) << "payload " << i;
+  }
   ASSERT_EQ(batched.size(), 1u);
   EXPECT_EQ(batched[0].patches, (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
   size_t bytes_single = 0, raw_single = 0;

@@ -12,6 +12,7 @@
 #include <draco/metadata/geometry_metadata.h>
 
 #include "polymorph/core/error.h"
+#include "polymorph/core/parallel.h"
 
 namespace polymorph::exporter {
 namespace {
@@ -496,9 +497,18 @@ std::vector<DracoPatch> encode_draco_patches(const MergedMesh& m, const morph::T
     for (auto& b : batcher.add(p, q)) batches.push_back(std::move(b));
   }
   if (auto last = batcher.finish(); !last.empty()) batches.push_back(std::move(last));
-  std::vector<DracoPatch> out;
-  out.reserve(batches.size());
-  for (const auto& b : batches) out.push_back(encode_payload(m, tr, b, opt, at));
+  // Payloads are independent: encoded on up to opt.threads threads, biggest first for balance,
+  // each into its own slot (the bytes do not depend on the thread count).
+  std::vector<DracoPatch> out(batches.size());
+  std::vector<size_t> order(batches.size());
+  std::vector<size_t> batch_points(batches.size(), 0);
+  for (size_t i = 0; i < batches.size(); ++i) {
+    order[i] = i;
+    for (int p : batches[i]) batch_points[i] += points[static_cast<size_t>(p)];
+  }
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return batch_points[x] > batch_points[y]; });
+  parallel::for_each_index(order.size(), std::max(1, opt.threads),
+                           [&](size_t i) { out[order[i]] = encode_payload(m, tr, batches[order[i]], opt, at); });
   return out;
 }
 

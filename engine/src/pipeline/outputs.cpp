@@ -24,6 +24,7 @@ DracoOutput encode_draco(const Morph& m) {
   exporter::DracoPatchOptions opt;
   opt.batch_points = m.output.draco_batch_points;
   opt.keyframes = m.keyframes ? &*m.keyframes : nullptr;
+  opt.threads = m.threads;
   // The stream always carries normals of A and B (the page shades with them): the carried
   // attributes when an input has any, else area-weighted vertex normals of the refined inputs.
   std::optional<morph::MorphAttributes> normals;

@@ -46,6 +46,8 @@ struct DracoPatchOptions {
   /// Solved key shapes (arap interpolation): payloads of format 3 (position_a, position_b,
   /// key_offsets, rotation; no control offsets or timing). Null: format 2 from the trajectories.
   const morph::Keyframes* keyframes = nullptr;
+  /// encode_draco_patches: payloads encoded at once on up to this many threads (same bytes)
+  int threads = 1;
 };
 
 /// One encoded patch.
