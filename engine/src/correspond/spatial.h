@@ -1,0 +1,75 @@
+#pragma once
+// Spatial queries of the correspondence module (internal): the closest point on a triangle mesh
+// (a bounding-volume hierarchy over its faces, optionally only over faces whose normal agrees
+// with a given direction) and the nearest of a point set (a k-d tree).
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "polymorph/mesh/surface_mesh.h"
+
+namespace polymorph::correspond {
+
+/// Where a query point lands on a mesh.
+struct SurfaceHit {
+  int face = -1;                  ///< -1 when nothing was found (empty tree, or no face passes the filter)
+  Vec3 point = Vec3::Zero();      ///< closest point on that face
+  Vec3 bary = Vec3::Zero();       ///< barycentric coordinates w.r.t. SurfaceMesh::vertices(face)
+  double dist2 = 0.0;             ///< squared distance to the query
+  bool found() const { return face >= 0; }
+};
+
+/// Closest point on triangle (a, b, c) to p, with its barycentric coordinates.
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, Vec3* bary);
+
+/// A bounding-volume hierarchy over the faces of a mesh (positions copied: the tree does not
+/// keep a reference). Built in O(F log F); a query visits the boxes nearest first.
+class TriangleTree {
+ public:
+  TriangleTree() = default;
+  /// `positions` may differ from mesh.positions() (a warped copy with the same connectivity).
+  TriangleTree(const SurfaceMesh& mesh, const std::vector<Vec3>& positions);
+  explicit TriangleTree(const SurfaceMesh& mesh) : TriangleTree(mesh, mesh.positions()) {}
+
+  /// The closest point of the surface to p.
+  SurfaceHit closest(const Vec3& p) const { return closest_filtered(p, nullptr, -2.0); }
+  /// The closest point among faces whose unit normal n has n . normal >= min_dot (normal is a
+  /// unit vector); falls back to no hit when none qualifies.
+  SurfaceHit closest_facing(const Vec3& p, const Vec3& normal, double min_dot) const {
+    return closest_filtered(p, &normal, min_dot);
+  }
+  const Vec3& face_normal(int f) const { return normals_[static_cast<size_t>(f)]; }
+  size_t size() const { return tris_.size(); }
+
+ private:
+  struct Node {
+    Eigen::Vector3f lo, hi;   ///< box (float, rounded outward)
+    int first = 0, count = 0;  ///< leaf: range in order_; inner: count = 0, children first and first + 1
+  };
+  SurfaceHit closest_filtered(const Vec3& p, const Vec3* normal, double min_dot) const;
+  void build(int begin, int end, std::vector<Vec3>& centroids);
+
+  std::vector<std::array<Vec3, 3>> tris_;  ///< corner positions per face
+  std::vector<Vec3> normals_;              ///< unit face normals
+  std::vector<int> order_;                 ///< faces in leaf order
+  std::vector<Node> nodes_;
+};
+
+/// A k-d tree over points; nearest() returns the index of the closest point (-1 when empty).
+class PointTree {
+ public:
+  PointTree() = default;
+  explicit PointTree(std::vector<Vec3> points);
+  int nearest(const Vec3& p, double* dist2 = nullptr) const;
+  size_t size() const { return points_.size(); }
+
+ private:
+  void build(int begin, int end);
+  void search(int begin, int end, const Vec3& p, int& best, double& best_d2) const;
+  std::vector<Vec3> points_;  ///< in tree order
+  std::vector<int> index_;  ///< original index of each stored point
+  std::vector<std::uint8_t> axis_;  ///< split axis of the subtree whose median sits at this slot
+};
+
+}  // namespace polymorph::correspond
