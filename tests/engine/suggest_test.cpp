@@ -128,3 +128,113 @@ TEST(Suggest, DISABLED_HumanDenseError) {
                 n_bad ? conf_bad / n_bad : 0, n_bad, ms);
   }
 }
+
+namespace {
+
+/// The vertex of m nearest to p.
+Vertex nearest(const SurfaceMesh& m, const Vec3& p) { return nearest_vertex(m, p); }
+
+// Spot's nose and blub's nose (examples/spot_blub_pairs.json gives the axis extremes: spot's
+// head is toward -z, blub's toward +z).
+const Vec3 kSpotNose(0.197703, 0.312949, -0.674218), kSpotTail(-0.007954, -0.078765, 1.057884);
+const Vec3 kBlubNose(0.042146, -0.062063, 1.008149), kBlubTail(-0.007347, 0.380644, -1.934315);
+
+}  // namespace
+
+// No pairs picked: the principal-axes starts + ICP find that blub faces the other way.
+TEST(Suggest, SpotBlubWithoutPairsFindsTheTurnedAlignment) {
+  const SurfaceMesh spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
+  cr::Alignment al;
+  const Vertex nose = nearest(spot, kSpotNose), tail = nearest(spot, kSpotTail);
+  const auto parts = cr::map_to_b(spot, blub, FeatureSpec{}, {nose, tail}, {}, &al);
+  const double diag = diagonal(blub);
+  const double nose_err = (blub.position(parts[0].vertex) - kBlubNose).norm() / diag;
+  const double tail_err = (blub.position(parts[1].vertex) - kBlubTail).norm() / diag;
+  const Eigen::AngleAxisd turn(al.rotation);
+  std::printf("spot -> blub, no pairs: %s of %d starts, rotation %.1f degrees about (%.2f %.2f %.2f), rms %.4f; nose lands %.1f%%, "
+              "tail %.1f%% of the diagonal from blub's; tail lands at z = %.2f\n",
+              std::string(cr::alignment_method_name(al.method)).c_str(), al.candidates, al.rotation_degrees, turn.axis().x(),
+              turn.axis().y(), turn.axis().z(), al.rms, 100 * nose_err, 100 * tail_err, blub.position(parts[1].vertex).z());
+  EXPECT_EQ(al.method, cr::AlignmentMethod::kPrincipalAxes);
+  EXPECT_GT(al.rotation_degrees, 135.0);
+  EXPECT_LT(nose_err, 0.15);
+  // Spot's rump lands on blub's back half (blub's tail fin, much longer than a cow's rump, is beyond it).
+  EXPECT_LT(blub.position(parts[1].vertex).z(), 0.0);
+}
+
+// Genus 1: from 4 pairs picked by angle round the hole and round the tube, the suggestions cover
+// the torus well enough on both sides of the handle that net completion succeeds, and the whole
+// morph (feature file = the suggestion document, options.complete_net) is valid.
+TEST(Suggest, TorusBobSuggestionsCompleteTheNet) {
+  const SurfaceMesh torus = load("genus1/small/torus_16x8.obj"), bob = load("genus1/small/bob_dec300.obj");
+  const auto uva = torus_angles(torus, 2, Vec3::Zero()), uvb = torus_angles(bob, 1, Vec3(0.15, 0, 0));
+  nlohmann::json doc;
+  doc["features"] = nlohmann::json::array();
+  for (const auto& [u, v] : {std::pair{0.0, 0.0}, std::pair{M_PI / 2, M_PI}, std::pair{M_PI, 0.0}, std::pair{-M_PI / 2, M_PI}})
+    doc["features"].push_back({{"a", torus_vertex_at(uva, u, v)}, {"b", torus_vertex_at(uvb, u, v)}});
+  doc["options"] = {{"complete_net", true}};
+  cr::SuggestOptions opt;
+  opt.count = 16;
+  const auto t0 = std::chrono::steady_clock::now();
+  const nlohmann::json out = cr::suggest(torus, bob, doc, opt);
+  const double ms = ms_since(t0);
+  ASSERT_EQ(out["features"].size(), 20u);
+  ASSERT_EQ(out["suggestions"].size(), 16u);
+  // How far each suggestion is from its true partner by angle (the angles' correspondence).
+  double worst = 0.0, sum = 0.0;
+  for (const auto& s : out["suggestions"]) {
+    const auto& [ua, va] = uva[s["a"]["vertex"].get<size_t>()];
+    const auto& [ub, vb] = uvb[s["b"]["vertex"].get<size_t>()];
+    const double d = std::hypot(std::remainder(ua - ub, 2 * M_PI), std::remainder(va - vb, 2 * M_PI));
+    worst = std::max(worst, d);
+    sum += d;
+  }
+  std::printf("torus -> bob, 4 pairs, 16 suggestions in %.0f ms: angle error mean %.2f, max %.2f rad; alignment %s\n", ms, sum / 16, worst,
+              out["alignment"].dump().c_str());
+  // Both sides of the handle: features on the inner (cos v < 0) and outer half of the tube, on
+  // both meshes.
+  for (const auto& [uv, side] : {std::pair{&uva, "a"}, std::pair{&uvb, "b"}}) {
+    int inner = 0, outer = 0;
+    for (const auto& f : out["features"]) (std::cos((*uv)[f[side].get<size_t>()].second) < 0 ? inner : outer)++;
+    EXPECT_GE(inner, 4) << "mesh " << side;
+    EXPECT_GE(outer, 4) << "mesh " << side;
+  }
+  pipeline::MorphRequest req = pipeline::parse_morph_request(out);
+  ASSERT_TRUE(req.spec.options.complete_net);
+  const pipeline::Morph m = pipeline::run(torus, bob, req);
+  expect_merged_invariants(m, 1);
+  EXPECT_EQ(static_cast<int>(m.decomposition.patches.size()), 2 * 20);
+}
+
+// How often suggest + net completion gives a valid morph on genus-1 pairs, over feature counts
+// and pick sets (run with --gtest_also_run_disabled_tests --gtest_filter='*Genus1Census*').
+TEST(Suggest, DISABLED_Genus1Census) {
+  const SurfaceMesh torus = load("genus1/small/torus_16x8.obj");
+  const auto uva = torus_angles(torus, 2, Vec3::Zero());
+  for (const char* bname : {"genus1/small/bob_dec300.obj", "genus1/small/bob_dec600.obj", "genus1/medium/bob_tri.obj"}) {
+    const SurfaceMesh bob = load(bname);
+    const auto uvb = torus_angles(bob, 1, Vec3(0.15, 0, 0));
+    for (double phase : {0.0, 0.4, 0.8, 1.2}) {
+      for (int count : {8, 12, 16, 20, 26}) {
+        nlohmann::json doc;
+        doc["features"] = nlohmann::json::array();
+        for (int k = 0; k < 4; ++k) {
+          const double u = phase + k * M_PI / 2, v = (k % 2) * M_PI + phase;
+          doc["features"].push_back({{"a", torus_vertex_at(uva, u, v)}, {"b", torus_vertex_at(uvb, u, v)}});
+        }
+        doc["options"] = {{"complete_net", true}};
+        cr::SuggestOptions opt;
+        opt.count = count;
+        std::string result = "ok";
+        try {
+          const nlohmann::json out = cr::suggest(torus, bob, doc, opt);
+          const pipeline::Morph m = pipeline::run(torus, bob, pipeline::parse_morph_request(out));
+          if (!m.invariants.ok()) result = "merged: " + m.invariants.problem;
+        } catch (const Error& e) {
+          result = e.what();
+        }
+        std::printf("%s phase %.1f count %d: %s\n", bname, phase, count, result.substr(0, 150).c_str());
+      }
+    }
+  }
+}

@@ -21,6 +21,12 @@ constexpr double kPairLambda = 1e-6;  // picked pairs: interpolated
 constexpr double kSampleLambda = 0.5; // closest-point constraints: soft
 constexpr double kFacing = 0.3;       // minimum normal agreement of a closest-point constraint
 constexpr int kBackSamples = 20000;   // warped A vertices kept for the mutual check
+constexpr int kDenseSamples = 10000;   // warped A vertices B's controls land on in each round
+constexpr double kUnmatched = 0.1;    // distance a control without a facing match counts (fraction of B's diagonal)
+constexpr double kPairPull = 0.2;     // weight of all picked pairs together in ICP, relative to the samples
+constexpr size_t kRefinedStarts = 6;  // coarse ICP starts refined
+constexpr double kCloseScore = 0.15;  // refined fits within this fraction of the best go through the warp
+constexpr size_t kWarpedStarts = 4;   // at most this many
 constexpr double kAmbiguousAxes = 0.8;  // variance ratio above which two principal axes may swap
 
 // Farthest-point sampling of `count` vertices by Euclidean distance (deterministic: starts at the
@@ -124,34 +130,50 @@ CorrespondenceModel::CorrespondenceModel(const SurfaceMesh& a, const SurfaceMesh
       [&] {
         normals_a_ = vertex_normals(a);
         tree_a_ = TriangleTree(a);
+        controls_a_ = euclidean_fps(a, options.nonrigid_controls);
       },
       [&] {
         normals_b_ = vertex_normals(b);
         tree_b_ = TriangleTree(b);
+        controls_b_ = euclidean_fps(b, options.nonrigid_controls);
       });
-  align_rigid(fa, fb);
-  refine_nonrigid(fa, fb);
+  const size_t stride = std::max<size_t>(1, (a.n_vertices() + kDenseSamples - 1) / kDenseSamples);
+  for (size_t v = 0; v < a.n_vertices(); v += stride)
+    if (!a.is_isolated(Vertex(static_cast<int>(v)))) dense_a_.push_back(Vertex(static_cast<int>(v)));
+  std::vector<Vec3> pa, pb;
+  for (size_t i = 0; i < fa.size(); ++i) {
+    pa.push_back(a.position(fa[i]));
+    pb.push_back(b.position(fb[i]));
+  }
+  alignment_.pairs = static_cast<int>(pa.size());
+  // Every rigid candidate goes through the warp; the one whose warped A fits B best is kept
+  // (between shapes of different kinds several rigid fits score alike: the warp tells them apart).
+  bool first = true;
+  for (const IcpFit& start : rigid_candidates(pa, pb)) {
+    Fit f = fit_nonrigid(start, pa, pb);
+    if (first || f.quality() < fit_.quality()) fit_ = std::move(f);
+    first = false;
+  }
+  alignment_.rms = fit_.rigid_rms;
+  alignment_.nonrigid_rounds = fit_.rounds;
+  alignment_.nonrigid_rms = fit_.forward_rms;
   build_back_map();
 }
 
-void CorrespondenceModel::align_rigid(const std::vector<Vertex>& fa, const std::vector<Vertex>& fb) {
-  std::vector<Vec3> pa, pb;
-  for (size_t i = 0; i < fa.size(); ++i) {
-    pa.push_back(a_.position(fa[i]));
-    pb.push_back(b_.position(fb[i]));
-  }
-  alignment_.pairs = static_cast<int>(pa.size());
+std::vector<IcpFit> CorrespondenceModel::rigid_candidates(const std::vector<Vec3>& pa, const std::vector<Vec3>& pb) {
   if (const auto t = fit_similarity(pa, pb, {}, true)) {
-    rigid_ = *t;
     alignment_.method = AlignmentMethod::kPairs;
-    alignment_.rms = pair_rms(rigid_, pa, pb) / diag_b_;
-    return;
+    IcpFit f;
+    f.transform = *t;
+    f.rms = pair_rms(*t, pa, pb) / diag_b_;
+    return {f};
   }
   // Fewer than 3 pairs (or collinear ones): principal-axes starts, coarse ICP from each, the
   // best few refined; the picked pairs (if any) pull in every round and count in the score.
   alignment_.method = AlignmentMethod::kPrincipalAxes;
   const PrincipalFrame fra = principal_frame(a_), frb = principal_frame(b_);
   const std::vector<Eigen::Matrix3d> starts = start_rotations(fra, frb);
+  alignment_.candidates = static_cast<int>(starts.size());
   const double s0 = fra.area > 0.0 ? std::sqrt(frb.area / fra.area) : 1.0;
   const SurfaceSamples coarse_a = sample_surface(a_, std::min(400, options_.icp_samples), 11);
   const SurfaceSamples coarse_b = sample_surface(b_, std::min(400, options_.icp_samples), 12);
@@ -162,109 +184,118 @@ void CorrespondenceModel::align_rigid(const std::vector<Vertex>& fa, const std::
   pr.tree_b = &tree_b_;
   pr.pair_a = pa;
   pr.pair_b = pb;
-  pr.pair_weight = pa.empty() ? 0.0 : 0.2;
+  pr.pair_weight = pa.empty() ? 0.0 : kPairPull;
   pr.diag_b = diag_b_;
   pr.iterations = std::max(5, options_.icp_iterations / 3);
   pr.threads = options_.threads;
-  auto scored = [&](const IcpFit& f) { return f.score + pair_rms(f.transform, pa, pb) / diag_b_; };
-  std::vector<std::pair<double, IcpFit>> fits;
+  auto scored = [&](IcpFit f) {
+    f.score += pair_rms(f.transform, pa, pb) / diag_b_;
+    return f;
+  };
+  std::vector<IcpFit> coarse;
   for (const Eigen::Matrix3d& r : starts) {
     Similarity s;
     s.rotation = r;
     s.scale = s0;
     s.translation = frb.centroid - s0 * (r * fra.centroid);
-    const IcpFit f = symmetric_icp(pr, s);
-    fits.emplace_back(scored(f), f);
+    coarse.push_back(scored(symmetric_icp(pr, s)));
   }
-  std::sort(fits.begin(), fits.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  auto by_score = [](const IcpFit& x, const IcpFit& y) { return x.score < y.score; };
+  std::sort(coarse.begin(), coarse.end(), by_score);
   const SurfaceSamples fine_a = sample_surface(a_, options_.icp_samples, 21);
   const SurfaceSamples fine_b = sample_surface(b_, options_.icp_samples, 22);
   pr.a = &fine_a;
   pr.b = &fine_b;
   pr.iterations = options_.icp_iterations;
-  double best = std::numeric_limits<double>::infinity();
-  for (size_t k = 0; k < std::min<size_t>(3, fits.size()); ++k) {
-    const IcpFit f = symmetric_icp(pr, fits[k].second.transform);
-    const double sc = scored(f);
-    if (sc < best) {
-      best = sc;
-      rigid_ = f.transform;
-      alignment_.rms = f.rms;
-    }
+  std::vector<IcpFit> fine;
+  for (size_t k = 0; k < std::min<size_t>(kRefinedStarts, coarse.size()); ++k) fine.push_back(scored(symmetric_icp(pr, coarse[k].transform)));
+  std::sort(fine.begin(), fine.end(), by_score);
+  // The fits close to the best, without repeats (starts that converged to the same pose).
+  std::vector<IcpFit> out;
+  for (const IcpFit& f : fine) {
+    if (f.score > (1.0 + kCloseScore) * fine.front().score || out.size() >= kWarpedStarts) break;
+    bool repeat = false;
+    for (const IcpFit& g : out)
+      repeat = repeat || (Eigen::AngleAxisd(f.transform.rotation.transpose() * g.transform.rotation).angle() < 0.1 &&
+                          (f.transform.translation - g.transform.translation).norm() < 0.02 * diag_b_);
+    if (!repeat) out.push_back(f);
   }
-  alignment_.candidates = static_cast<int>(starts.size());
+  return out;
 }
 
-void CorrespondenceModel::refine_nonrigid(const std::vector<Vertex>& fa, const std::vector<Vertex>& fb) {
-  std::vector<Vec3> psrc, pdst;
-  for (size_t i = 0; i < fa.size(); ++i) {
-    psrc.push_back(rigid_.apply(a_.position(fa[i])));
-    pdst.push_back(b_.position(fb[i]));
-  }
+CorrespondenceModel::Fit CorrespondenceModel::fit_nonrigid(const IcpFit& start, const std::vector<Vec3>& pa,
+                                                           const std::vector<Vec3>& pb) const {
+  Fit fit;
+  fit.rigid = start.transform;
+  fit.rigid_rms = start.rms;
+  std::vector<Vec3> psrc;
+  for (const Vec3& p : pa) psrc.push_back(fit.rigid.apply(p));
   const std::vector<double> plam(psrc.size(), kPairLambda);
-  warp_ = RbfWarp::fit(psrc, pdst, plam, kBetaStart * diag_b_);
+  fit.warp = RbfWarp::fit(psrc, pb, plam, kBetaStart * diag_b_);
   const int rounds = std::max(0, options_.nonrigid_rounds);
-  if (rounds == 0) return;
-  const std::vector<Vertex> ca = euclidean_fps(a_, options_.nonrigid_controls);
-  const std::vector<Vertex> cb = euclidean_fps(b_, options_.nonrigid_controls);
-  const size_t stride = std::max<size_t>(1, (a_.n_vertices() + kBackSamples - 1) / kBackSamples);
-  std::vector<Vertex> dense;
-  for (size_t v = 0; v < a_.n_vertices(); v += stride)
-    if (!a_.is_isolated(Vertex(static_cast<int>(v)))) dense.push_back(Vertex(static_cast<int>(v)));
-  for (Vertex v : ca) dense.push_back(v);
-  double last_rms = 0.0;
   for (int r = 0; r < rounds; ++r) {
     const double f = rounds > 1 ? static_cast<double>(r) / (rounds - 1) : 1.0;
     const double beta = kBetaStart * diag_b_ * std::pow(kBetaEnd / kBetaStart, f);
-    std::vector<Vec3> src = psrc, dst = pdst;
-    std::vector<double> dist;
-    // A's controls onto B.
-    std::vector<SurfaceHit> fwd(ca.size());
-    parallel::for_each_index(ca.size(), options_.threads, [&](size_t i) {
-      fwd[i] = tree_b_.closest_facing(warped(ca[i]), warped_normal(ca[i]), kFacing);
-    });
-    // B's controls onto the warped A.
-    std::vector<Vec3> wd(dense.size()), wn(dense.size());
-    parallel::for_each_index(dense.size(), options_.threads, [&](size_t i) {
-      wd[i] = warped(dense[i]);
-      wn[i] = warped_normal(dense[i]);
-    });
-    const PointTree wtree(wd);
-    std::vector<std::pair<int, double>> bwd(cb.size(), {-1, 0.0});
-    for (size_t j = 0; j < cb.size(); ++j) {
-      double d2 = 0.0;
-      const int k = wtree.nearest(b_.position(cb[j]), &d2);
-      if (k >= 0 && wn[static_cast<size_t>(k)].dot(normals_b_[static_cast<size_t>(cb[j].idx())]) >= kFacing) bwd[j] = {k, std::sqrt(d2)};
-    }
-    for (const SurfaceHit& h : fwd)
-      if (h.found()) dist.push_back(std::sqrt(h.dist2));
-    for (const auto& [k, d] : bwd)
-      if (k >= 0) dist.push_back(d);
-    if (dist.empty()) break;
-    double sq = 0.0;
-    for (const SurfaceHit& h : fwd)
-      if (h.found()) sq += h.dist2;
-    last_rms = std::sqrt(sq / std::max<double>(1.0, static_cast<double>(ca.size()))) / diag_b_;
-    std::vector<double> sorted = dist;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
-    const double cap = std::max(3.0 * sorted[sorted.size() / 2], 0.01 * diag_b_);
-    std::vector<double> lam = plam;
-    for (size_t i = 0; i < ca.size(); ++i) {
-      if (!fwd[i].found() || std::sqrt(fwd[i].dist2) > cap) continue;
-      src.push_back(rigid_.apply(a_.position(ca[i])));
-      dst.push_back(fwd[i].point);
-      lam.push_back(kSampleLambda);
-    }
-    for (size_t j = 0; j < cb.size(); ++j) {
-      if (bwd[j].first < 0 || bwd[j].second > cap) continue;
-      src.push_back(rigid_.apply(a_.position(dense[static_cast<size_t>(bwd[j].first)])));
-      dst.push_back(b_.position(cb[j]));
-      lam.push_back(kSampleLambda);
-    }
-    warp_ = RbfWarp::fit(src, dst, lam, beta);
-    alignment_.nonrigid_rounds = r + 1;
+    std::vector<Vec3> src = psrc, dst = pb;
+    match_controls(fit, src, dst, nullptr, nullptr);
+    std::vector<double> lam(src.size(), kSampleLambda);
+    std::fill(lam.begin(), lam.begin() + static_cast<long>(psrc.size()), kPairLambda);
+    fit.warp = RbfWarp::fit(src, dst, lam, beta);
+    fit.rounds = r + 1;
   }
-  alignment_.nonrigid_rms = last_rms;
+  std::vector<Vec3> src, dst;
+  match_controls(fit, src, dst, &fit.forward_rms, &fit.backward_rms);
+  return fit;
+}
+
+void CorrespondenceModel::match_controls(const Fit& fit, std::vector<Vec3>& src, std::vector<Vec3>& dst, double* forward_rms,
+                                         double* backward_rms) const {
+  const std::vector<Vertex>& ca = controls_a_;
+  const std::vector<Vertex>& cb = controls_b_;
+  // A's controls onto B, facing the same way.
+  std::vector<SurfaceHit> fwd(ca.size());
+  parallel::for_each_index(ca.size(), options_.threads, [&](size_t i) {
+    Vec3 y, n;
+    warp_vertex(fit, ca[i], &y, &n);
+    fwd[i] = tree_b_.closest_facing(y, n, kFacing);
+  });
+  // B's controls onto the warped A (its dense subsample), facing the same way.
+  std::vector<Vec3> wd(dense_a_.size()), wn(dense_a_.size());
+  parallel::for_each_index(dense_a_.size(), options_.threads, [&](size_t i) { warp_vertex(fit, dense_a_[i], &wd[i], &wn[i]); });
+  const PointTree wtree(wd);
+  std::vector<std::pair<int, double>> bwd(cb.size(), {-1, 0.0});
+  for (size_t j = 0; j < cb.size(); ++j) {
+    double d2 = 0.0;
+    const int k = wtree.nearest(b_.position(cb[j]), &d2);
+    if (k >= 0 && wn[static_cast<size_t>(k)].dot(normals_b_[static_cast<size_t>(cb[j].idx())]) >= kFacing) bwd[j] = {k, std::sqrt(d2)};
+  }
+  std::vector<double> dist;
+  double sq_f = 0.0, sq_b = 0.0;
+  const double miss2 = std::pow(kUnmatched * diag_b_, 2);
+  for (const SurfaceHit& h : fwd) {
+    if (h.found()) dist.push_back(std::sqrt(h.dist2));
+    sq_f += h.found() ? std::min(h.dist2, miss2) : miss2;
+  }
+  for (const auto& [k, d] : bwd) {
+    if (k >= 0) dist.push_back(d);
+    sq_b += k >= 0 ? std::min(d * d, miss2) : miss2;
+  }
+  if (forward_rms) *forward_rms = std::sqrt(sq_f / std::max<double>(1.0, static_cast<double>(ca.size()))) / diag_b_;
+  if (backward_rms) *backward_rms = std::sqrt(sq_b / std::max<double>(1.0, static_cast<double>(cb.size()))) / diag_b_;
+  if (dist.empty()) return;
+  // Constraints farther than 3 median distances are outliers (parts that have no counterpart).
+  std::nth_element(dist.begin(), dist.begin() + static_cast<long>(dist.size() / 2), dist.end());
+  const double cap = std::max(3.0 * dist[dist.size() / 2], 0.01 * diag_b_);
+  for (size_t i = 0; i < ca.size(); ++i) {
+    if (!fwd[i].found() || std::sqrt(fwd[i].dist2) > cap) continue;
+    src.push_back(fit.rigid.apply(a_.position(ca[i])));
+    dst.push_back(fwd[i].point);
+  }
+  for (size_t j = 0; j < cb.size(); ++j) {
+    if (bwd[j].first < 0 || bwd[j].second > cap) continue;
+    src.push_back(fit.rigid.apply(a_.position(dense_a_[static_cast<size_t>(bwd[j].first)])));
+    dst.push_back(b_.position(cb[j]));
+  }
 }
 
 void CorrespondenceModel::build_back_map() {
@@ -274,8 +305,8 @@ void CorrespondenceModel::build_back_map() {
   std::vector<Vec3> pts(back_vertex_.size());
   parallel::for_each_index(pts.size(), options_.threads, [&](size_t i) { pts[i] = warped(Vertex(back_vertex_[i])); });
   back_ = PointTree(std::move(pts));
-  // The alignment reported is B onto A: the inverse of rigid_.
-  const Similarity inv = rigid_.inverse();
+  // The alignment reported is B onto A: the inverse of the rigid part.
+  const Similarity inv = fit_.rigid.inverse();
   alignment_.rotation = inv.rotation;
   alignment_.translation = inv.translation;
   alignment_.scale = inv.scale;
@@ -291,7 +322,8 @@ SurfaceHit CorrespondenceModel::land(const Vec3& p, const Vec3& n) const {
 
 Partner CorrespondenceModel::partner(Vertex va) const {
   Partner out;
-  const Vec3 y = warped(va), n = warped_normal(va);
+  Vec3 y, n;
+  warp_vertex(fit_, va, &y, &n);
   const SurfaceHit hit = land(y, n);
   if (!hit.found()) return out;
   out.vertex = snap(b_, hit.face, hit.point);

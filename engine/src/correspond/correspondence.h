@@ -24,15 +24,32 @@ class CorrespondenceModel {
 
   Partner partner(Vertex va) const;
   const Alignment& alignment() const { return alignment_; }
-  const std::vector<Vec3>& normals_b() const { return normals_b_; }
 
  private:
-  void align_rigid(const std::vector<Vertex>& fa, const std::vector<Vertex>& fb);
-  void refine_nonrigid(const std::vector<Vertex>& fa, const std::vector<Vertex>& fb);
+  /// One rigid start carried through the warp.
+  struct Fit {
+    Similarity rigid;   ///< A onto B
+    RbfWarp warp;       ///< in B's frame, after rigid
+    double rigid_rms = 0.0;
+    double forward_rms = 0.0, backward_rms = 0.0;  ///< after the warp, / B's diagonal
+    int rounds = 0;
+    double quality() const { return forward_rms + backward_rms; }
+  };
+  std::vector<IcpFit> rigid_candidates(const std::vector<Vec3>& pa, const std::vector<Vec3>& pb);
+  Fit fit_nonrigid(const IcpFit& start, const std::vector<Vec3>& pa, const std::vector<Vec3>& pb) const;
+  /// Closest-point constraints of one round (A's controls onto B, B's onto the warped A) and
+  /// the RMS distances of each side (unmatched controls count as kUnmatched).
+  void match_controls(const Fit& fit, std::vector<Vec3>& src, std::vector<Vec3>& dst, double* forward_rms,
+                      double* backward_rms) const;
   /// A's vertex after the similarity and the warp, and its normal there.
-  Vec3 warped(Vertex va) const { return warp_.apply(rigid_.apply(a_.position(va))); }
-  Vec3 warped_normal(Vertex va) const {
-    return warp_.warp_normal(rigid_.apply(a_.position(va)), rigid_.rotation * normals_a_[static_cast<size_t>(va.idx())]);
+  static Vec3 warped(const Fit& f, const Vec3& p) { return f.warp.apply(f.rigid.apply(p)); }
+  Vec3 warped(Vertex va) const { return warped(fit_, a_.position(va)); }
+  Vec3 warped_normal(const Fit& f, Vertex va) const {
+    return f.warp.warp_normal(f.rigid.apply(a_.position(va)), f.rigid.rotation * normals_a_[static_cast<size_t>(va.idx())]);
+  }
+  /// Both at once.
+  void warp_vertex(const Fit& f, Vertex va, Vec3* y, Vec3* n) const {
+    f.warp.apply(f.rigid.apply(a_.position(va)), f.rigid.rotation * normals_a_[static_cast<size_t>(va.idx())], y, n);
   }
   /// The closest point of B from p, facing like n when such a face is not much farther.
   SurfaceHit land(const Vec3& p, const Vec3& n) const;
@@ -44,8 +61,9 @@ class CorrespondenceModel {
   double diag_a_ = 1.0, diag_b_ = 1.0;
   std::vector<Vec3> normals_a_, normals_b_;
   TriangleTree tree_a_, tree_b_;
-  Similarity rigid_;  ///< A onto B
-  RbfWarp warp_;      ///< in B's frame, after rigid_
+  std::vector<Vertex> controls_a_, controls_b_;  ///< spread vertices: the warp's closest-point constraints
+  std::vector<Vertex> dense_a_;                  ///< A's vertices (a subsample on large meshes) B's controls land on
+  Fit fit_;
   Alignment alignment_;
   // Warped A vertices (a subsample on large meshes) for the mutual check B -> A.
   PointTree back_;

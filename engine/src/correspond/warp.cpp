@@ -15,7 +15,7 @@ RbfWarp RbfWarp::fit(const std::vector<Vec3>& src, const std::vector<Vec3>& dst,
   const size_t n = src.size();
   if (n == 0 || !(beta > 0.0)) return w;
   w.inv2b2_ = 1.0 / (2.0 * beta * beta);
-  w.cutoff2_ = 27.7 / w.inv2b2_;  // exp(-27.7) ~ 1e-12
+  w.cutoff2_ = 16.1 / w.inv2b2_;  // exp(-16.1) ~ 1e-7
   Eigen::MatrixXd k(n, n);
   Eigen::MatrixXd d(n, 3);
   for (size_t i = 0; i < n; ++i) {
@@ -33,36 +33,59 @@ RbfWarp RbfWarp::fit(const std::vector<Vec3>& src, const std::vector<Vec3>& dst,
   if (ldlt.info() == Eigen::Success) sol = ldlt.solve(d);
   if (sol.size() == 0 || !sol.allFinite()) sol = k.fullPivLu().solve(d);
   if (!sol.allFinite()) return RbfWarp{};
-  w.centers_ = src;
-  w.weights_.resize(n);
-  for (size_t i = 0; i < n; ++i) w.weights_[i] = sol.row(static_cast<Eigen::Index>(i)).transpose();
+  w.centers_.resize(3 * n);
+  w.weights_.resize(3 * n);
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      w.centers_[3 * i + static_cast<size_t>(k)] = src[i][k];
+      w.weights_[3 * i + static_cast<size_t>(k)] = sol(static_cast<Eigen::Index>(i), k);
+    }
   return w;
 }
 
 Vec3 RbfWarp::apply(const Vec3& x) const {
-  Vec3 out = x;
-  for (size_t i = 0; i < centers_.size(); ++i) {
-    const double r2 = (x - centers_[i]).squaredNorm();
+  const double x0 = x[0], x1 = x[1], x2 = x[2];
+  double y0 = x0, y1 = x1, y2 = x2;
+  const double* c = centers_.data();
+  const double* w = weights_.data();
+  for (size_t i = 0, n = centers_.size(); i < n; i += 3) {
+    const double d0 = x0 - c[i], d1 = x1 - c[i + 1], d2 = x2 - c[i + 2];
+    const double r2 = d0 * d0 + d1 * d1 + d2 * d2;
     if (r2 > cutoff2_) continue;
-    out += std::exp(-r2 * inv2b2_) * weights_[i];
+    const double k = std::exp(-r2 * inv2b2_);
+    y0 += k * w[i];
+    y1 += k * w[i + 1];
+    y2 += k * w[i + 2];
   }
-  return out;
+  return Vec3(y0, y1, y2);
 }
 
-Vec3 RbfWarp::warp_normal(const Vec3& x, const Vec3& n) const {
-  Eigen::Matrix3d j = Eigen::Matrix3d::Identity();
-  for (size_t i = 0; i < centers_.size(); ++i) {
-    const Vec3 dx = x - centers_[i];
-    const double r2 = dx.squaredNorm();
+void RbfWarp::apply(const Vec3& x, const Vec3& n, Vec3* y, Vec3* m) const {
+  const double x0 = x[0], x1 = x[1], x2 = x[2];
+  double y0 = x0, y1 = x1, y2 = x2;
+  double j[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major Jacobian of x -> y
+  const double* c = centers_.data();
+  const double* w = weights_.data();
+  for (size_t i = 0, cnt = centers_.size(); i < cnt; i += 3) {
+    const double d[3] = {x0 - c[i], x1 - c[i + 1], x2 - c[i + 2]};
+    const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     if (r2 > cutoff2_) continue;
-    // d/dx of w exp(-r^2 k) = w (-2 k exp(-r^2 k)) dx^T
-    j += (-2.0 * inv2b2_ * std::exp(-r2 * inv2b2_)) * weights_[i] * dx.transpose();
+    const double k = std::exp(-r2 * inv2b2_);
+    y0 += k * w[i];
+    y1 += k * w[i + 1];
+    y2 += k * w[i + 2];
+    // d/dx of w exp(-r^2 c) = w (-2 c exp(-r^2 c)) d^T
+    const double g = -2.0 * inv2b2_ * k;
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q) j[3 * r + q] += g * w[i + static_cast<size_t>(r)] * d[q];
   }
-  const double det = j.determinant();
-  Vec3 m = std::abs(det) > 1e-12 ? Vec3(j.inverse().transpose() * n) : n;
-  if (det < 0.0) m = -m;  // a folded field turns the surface inside out there
-  const double len = m.norm();
-  return len > 0.0 ? Vec3(m / len) : n;
+  *y = Vec3(y0, y1, y2);
+  // J^-T n is the cofactor matrix times n over det J; the cofactor keeps the orientation where
+  // the field folds (det < 0), so it is used directly.
+  const Vec3 r0(j[0], j[1], j[2]), r1(j[3], j[4], j[5]), r2(j[6], j[7], j[8]);
+  const Vec3 t(r1.cross(r2).dot(n), r2.cross(r0).dot(n), r0.cross(r1).dot(n));
+  const double len = t.norm();
+  *m = len > 1e-300 ? Vec3(t / len) : n;
 }
 
 }  // namespace polymorph::correspond

@@ -21,13 +21,20 @@ class RbfWarp {
 
   Vec3 apply(const Vec3& x) const;
   /// The unit normal n after the warp at x: J^-T n with J the field's Jacobian there.
-  Vec3 warp_normal(const Vec3& x, const Vec3& n) const;
+  Vec3 warp_normal(const Vec3& x, const Vec3& n) const {
+    Vec3 y, m;
+    apply(x, n, &y, &m);
+    return m;
+  }
+  /// Both at once: *y = apply(x), *m = warp_normal(x, n).
+  void apply(const Vec3& x, const Vec3& n, Vec3* y, Vec3* m) const;
   bool identity() const { return centers_.empty(); }
 
  private:
-  std::vector<Vec3> centers_, weights_;
+  // Flat x, y, z triples: the evaluation loop runs on plain doubles (fast in debug builds too).
+  std::vector<double> centers_, weights_;
   double inv2b2_ = 0.0;   ///< 1 / (2 beta^2)
-  double cutoff2_ = 0.0;  ///< squared distance beyond which a kernel is below 1e-12 (skipped)
+  double cutoff2_ = 0.0;  ///< squared distance beyond which a kernel is below 1e-7 (skipped)
 };
 
 }  // namespace polymorph::correspond

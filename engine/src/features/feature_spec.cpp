@@ -85,9 +85,13 @@ FeatureSpec parse_features(const nlohmann::json& j) {
   FeatureSpec spec;
   if (!j.is_object()) fail("(root)", "expected an object, got " + type_name(j));
   // trajectories: morph/trajectory.h; meshes: which meshes the web page saved the file for
-  // ({"a": {"id", "name"}, "b": ...}), kept for people and tools, not used by the morph.
-  only_keys(j, "", {"features", "chains", "multichains", "loops", "options", "trajectories", "meshes"});
+  // ({"a": {"id", "name"}, "b": ...}); suggestions, alignment: what `polymorph suggest` added
+  // (correspond/suggest.h). Kept for people and tools, not used by the morph.
+  only_keys(j, "", {"features", "chains", "multichains", "loops", "options", "trajectories", "meshes", "suggestions", "alignment"});
   if (j.contains("meshes") && !j["meshes"].is_object()) fail("meshes", "expected an object, got " + type_name(j["meshes"]));
+  if (j.contains("suggestions") && !j["suggestions"].is_array())
+    fail("suggestions", "expected an array, got " + type_name(j["suggestions"]));
+  if (j.contains("alignment") && !j["alignment"].is_object()) fail("alignment", "expected an object, got " + type_name(j["alignment"]));
   if (!j.contains("features")) fail("features", "is required");
   const auto& fs = j["features"];
   if (!fs.is_array()) fail("features", "expected an array, got " + type_name(fs));
