@@ -132,6 +132,18 @@ std::vector<CliCase> cli_cases() {
       {"OptionsBadRouting", decompose, R"({"features": [], "options": {"routing": "fastest"}})", "", "options.routing"},
       {"NetFeatureEndsOneChain", decompose, features_file(kSixFeatures, "[[0, 1], [1, 2], [2, 0], [3, 4]]"), "", "features[3]"},
       {"NetNotDiskOnTorus", "decompose {BOB} {BOB} --features {F}", features_file(kSixFeatures, "[[0, 1], [1, 2], [2, 0]]"), "", ""},
+      // suggest
+      {"SuggestWithoutFeatures", "suggest {SPOT} {BLUB}", "", "", "--features"},
+      {"SuggestOneMesh", "suggest {SPOT} --features {F}", features_file(kSixFeatures, "[]"), "", "two mesh files"},
+      {"SuggestCountZero", "suggest {SPOT} {BLUB} --features {F} --count 0", features_file(kSixFeatures, "[]"), "", "--count"},
+      {"SuggestCountTooMany", "suggest {SPOT} {BLUB} --features {F} --count 1001", features_file(kSixFeatures, "[]"), "", "--count"},
+      {"SuggestCountNotANumber", "suggest {SPOT} {BLUB} --features {F} --count many", features_file(kSixFeatures, "[]"), "", "--count"},
+      {"SuggestFeatureOutOfRange", "suggest {SPOT} {BLUB} --features {F}", features_file(R"([{"a": 0, "b": 99999}])", "[]"), "",
+       "features[0].b"},
+      {"SuggestSuggestionsNotAnArray", "suggest {SPOT} {BLUB} --features {F}", R"({"features": [], "suggestions": {}})", "", "suggestions"},
+      {"SuggestMeshMissing", "suggest {SPOT} " + (work_dir() / "nothing.obj").string() + " --features {F}", features_file(kSixFeatures, "[]"),
+       "", "nothing.obj"},
+      {"SuggestFeaturesNotJson", "suggest {SPOT} {BLUB} --features {F}", "{\"features\": [", "", "not valid JSON"},
   };
 }
 

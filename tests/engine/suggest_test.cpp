@@ -5,9 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <set>
 
 #include "fixtures.h"
@@ -237,4 +243,151 @@ TEST(Suggest, DISABLED_Genus1Census) {
       }
     }
   }
+}
+
+namespace {
+
+/// Runs f, expects an Error of `code` whose message contains `names`.
+template <class F>
+void expect_error(F&& f, ErrorCode code, const std::string& names) {
+  try {
+    f();
+    ADD_FAILURE() << "expected an error naming '" << names << "'";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), code) << e.what();
+    EXPECT_NE(std::string(e.what()).find(names), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(Suggest, BadInputNamesWhatIsWrong) {
+  const SurfaceMesh a = mesh_of(sphere_data(2)), b = mesh_of(octahedron_data());
+  FeatureSpec spec;
+  cr::SuggestOptions opt;
+  for (int count : {0, -3, cr::kMaxSuggestions + 1}) {
+    opt.count = count;
+    expect_error([&] { cr::suggest_pairs(a, b, spec, opt); }, ErrorCode::kInvalidArgument, "count " + std::to_string(count) + " is out of range");
+  }
+  opt.count = 4;
+  expect_error([&] { cr::suggest_pairs(SurfaceMesh{}, b, spec, opt); }, ErrorCode::kEmptyMesh, "mesh A has no faces");
+  expect_error([&] { cr::suggest_pairs(a, SurfaceMesh{}, spec, opt); }, ErrorCode::kEmptyMesh, "mesh B has no faces");
+  spec = identity_pairs({0, 1});
+  spec.features[1].b.vertex = 99;  // the octahedron has 6 vertices
+  expect_error([&] { cr::suggest_pairs(a, b, spec, opt); }, ErrorCode::kInvalidFeatures, "features[1].b: vertex 99 is out of range");
+  spec = identity_pairs({0, 1, 2});
+  spec.features[2].a.vertex = 0;
+  expect_error([&] { cr::suggest_pairs(a, b, spec, opt); }, ErrorCode::kInvalidFeatures, "features[2].a");
+  expect_error([&] { cr::suggest(a, b, nlohmann::json::parse(R"({"features": [{"a": 0}]})"), opt); }, ErrorCode::kInvalidFeatures,
+               "features[0].b");
+  expect_error([&] { cr::suggest(a, b, nlohmann::json::parse(R"({"features": [], "suggestions": 3})"), opt); },
+               ErrorCode::kInvalidFeatures, "suggestions");
+  expect_error([&] { cr::map_to_b(a, b, FeatureSpec{}, {Vertex(0), Vertex(5000)}); }, ErrorCode::kIndexOutOfRange,
+               "vertices[1]: vertex 5000 is out of range");
+}
+
+// Small meshes: more pairs asked for than free vertices gives what there is, with a warning;
+// never a vertex a feature uses, never a partner twice.
+TEST(Suggest, NeverReusesAVertex) {
+  const SurfaceMesh a = mesh_of(sphere_data(1)), b = mesh_of(octahedron_data());
+  const FeatureSpec spec = identity_pairs({0, 1});
+  cr::SuggestOptions opt;
+  opt.count = 10;
+  const cr::SuggestResult r = cr::suggest_pairs(a, b, spec, opt);
+  EXPECT_EQ(r.suggestions.size(), 4u);  // the octahedron has 6 vertices, 2 taken
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("only 4 of 10"), std::string::npos) << r.warnings[0];
+  std::set<int> ua{0, 1}, ub{0, 1};
+  for (const auto& s : r.suggestions) {
+    EXPECT_TRUE(ua.insert(s.a.idx()).second);
+    EXPECT_TRUE(ub.insert(s.b.idx()).second);
+    EXPECT_EQ(s.point_a, a.position(s.a));
+    EXPECT_EQ(s.point_b, b.position(s.b));
+  }
+}
+
+// The answer document is a feature file: the suggestions appended to the features (the chains,
+// options and other fields kept), it parses again, and a second run replaces the old suggestions.
+TEST(Suggest, DocumentIsAFeatureFile) {
+  const SurfaceMesh spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
+  nlohmann::json doc = nlohmann::json::parse(R"({"features": [{"a": 3, "b": 5}, {"a": [0.2, 0.3, -0.67], "b": 7}, {"a": 40, "b": 41}],
+      "chains": [[0, 1]], "options": {"straighten": false}, "meshes": {"a": {"name": "spot"}}})");
+  cr::SuggestOptions opt;
+  opt.count = 5;
+  const nlohmann::json out = cr::suggest(spot, blub, doc, opt);
+  ASSERT_EQ(out["features"].size(), 8u);
+  EXPECT_EQ(out["chains"], doc["chains"]);
+  EXPECT_EQ(out["options"], doc["options"]);
+  EXPECT_EQ(out["meshes"], doc["meshes"]);
+  EXPECT_EQ(out["features"][1], doc["features"][1]);
+  ASSERT_EQ(out["suggestions"].size(), 5u);
+  for (size_t k = 0; k < 5; ++k) {
+    const auto& s = out["suggestions"][k];
+    EXPECT_EQ(s["feature"], 3 + k);
+    EXPECT_EQ(out["features"][3 + k]["a"], s["a"]["vertex"]);
+    EXPECT_EQ(out["features"][3 + k]["b"], s["b"]["vertex"]);
+    EXPECT_EQ(s["a"]["point"].size(), 3u);
+    EXPECT_GE(s["confidence"].get<double>(), 0.0);
+    EXPECT_LE(s["confidence"].get<double>(), 1.0);
+  }
+  EXPECT_EQ(out["alignment"]["method"], "pairs");
+  EXPECT_EQ(out["alignment"]["pairs"], 3);
+  const FeatureSpec again = parse_features(out);
+  EXPECT_EQ(again.features.size(), 8u);
+  opt.count = 2;
+  const nlohmann::json twice = cr::suggest(spot, blub, out, opt);
+  EXPECT_EQ(twice["features"].size(), 10u);
+  ASSERT_EQ(twice["suggestions"].size(), 2u);
+  EXPECT_EQ(twice["suggestions"][0]["feature"], 8);
+}
+
+namespace {
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;
+};
+
+CliRun run_cli(const std::string& args) {
+  CliRun r;
+  FILE* p = popen((std::string(POLYMORPH_CLI) + " " + args + " 2>/dev/null").c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace
+
+// `polymorph suggest`: exit 0 with the document on stdout (or in --out), which `polymorph morph`
+// takes as its feature file; usage errors exit 2.
+TEST(SuggestCli, PrintsAFeatureFileThatMorphs) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("polymorph-suggest-cli-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string spot = shared_data("genus0/small/spot_dec300.obj"), blub = shared_data("genus0/small/blub_dec300.obj");
+  const std::string pairs = std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_pairs.json";
+  const CliRun r = run_cli("suggest " + spot + " " + blub + " --features " + pairs + " --count 4");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json out = nlohmann::json::parse(r.out);
+  EXPECT_EQ(out["features"].size(), 10u);
+  EXPECT_EQ(out["suggestions"].size(), 4u);
+  EXPECT_EQ(out["alignment"]["method"], "pairs");
+  EXPECT_EQ(out["options"]["complete_net"], true);  // the input's options are kept
+  const std::string file = (dir / "suggested.json").string();
+  const CliRun w = run_cli("suggest " + spot + " " + blub + " --features " + pairs + " --count 4 --compact --out " + file);
+  ASSERT_EQ(w.exit_code, 0);
+  EXPECT_TRUE(w.out.empty());
+  std::ifstream in(file);
+  const nlohmann::json written = nlohmann::json::parse(in);
+  EXPECT_EQ(written, out);  // deterministic
+  const CliRun m = run_cli("morph " + spot + " " + blub + " --features " + file + " --quiet -o " + (dir / "out.glb").string());
+  EXPECT_EQ(m.exit_code, 0);
+  EXPECT_EQ(run_cli("suggest --help").exit_code, 0);
+  EXPECT_NE(run_cli("--help").out.find("suggest"), std::string::npos);
+  EXPECT_EQ(run_cli("suggest " + spot + " " + blub + " --features " + pairs + " --count 0").exit_code, 2);
+  fs::remove_all(dir);
 }
