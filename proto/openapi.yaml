@@ -217,6 +217,32 @@ paths:
         '404': { $ref: '#/components/responses/Error' }
         '422': { $ref: '#/components/responses/Error' }
         '503': { $ref: '#/components/responses/Overloaded' }
+  /api/v1/jobs/suggest:
+    post:
+      summary: Propose more feature pairs from the picked ones (synchronous)
+      description: |
+        What `polymorph suggest` does, with the same answer: aligns B to A from the picked pairs
+        (>= 3: their similarity; fewer, none included: principal-axes starts refined by ICP),
+        warps A onto B and proposes `count` pairs spread over A, each partner the closest point
+        of the warped A on B, snapped to vertices, with a confidence in [0, 1]. The answer is the
+        request's feature file with the pairs appended to `features`, plus `suggestions` and
+        `alignment`; the page shows the suggestions as ghosts the person accepts, moves or drops.
+        400 `invalid_features` names the feature at fault (`features[3].b`), 400
+        `invalid_argument` names the field (`count`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: './schemas/suggest-request.schema.json' }
+      responses:
+        '200':
+          description: the feature file with the suggested pairs
+          content:
+            application/json:
+              schema: { $ref: './schemas/suggest.schema.json' }
+        '400': { $ref: '#/components/responses/Error' }
+        '404': { $ref: '#/components/responses/Error' }
+        '503': { $ref: '#/components/responses/Overloaded' }
   /api/v1/jobs/{id}:
     parameters: [ { $ref: '#/components/parameters/JobId' } ]
     get:

@@ -4,6 +4,7 @@
 #include "engine_bridge.h"
 
 #include "polymorph/core/error.h"
+#include "polymorph/correspond/suggest.h"
 #include "polymorph/decompose/decompose.h"
 #include "polymorph/features/feature_spec.h"
 #include "polymorph/features/path_finder.h"
@@ -40,11 +41,11 @@ nlohmann::json ids_json(const std::vector<Vertex>& path) {
 }
 }  // namespace
 
-EngineCaps engine_caps() { return EngineCaps{true, true, true, true}; }
+EngineCaps engine_caps() { return EngineCaps{true, true, true, true, true}; }
 
 nlohmann::json engine_caps_json() {
   EngineCaps c = engine_caps();
-  return {{"path", c.path}, {"decompose", c.decompose}, {"morph", c.morph}, {"trajectories", c.trajectories}};
+  return {{"path", c.path}, {"decompose", c.decompose}, {"morph", c.morph}, {"trajectories", c.trajectories}, {"suggest", c.suggest}};
 }
 
 std::shared_ptr<MeshEngineState> make_mesh_engine_state(const SurfaceMesh& mesh) {
@@ -102,6 +103,16 @@ nlohmann::json decompose(const SurfaceMesh& a, const SurfaceMesh& b, const nlohm
           {"genus", d.genus},
           {"warnings", d.warnings}};
 }
+
+nlohmann::json suggest(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features, int count, int engine_threads) {
+  correspond::SuggestOptions opt;
+  opt.count = count;
+  if (engine_threads > 0) opt.threads = engine_threads;
+  return correspond::suggest(a, b, features, opt);
+}
+
+int suggest_default_count() { return correspond::SuggestOptions{}.count; }
+int suggest_max_count() { return correspond::kMaxSuggestions; }
 
 namespace {
 

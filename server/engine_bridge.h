@@ -20,6 +20,7 @@ struct EngineCaps {
   bool decompose = false;  ///< feature file parsing + routing + patches
   bool morph = false;      ///< the whole pipeline with glb and Draco output
   bool trajectories = false;  ///< trajectory-only recompute
+  bool suggest = false;    ///< suggested feature pairs (correspond/suggest.h)
 };
 EngineCaps engine_caps();
 nlohmann::json engine_caps_json();
@@ -44,6 +45,13 @@ void check_features(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::
 nlohmann::json decompose(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features,
                          const std::atomic<bool>* cancel = nullptr);
 
+/// Suggested feature pairs: the feature file with `count` pairs appended, plus "suggestions" and
+/// "alignment" (suggest.schema.json; the same document as `polymorph suggest`).
+/// \throw Error kInvalidFeatures naming the field path, kInvalidArgument for a count out of range.
+nlohmann::json suggest(const SurfaceMesh& a, const SurfaceMesh& b, const nlohmann::json& features, int count,
+                       int engine_threads);
+int suggest_default_count();  ///< what `polymorph suggest` proposes without --count
+int suggest_max_count();      ///< the most one call proposes
 
 /// One Draco stream payload (proto/stream-frames.md) and the patches it holds (in patch order).
 struct StreamPayload {

@@ -377,6 +377,37 @@ Reply run_decompose(App& app, const HttpRequest& req, JobInput in) {
           }};
 }
 
+// POST /api/v1/jobs/suggest: {mesh_a, mesh_b, features, count} (suggest-request.schema.json).
+Reply run_suggest(App& app, const HttpRequest& req) {
+  json body = parse_json_body(req);
+  for (auto it = body.begin(); it != body.end(); ++it)
+    if (it.key() != "mesh_a" && it.key() != "mesh_b" && it.key() != "features" && it.key() != "count")
+      throw Error(ErrorCode::kInvalidArgument, "unknown field '" + it.key() + "' (expected mesh_a, mesh_b, features, count)",
+                  {{"field", it.key()}});
+  for (const char* k : {"mesh_a", "mesh_b"}) {
+    if (!body.contains(k) || !body[k].is_string() || !is_id(body[k].get<std::string>()))
+      throw Error(ErrorCode::kInvalidArgument, std::string("field '") + k + "' must be a mesh id (32 hex digits)", {{"field", k}});
+    if (!app.store->get_mesh(body[k].get<std::string>())) not_found("mesh", body[k].get<std::string>());
+  }
+  if (!body.contains("features") || !body["features"].is_object())
+    throw Error(ErrorCode::kInvalidFeatures, "field 'features' must be a feature file object (features.schema.json)",
+                {{"field", "features"}});
+  int count = suggest_default_count();
+  if (body.contains("count")) {
+    const json& c = body["count"];
+    if (!c.is_number_integer() || c.get<long long>() < 1 || c.get<long long>() > suggest_max_count())
+      throw Error(ErrorCode::kInvalidArgument,
+                  "field 'count' must be an integer 1.." + std::to_string(suggest_max_count()) + ", got " + c.dump(), {{"field", "count"}});
+    count = static_cast<int>(c.get<long long>());
+  }
+  const std::string mesh_a = body["mesh_a"], mesh_b = body["mesh_b"];
+  return {std::nullopt, [&app, req, mesh_a, mesh_b, features = body["features"], count]() -> HttpResponse {
+            auto a = app.meshes.get(mesh_a);
+            auto b = app.meshes.get(mesh_b);
+            return json_response(req, http::status::ok, suggest(a->loaded.mesh, b->loaded.mesh, features, count, app.cfg.engine_threads));
+          }};
+}
+
 Reply submit_job(App& app, const HttpRequest& req, const std::string& client) {
   JobInput in = parse_job_input(app, req);
   if (in.dry_run) return run_decompose(app, req, std::move(in));
@@ -555,6 +586,10 @@ Reply route(App& app, const HttpRequest& req, const std::string& client) {
     if (s.size() == 4 && s[3] == "decompose") {
       require_method(req, {http::verb::post});
       return run_decompose(app, req, parse_job_input(app, req));
+    }
+    if (s.size() == 4 && s[3] == "suggest") {
+      require_method(req, {http::verb::post});
+      return run_suggest(app, req);
     }
     const std::string& id = s[3];
     if (!is_id(id)) not_found("job", id);

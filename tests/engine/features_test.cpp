@@ -83,6 +83,16 @@ TEST(Features, ErrorsNameTheFieldPath) {
   EXPECT_EQ(parse_features(j).features.size(), issue_example()["features"].size());
   j["meshes"] = 3;
   EXPECT_NE(error_of(j).find("meshes: expected an object"), std::string::npos) << error_of(j);
+  // What `polymorph suggest` adds (correspond/suggest.h) is kept for people and ignored; wrong types are refused.
+  j = issue_example();
+  j["suggestions"] = json::parse(R"([{"feature": 0, "a": {"vertex": 1, "point": [0, 0, 1]}, "b": {"vertex": 2, "point": [0, 1, 0]}, "confidence": 0.5}])");
+  j["alignment"] = json::parse(R"({"method": "pairs"})");
+  EXPECT_EQ(parse_features(j).features.size(), issue_example()["features"].size());
+  j["suggestions"] = json::object();
+  EXPECT_NE(error_of(j).find("suggestions: expected an array"), std::string::npos) << error_of(j);
+  j["suggestions"] = json::array();
+  j["alignment"] = "pairs";
+  EXPECT_NE(error_of(j).find("alignment: expected an object"), std::string::npos) << error_of(j);
   j = issue_example();
   j["features"][2]["c"] = 1;
   EXPECT_NE(error_of(j).find("features[2].c: unknown field"), std::string::npos);
@@ -140,7 +150,7 @@ TEST(Features, SchemaFileIsValidJson) {
   const json schema = json::parse(io::read_file(std::string(POLYMORPH_SOURCE_DIR) + "/proto/schemas/features.schema.json"));
   EXPECT_EQ(schema["$schema"], "https://json-schema.org/draft/2020-12/schema");
   EXPECT_FALSE(schema["additionalProperties"].get<bool>());
-  for (const char* k : {"features", "chains", "multichains", "loops", "options"})
+  for (const char* k : {"features", "chains", "multichains", "loops", "options", "meshes", "suggestions", "alignment"})
     EXPECT_TRUE(schema["properties"].contains(k)) << k;
 }
 

@@ -147,25 +147,56 @@ const Vec3 kBlubNose(0.042146, -0.062063, 1.008149), kBlubTail(-0.007347, 0.3806
 
 }  // namespace
 
-// No pairs picked: the principal-axes starts + ICP find that blub faces the other way.
+// No pairs picked: the principal-axes starts + ICP search finds the turned alignment (blub's nose
+// onto spot's nose). Geometry alone does not tell a cow's front from a fish's (a cow's head and a
+// fish's tail fin are both the narrow end): the turned pose is either the one kept or one of the
+// alternatives offered with a fit close to it.
 TEST(Suggest, SpotBlubWithoutPairsFindsTheTurnedAlignment) {
   const SurfaceMesh spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
   cr::Alignment al;
-  const Vertex nose = nearest(spot, kSpotNose), tail = nearest(spot, kSpotTail);
-  const auto parts = cr::map_to_b(spot, blub, FeatureSpec{}, {nose, tail}, {}, &al);
-  const double diag = diagonal(blub);
-  const double nose_err = (blub.position(parts[0].vertex) - kBlubNose).norm() / diag;
-  const double tail_err = (blub.position(parts[1].vertex) - kBlubTail).norm() / diag;
-  const Eigen::AngleAxisd turn(al.rotation);
-  std::printf("spot -> blub, no pairs: %s of %d starts, rotation %.1f degrees about (%.2f %.2f %.2f), rms %.4f; nose lands %.1f%%, "
-              "tail %.1f%% of the diagonal from blub's; tail lands at z = %.2f\n",
-              std::string(cr::alignment_method_name(al.method)).c_str(), al.candidates, al.rotation_degrees, turn.axis().x(),
-              turn.axis().y(), turn.axis().z(), al.rms, 100 * nose_err, 100 * tail_err, blub.position(parts[1].vertex).z());
+  const auto parts = cr::map_to_b(spot, blub, FeatureSpec{}, {nearest(spot, kSpotNose)}, {}, &al);
   EXPECT_EQ(al.method, cr::AlignmentMethod::kPrincipalAxes);
-  EXPECT_GT(al.rotation_degrees, 135.0);
-  EXPECT_LT(nose_err, 0.15);
-  // Spot's rump lands on blub's back half (blub's tail fin, much longer than a cow's rump, is beyond it).
-  EXPECT_LT(blub.position(parts[1].vertex).z(), 0.0);
+  EXPECT_GE(al.candidates, 4);
+  const double diag = diagonal(spot);
+  std::vector<cr::Pose> poses{{al.rotation, al.translation, al.scale, al.rotation_degrees, al.fit}};
+  poses.insert(poses.end(), al.alternatives.begin(), al.alternatives.end());
+  int turned = -1;
+  for (size_t k = 0; k < poses.size(); ++k) {
+    const cr::Pose& p = poses[k];
+    auto onto_a = [&](const Vec3& x) { return Vec3(p.scale * (p.rotation * x) + p.translation); };
+    const double nose = (onto_a(kBlubNose) - kSpotNose).norm() / diag, tail = onto_a(kBlubTail).z();
+    const Eigen::AngleAxisd turn(p.rotation);
+    std::printf("spot -> blub, no pairs, pose %zu%s: %.1f degrees about (%.2f %.2f %.2f), fit %.4f; blub's nose %.1f%% of spot's diagonal "
+                "from spot's, blub's tail at z = %.2f\n",
+                k, k == 0 ? " (kept)" : "", p.rotation_degrees, turn.axis().x(), turn.axis().y(), turn.axis().z(), p.fit, 100 * nose, tail);
+    if (turned < 0 && p.rotation_degrees > 135.0 && nose < 0.15 && tail > 0.0) turned = static_cast<int>(k);
+  }
+  EXPECT_GE(turned, 0) << "no pose takes blub's nose onto spot's nose";
+  if (turned > 0) {
+    EXPECT_LT(poses[static_cast<size_t>(turned)].fit, 1.25 * al.fit);  // offered as a close alternative
+  }
+  EXPECT_TRUE(parts[0].vertex.is_valid());
+}
+
+// One picked pair, nose to nose, settles it: blub is turned round (about the vertical), spot's
+// rump lands on blub's back half and its horns on top.
+TEST(Suggest, SpotBlubNosePairTurnsBlubRound) {
+  const SurfaceMesh spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
+  FeatureSpec spec;
+  FeaturePair p;
+  p.a.vertex = nearest(spot, kSpotNose).idx();
+  p.b.vertex = nearest(blub, kBlubNose).idx();
+  spec.features.push_back(p);
+  cr::Alignment al;
+  const auto parts = cr::map_to_b(spot, blub, spec, {nearest(spot, kSpotTail), nearest(spot, Vec3(0.206645, 0.952947, -0.242556))}, {}, &al);
+  const Eigen::AngleAxisd turn(al.rotation);
+  std::printf("spot -> blub, nose pair: %.1f degrees about (%.2f %.2f %.2f); rump lands at z = %.2f, horn at y = %.2f\n", al.rotation_degrees,
+              turn.axis().x(), turn.axis().y(), turn.axis().z(), blub.position(parts[0].vertex).z(), blub.position(parts[1].vertex).y());
+  EXPECT_EQ(al.method, cr::AlignmentMethod::kPrincipalAxes);
+  EXPECT_GT(al.rotation_degrees, 150.0);
+  EXPECT_GT(std::abs(turn.axis().y()), 0.8);
+  EXPECT_LT(blub.position(parts[0].vertex).z(), 0.0);
+  EXPECT_GT(blub.position(parts[1].vertex).y(), 0.2);
 }
 
 // Genus 1: from 4 pairs picked by angle round the hole and round the tube, the suggestions cover

@@ -9,6 +9,7 @@
 
 #include "glb_check.h"
 #include "harness.h"
+#include "polymorph/correspond/suggest.h"
 #include "polymorph/export/draco.h"
 #include "polymorph/features/feature_spec.h"
 #include "polymorph/io/load.h"
@@ -1053,6 +1054,61 @@ TEST(Daemon, DecomposeAndPathPreviewOnSpotBlub) {
   auto ng = pt::post_json(port, "/api/v1/jobs/decompose", nogenus);
   EXPECT_EQ(ng.status, 422u) << ng.body;
   EXPECT_TRUE(valid(ng.json(), "error.schema.json"));
+}
+
+// POST /api/v1/jobs/suggest answers the feature file with the suggested pairs, the same document
+// as `polymorph suggest` (the engine's correspond::suggest on the same meshes); bad fields are
+// 400 naming the field.
+TEST(Daemon, SuggestPairsOnSpotBlub) {
+  pt::TempDir dir;
+  pt::Daemon d(dir.path() + "/data");
+  const int port = d.port();
+  if (!engine_caps(port).value("suggest", false)) GTEST_SKIP() << "this build has no suggested pairs";
+  json spot = upload(port, kSpot, "spot"), blub = upload(port, kBlub, "blub");
+  const json features = json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_pairs.json"));
+  json body = {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", features}, {"count", 5}};
+  EXPECT_TRUE(valid(body, "suggest-request.schema.json"));
+  auto a = pt::post_json(port, "/api/v1/jobs/suggest", body);
+  ASSERT_EQ(a.status, 200u) << a.body;
+  const json out = a.json();
+  EXPECT_TRUE(valid(out, "suggest.schema.json"));
+  EXPECT_TRUE(valid(out, "features.schema.json"));
+  ASSERT_EQ(out["suggestions"].size(), 5u);
+  EXPECT_EQ(out["features"].size(), features["features"].size() + 5);
+  polymorph::correspond::SuggestOptions opt;
+  opt.count = 5;
+  const json local = polymorph::correspond::suggest(polymorph::io::load_mesh_file(kSpot).mesh, polymorph::io::load_mesh_file(kBlub).mesh,
+                                                    features, opt);
+  EXPECT_EQ(out, local);
+  // the answer goes back as a job's feature file as it is
+  auto dec = pt::post_json(port, "/api/v1/jobs/decompose", {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", out}});
+  EXPECT_EQ(dec.status, 200u) << dec.body;
+  // no pairs and no count: the default count, principal axes
+  auto none = pt::post_json(port, "/api/v1/jobs/suggest", {{"mesh_a", spot["id"]}, {"mesh_b", blub["id"]}, {"features", {{"features", json::array()}}}});
+  ASSERT_EQ(none.status, 200u) << none.body;
+  EXPECT_TRUE(valid(none.json(), "suggest.schema.json"));
+  EXPECT_EQ(none.json()["suggestions"].size(), 8u);
+  EXPECT_EQ(none.json()["alignment"]["method"], "principal_axes_icp");
+  // bad input: 400 naming the field, 404 for an unknown mesh, 405 for another method
+  auto names = [](const pt::HttpAnswer& r, const std::string& field) {
+    EXPECT_NE(r.json()["error"].value("message", "").find(field), std::string::npos) << r.body;
+  };
+  body["count"] = 0;
+  auto zero = pt::post_json(port, "/api/v1/jobs/suggest", body);
+  expect_error(zero, 400, "invalid_argument");
+  names(zero, "'count'");
+  EXPECT_EQ(zero.json()["error"]["details"]["field"], "count");
+  body["count"] = 3;
+  body["features"]["features"][2]["b"] = 100000;
+  auto range = pt::post_json(port, "/api/v1/jobs/suggest", body);
+  expect_error(range, 400, "invalid_features");
+  names(range, "features[2].b");
+  body.erase("features");
+  expect_error(pt::post_json(port, "/api/v1/jobs/suggest", body), 400, "invalid_features");
+  body["features"] = features;
+  body["mesh_b"] = "0123456789abcdef0123456789abcdef";
+  expect_error(pt::post_json(port, "/api/v1/jobs/suggest", body), 404, "not_found");
+  expect_error(pt::get(port, "/api/v1/jobs/suggest"), 405, "method_not_allowed");
 }
 
 TEST(Daemon, CancelQueueFullAndPerClientLimits) {

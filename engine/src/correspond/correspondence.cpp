@@ -89,6 +89,18 @@ std::vector<Eigen::Matrix3d> start_rotations(const PrincipalFrame& fa, const Pri
   return out;
 }
 
+// The pose reported for a rigid fit of A onto B: its inverse, B onto A.
+Pose pose_of(const Similarity& a_onto_b, double fit) {
+  const Similarity inv = a_onto_b.inverse();
+  Pose p;
+  p.rotation = inv.rotation;
+  p.translation = inv.translation;
+  p.scale = inv.scale;
+  p.rotation_degrees = Eigen::AngleAxisd(inv.rotation).angle() * 180.0 / M_PI;
+  p.fit = fit;
+  return p;
+}
+
 double pair_rms(const Similarity& t, const std::vector<Vec3>& pa, const std::vector<Vec3>& pb) {
   if (pa.empty()) return 0.0;
   double sq = 0.0;
@@ -148,12 +160,12 @@ CorrespondenceModel::CorrespondenceModel(const SurfaceMesh& a, const SurfaceMesh
   alignment_.pairs = static_cast<int>(pa.size());
   // Every rigid candidate goes through the warp; the one whose warped A fits B best is kept
   // (between shapes of different kinds several rigid fits score alike: the warp tells them apart).
-  bool first = true;
-  for (const IcpFit& start : rigid_candidates(pa, pb)) {
-    Fit f = fit_nonrigid(start, pa, pb);
-    if (first || f.quality() < fit_.quality()) fit_ = std::move(f);
-    first = false;
-  }
+  std::vector<Fit> fits;
+  for (const IcpFit& start : rigid_candidates(pa, pb)) fits.push_back(fit_nonrigid(start, pa, pb));
+  std::stable_sort(fits.begin(), fits.end(), [](const Fit& x, const Fit& y) { return x.quality() < y.quality(); });
+  for (size_t k = 1; k < fits.size(); ++k) alignment_.alternatives.push_back(pose_of(fits[k].rigid, fits[k].quality()));
+  fit_ = std::move(fits.front());
+  alignment_.fit = fit_.quality();
   alignment_.rms = fit_.rigid_rms;
   alignment_.nonrigid_rounds = fit_.rounds;
   alignment_.nonrigid_rms = fit_.forward_rms;
@@ -306,11 +318,11 @@ void CorrespondenceModel::build_back_map() {
   parallel::for_each_index(pts.size(), options_.threads, [&](size_t i) { pts[i] = warped(Vertex(back_vertex_[i])); });
   back_ = PointTree(std::move(pts));
   // The alignment reported is B onto A: the inverse of the rigid part.
-  const Similarity inv = fit_.rigid.inverse();
-  alignment_.rotation = inv.rotation;
-  alignment_.translation = inv.translation;
-  alignment_.scale = inv.scale;
-  alignment_.rotation_degrees = Eigen::AngleAxisd(inv.rotation).angle() * 180.0 / M_PI;
+  const Pose p = pose_of(fit_.rigid, fit_.quality());
+  alignment_.rotation = p.rotation;
+  alignment_.translation = p.translation;
+  alignment_.scale = p.scale;
+  alignment_.rotation_degrees = p.rotation_degrees;
 }
 
 SurfaceHit CorrespondenceModel::land(const Vec3& p, const Vec3& n) const {

@@ -193,7 +193,7 @@ IcpFit symmetric_icp(const IcpProblem& pr, const Similarity& start) {
     const double move = (next->rotation - t.rotation).norm() + std::abs(next->scale / t.scale - 1.0) +
                         (next->translation - t.translation).norm() / pr.diag_b;
     fit.transform = *next;
-    if (move < 1e-7) break;
+    if (move < 1e-3) break;  // 0.06 degrees, 0.1% of the scale and of the diagonal
   }
   fit.score = fit.rms + 0.05 * (1.0 - fit.normal_agreement);
   return fit;

@@ -9,25 +9,42 @@
 
 namespace polymorph::correspond {
 
-Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, Vec3* bary) {
-  // Voronoi regions of the triangle's vertices, edges and interior, tested in turn.
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  auto out = [&](double u, double v, double w) {
-    if (bary) *bary = Vec3(u, v, w);
-    return Vec3(u * a + v * b + w * c);
+namespace {
+
+constexpr int kLeafSize = 4;
+
+double box_dist2(const double* lo, const double* hi, const double* p) {
+  double d = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double e = p[k] < lo[k] ? lo[k] - p[k] : (p[k] > hi[k] ? p[k] - hi[k] : 0.0);
+    d += e * e;
+  }
+  return d;
+}
+
+double dot3(const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; }
+
+// The closest point q of triangle (a, b, c) to p (the Voronoi regions of its corners, edges and
+// interior in turn) and its barycentric coordinates w.
+void closest_point(const double* p, const double* a, const double* b, const double* c, double* q, double* w) {
+  const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, ac[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+  const double ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
+  auto out = [&](double u, double v, double t) {
+    w[0] = u, w[1] = v, w[2] = t;
+    for (int k = 0; k < 3; ++k) q[k] = u * a[k] + v * b[k] + t * c[k];
   };
+  const double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
   if (d1 <= 0 && d2 <= 0) return out(1, 0, 0);
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  const double bp[3] = {p[0] - b[0], p[1] - b[1], p[2] - b[2]};
+  const double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
   if (d3 >= 0 && d4 <= d3) return out(0, 1, 0);
   const double vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     const double t = d1 / (d1 - d3);
     return out(1 - t, t, 0);
   }
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  const double cp[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+  const double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
   if (d6 >= 0 && d5 <= d6) return out(0, 0, 1);
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
@@ -41,87 +58,64 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
   }
   const double denom = va + vb + vc;
   if (!(std::abs(denom) > 0)) return out(1, 0, 0);  // degenerate: a corner
-  const double v = vb / denom, w = vc / denom;
-  return out(1 - v - w, v, w);
-}
-
-namespace {
-
-constexpr int kLeafSize = 4;
-
-Eigen::Vector3f round_down(const Vec3& v) {
-  Eigen::Vector3f f = v.cast<float>();
-  for (int k = 0; k < 3; ++k)
-    if (static_cast<double>(f[k]) > v[k]) f[k] = std::nextafter(f[k], -std::numeric_limits<float>::infinity());
-  return f;
-}
-Eigen::Vector3f round_up(const Vec3& v) {
-  Eigen::Vector3f f = v.cast<float>();
-  for (int k = 0; k < 3; ++k)
-    if (static_cast<double>(f[k]) < v[k]) f[k] = std::nextafter(f[k], std::numeric_limits<float>::infinity());
-  return f;
-}
-
-double box_dist2(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Vec3& p) {
-  double d = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    const double l = lo[k], h = hi[k];
-    const double e = p[k] < l ? l - p[k] : (p[k] > h ? p[k] - h : 0.0);
-    d += e * e;
-  }
-  return d;
+  const double v = vb / denom, t = vc / denom;
+  out(1 - v - t, v, t);
 }
 
 }  // namespace
 
 TriangleTree::TriangleTree(const SurfaceMesh& mesh, const std::vector<Vec3>& positions) {
   const size_t nf = mesh.n_faces();
-  tris_.resize(nf);
   normals_.resize(nf);
   std::vector<Vec3> centroids(nf);
   for (size_t f = 0; f < nf; ++f) {
     const auto vs = mesh.vertices(Face(static_cast<int>(f)));
-    for (int k = 0; k < 3; ++k) tris_[f][static_cast<size_t>(k)] = positions[static_cast<size_t>(vs[static_cast<size_t>(k)].idx())];
-    const auto& t = tris_[f];
-    const Vec3 n = (t[1] - t[0]).cross(t[2] - t[0]);
+    const Vec3 &p0 = positions[static_cast<size_t>(vs[0].idx())], &p1 = positions[static_cast<size_t>(vs[1].idx())],
+               &p2 = positions[static_cast<size_t>(vs[2].idx())];
+    const Vec3 n = (p1 - p0).cross(p2 - p0);
     const double len = n.norm();
     normals_[f] = len > 0 ? Vec3(n / len) : Vec3::Zero();
-    centroids[f] = (t[0] + t[1] + t[2]) / 3.0;
+    centroids[f] = (p0 + p1 + p2) / 3.0;
   }
   order_.resize(nf);
   std::iota(order_.begin(), order_.end(), 0);
   if (nf == 0) return;
-  nodes_.reserve(2 * nf / kLeafSize + 2);
-  nodes_.emplace_back();
-  build(0, static_cast<int>(nf), centroids);
+  build(centroids);
+  corners_.resize(9 * nf);
+  slot_normals_.resize(3 * nf);
+  for (size_t i = 0; i < nf; ++i) {
+    const int f = order_[i];
+    const auto vs = mesh.vertices(Face(f));
+    for (int k = 0; k < 3; ++k) {
+      const Vec3& p = positions[static_cast<size_t>(vs[static_cast<size_t>(k)].idx())];
+      for (int c = 0; c < 3; ++c) corners_[9 * i + static_cast<size_t>(3 * k + c)] = p[c];
+      slot_normals_[3 * i + static_cast<size_t>(k)] = normals_[static_cast<size_t>(f)][k];
+    }
+  }
+  fit_boxes();
 }
 
-// Builds the tree over order_[begin, end) into nodes_ (node 0 is the root).
-void TriangleTree::build(int begin, int end, std::vector<Vec3>& centroids) {
+// Splits the faces into nodes_ (node 0 is the root) by their centroids, reordering order_; the
+// boxes come later (fit_boxes).
+void TriangleTree::build(std::vector<Vec3>& centroids) {
   // Iterative over an explicit stack: deep trees on large meshes must not overflow the C++ stack.
   struct Task {
     int node, begin, end;
   };
-  std::vector<Task> stack{{0, begin, end}};
+  nodes_.reserve(2 * order_.size() / kLeafSize + 2);
+  nodes_.emplace_back();
+  std::vector<Task> stack{{0, 0, static_cast<int>(order_.size())}};
   while (!stack.empty()) {
     const Task t = stack.back();
     stack.pop_back();
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    Vec3 clo = lo, chi = hi;
+    Vec3 clo = Vec3::Constant(std::numeric_limits<double>::infinity()), chi = -clo;
     for (int i = t.begin; i < t.end; ++i) {
-      const int f = order_[static_cast<size_t>(i)];
-      for (const Vec3& c : tris_[static_cast<size_t>(f)]) lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
-      clo = clo.cwiseMin(centroids[static_cast<size_t>(f)]);
-      chi = chi.cwiseMax(centroids[static_cast<size_t>(f)]);
+      clo = clo.cwiseMin(centroids[static_cast<size_t>(order_[static_cast<size_t>(i)])]);
+      chi = chi.cwiseMax(centroids[static_cast<size_t>(order_[static_cast<size_t>(i)])]);
     }
-    Node& n = nodes_[static_cast<size_t>(t.node)];
-    n.lo = round_down(lo);
-    n.hi = round_up(hi);
-    if (t.end - t.begin <= kLeafSize) {
-      n.first = t.begin;
-      n.count = t.end - t.begin;
-      continue;
-    }
+    nodes_[static_cast<size_t>(t.node)].first = t.begin;
+    nodes_[static_cast<size_t>(t.node)].count = t.end - t.begin;
+    if (t.end - t.begin <= kLeafSize) continue;
     int axis = 0;
     const Vec3 ext = chi - clo;
     if (ext[1] > ext[axis]) axis = 1;
@@ -130,19 +124,42 @@ void TriangleTree::build(int begin, int end, std::vector<Vec3>& centroids) {
     std::nth_element(order_.begin() + t.begin, order_.begin() + mid, order_.begin() + t.end,
                      [&](int x, int y) { return centroids[static_cast<size_t>(x)][axis] < centroids[static_cast<size_t>(y)][axis]; });
     const int left = static_cast<int>(nodes_.size());
-    n.first = left;
-    n.count = 0;
-    nodes_.emplace_back();  // invalidates n
+    nodes_[static_cast<size_t>(t.node)].first = left;
+    nodes_[static_cast<size_t>(t.node)].count = 0;
+    nodes_.emplace_back();
     nodes_.emplace_back();
     stack.push_back({left, t.begin, mid});
     stack.push_back({left + 1, mid, t.end});
   }
 }
 
-SurfaceHit TriangleTree::closest_filtered(const Vec3& p, const Vec3* normal, double min_dot) const {
+void TriangleTree::fit_boxes() {
+  // Bottom-up: children always come after their parent.
+  for (size_t i = nodes_.size(); i-- > 0;) {
+    Node& n = nodes_[i];
+    for (int k = 0; k < 3; ++k) n.lo[k] = std::numeric_limits<double>::infinity(), n.hi[k] = -n.lo[k];
+    if (n.count > 0) {
+      for (size_t j = 9 * static_cast<size_t>(n.first); j < 9 * static_cast<size_t>(n.first + n.count); ++j) {
+        const int k = static_cast<int>(j % 3);
+        n.lo[k] = std::min(n.lo[k], corners_[j]);
+        n.hi[k] = std::max(n.hi[k], corners_[j]);
+      }
+      continue;
+    }
+    for (int c = n.first; c <= n.first + 1; ++c)
+      for (int k = 0; k < 3; ++k) {
+        n.lo[k] = std::min(n.lo[k], nodes_[static_cast<size_t>(c)].lo[k]);
+        n.hi[k] = std::max(n.hi[k], nodes_[static_cast<size_t>(c)].hi[k]);
+      }
+  }
+}
+
+SurfaceHit TriangleTree::closest_filtered(const Vec3& pv, const Vec3* normal, double min_dot) const {
   SurfaceHit best;
   best.dist2 = std::numeric_limits<double>::infinity();
   if (nodes_.empty()) return best;
+  const double p[3] = {pv[0], pv[1], pv[2]};
+  const double nq[3] = {normal ? (*normal)[0] : 0.0, normal ? (*normal)[1] : 0.0, normal ? (*normal)[2] : 0.0};
   struct Entry {
     int node;
     double d2;
@@ -150,40 +167,44 @@ SurfaceHit TriangleTree::closest_filtered(const Vec3& p, const Vec3* normal, dou
   Entry stack[128];
   int top = 0;
   stack[top++] = {0, box_dist2(nodes_[0].lo, nodes_[0].hi, p)};
+  int best_slot = -1;
+  double best_q[3] = {0, 0, 0}, best_w[3] = {0, 0, 0};
   while (top > 0) {
     const Entry e = stack[--top];
     if (e.d2 >= best.dist2) continue;
     const Node& n = nodes_[static_cast<size_t>(e.node)];
     if (n.count > 0) {
       for (int i = n.first; i < n.first + n.count; ++i) {
-        const int f = order_[static_cast<size_t>(i)];
-        if (normal && normals_[static_cast<size_t>(f)].dot(*normal) < min_dot) continue;
-        const auto& t = tris_[static_cast<size_t>(f)];
-        Vec3 bary;
-        const Vec3 q = closest_on_triangle(p, t[0], t[1], t[2], &bary);
-        const double d2 = (q - p).squaredNorm();
+        const size_t s = static_cast<size_t>(i);
+        if (normal && dot3(&slot_normals_[3 * s], nq) < min_dot) continue;
+        const double* c = &corners_[9 * s];
+        double q[3], w[3];
+        closest_point(p, c, c + 3, c + 6, q, w);
+        const double d2 = (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]);
         if (d2 < best.dist2) {
           best.dist2 = d2;
-          best.face = f;
-          best.point = q;
-          best.bary = bary;
+          best_slot = i;
+          for (int k = 0; k < 3; ++k) best_q[k] = q[k], best_w[k] = w[k];
         }
       }
       continue;
     }
     const int l = n.first, r = n.first + 1;
-    double dl = box_dist2(nodes_[static_cast<size_t>(l)].lo, nodes_[static_cast<size_t>(l)].hi, p);
-    double dr = box_dist2(nodes_[static_cast<size_t>(r)].lo, nodes_[static_cast<size_t>(r)].hi, p);
+    const double dl = box_dist2(nodes_[static_cast<size_t>(l)].lo, nodes_[static_cast<size_t>(l)].hi, p);
+    const double dr = box_dist2(nodes_[static_cast<size_t>(r)].lo, nodes_[static_cast<size_t>(r)].hi, p);
     // Push the farther child first so the nearer one is visited next.
-    if (dl < dr) {
-      if (dr < best.dist2 && top < 128) stack[top++] = {r, dr};
-      if (dl < best.dist2 && top < 128) stack[top++] = {l, dl};
-    } else {
-      if (dl < best.dist2 && top < 128) stack[top++] = {l, dl};
-      if (dr < best.dist2 && top < 128) stack[top++] = {r, dr};
-    }
+    const int near = dl < dr ? l : r, far = dl < dr ? r : l;
+    const double dn = std::min(dl, dr), df = std::max(dl, dr);
+    if (df < best.dist2 && top < 128) stack[top++] = {far, df};
+    if (dn < best.dist2 && top < 128) stack[top++] = {near, dn};
   }
-  if (!best.found()) best.dist2 = 0.0;
+  if (best_slot < 0) {
+    best.dist2 = 0.0;
+    return best;
+  }
+  best.face = order_[static_cast<size_t>(best_slot)];
+  best.point = Vec3(best_q[0], best_q[1], best_q[2]);
+  best.bary = Vec3(best_w[0], best_w[1], best_w[2]);
   return best;
 }
 

@@ -20,9 +20,6 @@ struct SurfaceHit {
   bool found() const { return face >= 0; }
 };
 
-/// Closest point on triangle (a, b, c) to p, with its barycentric coordinates.
-Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, Vec3* bary);
-
 /// A bounding-volume hierarchy over the faces of a mesh (positions copied: the tree does not
 /// keep a reference). Built in O(F log F); a query visits the boxes nearest first.
 class TriangleTree {
@@ -40,19 +37,22 @@ class TriangleTree {
     return closest_filtered(p, &normal, min_dot);
   }
   const Vec3& face_normal(int f) const { return normals_[static_cast<size_t>(f)]; }
-  size_t size() const { return tris_.size(); }
+  size_t size() const { return normals_.size(); }
 
  private:
   struct Node {
-    Eigen::Vector3f lo, hi;   ///< box (float, rounded outward)
-    int first = 0, count = 0;  ///< leaf: range in order_; inner: count = 0, children first and first + 1
+    double lo[3], hi[3];       ///< box
+    int first = 0, count = 0;  ///< leaf: range in leaf order; inner: count = 0, children first and first + 1
   };
   SurfaceHit closest_filtered(const Vec3& p, const Vec3* normal, double min_dot) const;
-  void build(int begin, int end, std::vector<Vec3>& centroids);
+  void build(std::vector<Vec3>& centroids);
+  void fit_boxes();
 
-  std::vector<std::array<Vec3, 3>> tris_;  ///< corner positions per face
-  std::vector<Vec3> normals_;              ///< unit face normals
-  std::vector<int> order_;                 ///< faces in leaf order
+  // In leaf order (slot i holds face order_[i]): 9 corner coordinates and 3 normal coordinates
+  // per face, as plain doubles so the query loop is tight in every build type.
+  std::vector<double> corners_, slot_normals_;
+  std::vector<Vec3> normals_;  ///< unit face normals by face id
+  std::vector<int> order_;     ///< faces in leaf order
   std::vector<Node> nodes_;
 };
 

@@ -169,18 +169,35 @@ std::vector<Partner> map_to_b(const SurfaceMesh& a, const SurfaceMesh& b, const 
   return out;
 }
 
+namespace {
+
+nlohmann::json rows(const Eigen::Matrix3d& r) {
+  nlohmann::json out = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) out.push_back({r(i, 0), r(i, 1), r(i, 2)});
+  return out;
+}
+
+}  // namespace
+
 nlohmann::json to_json(const Alignment& al) {
-  nlohmann::json rot = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) rot.push_back({al.rotation(i, 0), al.rotation(i, 1), al.rotation(i, 2)});
+  nlohmann::json alts = nlohmann::json::array();
+  for (const Pose& p : al.alternatives)
+    alts.push_back({{"rotation", rows(p.rotation)},
+                    {"translation", {p.translation.x(), p.translation.y(), p.translation.z()}},
+                    {"scale", p.scale},
+                    {"rotation_degrees", p.rotation_degrees},
+                    {"fit", p.fit}});
   return {{"method", std::string(alignment_method_name(al.method))},
           {"rms", al.rms},
           {"scale", al.scale},
-          {"rotation", rot},
+          {"rotation", rows(al.rotation)},
           {"translation", {al.translation.x(), al.translation.y(), al.translation.z()}},
           {"rotation_degrees", al.rotation_degrees},
           {"pairs", al.pairs},
           {"candidates", al.candidates},
-          {"nonrigid", {{"rounds", al.nonrigid_rounds}, {"rms", al.nonrigid_rms}}}};
+          {"fit", al.fit},
+          {"nonrigid", {{"rounds", al.nonrigid_rounds}, {"rms", al.nonrigid_rms}}},
+          {"alternatives", alts}};
 }
 
 nlohmann::json suggestion_document(const nlohmann::json& feature_doc, const SuggestResult& result) {

@@ -33,8 +33,8 @@ constexpr int kMaxSuggestions = 1000;
 struct SuggestOptions {
   int count = 8;                ///< pairs to propose, 1..kMaxSuggestions
   int threads = 2;              ///< thread budget (core/parallel.h)
-  int icp_samples = 1500;       ///< surface samples per mesh for the rigid search
-  int icp_iterations = 40;      ///< ICP rounds per start (the coarse scan of every start uses fewer)
+  int icp_samples = 1000;       ///< surface samples per mesh for the rigid search
+  int icp_iterations = 30;      ///< ICP rounds per start (the coarse scan of every start uses fewer)
   int nonrigid_rounds = 6;      ///< coarse-to-fine refinement rounds of the warp; 0: rigid + closest point
   int nonrigid_controls = 250;  ///< control samples per mesh in each round
 };
@@ -45,6 +45,17 @@ enum class AlignmentMethod {
 };
 /// "pairs" or "principal_axes_icp".
 std::string_view alignment_method_name(AlignmentMethod m);
+
+/// A similarity taking B onto A: x_A ~ scale * rotation * x_B + translation.
+struct Pose {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Vec3 translation = Vec3::Zero();
+  double scale = 1.0;
+  double rotation_degrees = 0.0;  ///< angle of `rotation`
+  /// How well the warped A fits B from this pose: RMS closest-point distance of A's controls onto
+  /// B plus B's onto A, as a fraction of B's diagonal (lower is better).
+  double fit = 0.0;
+};
 
 /// How B was aligned to A: x_A ~ scale * rotation * x_B + translation.
 struct Alignment {
@@ -61,6 +72,12 @@ struct Alignment {
   int nonrigid_rounds = 0;
   /// RMS distance of A's control samples to B after the warp, as a fraction of B's diagonal.
   double nonrigid_rms = 0.0;
+  double fit = 0.0;  ///< Pose::fit of the pose kept
+  /// Principal axes: the other rigid fits that scored close to the kept one, each carried through
+  /// the warp, best fit first. Between shapes of different kinds (a cow and a fish) geometry alone
+  /// may not tell front from back: these are the poses a person can flip to (or one picked pair
+  /// decides).
+  std::vector<Pose> alternatives;
 };
 
 /// Where a vertex of A lands on B.
@@ -100,7 +117,8 @@ std::vector<Partner> map_to_b(const SurfaceMesh& a, const SurfaceMesh& b, const 
                               Alignment* alignment = nullptr);
 
 /// {"method", "rms", "scale", "rotation" (3 rows), "translation", "rotation_degrees", "pairs",
-///  "candidates", "nonrigid": {"rounds", "rms"}}.
+///  "candidates", "fit", "nonrigid": {"rounds", "rms"}, "alternatives": [{"rotation", "translation",
+///  "scale", "rotation_degrees", "fit"}]}.
 nlohmann::json to_json(const Alignment& alignment);
 
 /// The answer of `polymorph suggest` and POST /api/v1/jobs/suggest (proto/schemas/suggest.schema.json):
