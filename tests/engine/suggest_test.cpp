@@ -422,3 +422,25 @@ TEST(SuggestCli, PrintsAFeatureFileThatMorphs) {
   EXPECT_EQ(run_cli("suggest " + spot + " " + blub + " --features " + pairs + " --count 0").exit_code, 2);
   fs::remove_all(dir);
 }
+
+// Timing at 2 x 200k faces (the bench in tests/bench/suggest_bench.cpp measures the same).
+TEST(Suggest, DISABLED_Large) {
+  const SurfaceMesh a = mesh_of(blob_data(158, 1)), b = mesh_of(blob_data(158, 2));
+  std::printf("faces %zu %zu\n", a.n_faces(), b.n_faces());
+  for (int picked : {6, 0}) {
+    const auto dirs = spread_directions(6);
+    FeatureSpec spec;
+    for (int k = 0; k < picked; ++k) {
+      FeaturePair p;
+      p.a.point = dirs[static_cast<size_t>(k)];
+      p.b.point = dirs[static_cast<size_t>(k)] * 1.1;
+      spec.features.push_back(p);
+    }
+    cr::SuggestOptions opt;
+    opt.count = 20;
+    const auto t0 = std::chrono::steady_clock::now();
+    const cr::SuggestResult r = cr::suggest_pairs(a, b, spec, opt);
+    std::printf("%d picked: %zu suggestions in %.0f ms (%s)\n", picked, r.suggestions.size(), ms_since(t0),
+                std::string(cr::alignment_method_name(r.alignment.method)).c_str());
+  }
+}

@@ -24,6 +24,8 @@ constexpr int kBackSamples = 20000;   // warped A vertices kept for the mutual c
 constexpr int kDenseSamples = 10000;   // warped A vertices B's controls land on in each round
 constexpr double kUnmatched = 0.1;    // distance a control without a facing match counts (fraction of B's diagonal)
 constexpr double kPairPull = 0.2;     // weight of all picked pairs together in ICP, relative to the samples
+constexpr int kCoarseCloud = 1500;   // surface samples per mesh the coarse ICP scan matches against
+constexpr int kFineCloud = 8000;     // and the refinement
 constexpr size_t kRefinedStarts = 6;  // coarse ICP starts refined
 constexpr double kCloseScore = 0.15;  // refined fits within this fraction of the best go through the warp
 constexpr size_t kWarpedStarts = 4;   // at most this many
@@ -187,18 +189,31 @@ std::vector<IcpFit> CorrespondenceModel::rigid_candidates(const std::vector<Vec3
   const std::vector<Eigen::Matrix3d> starts = start_rotations(fra, frb);
   alignment_.candidates = static_cast<int>(starts.size());
   const double s0 = fra.area > 0.0 ? std::sqrt(frb.area / fra.area) : 1.0;
-  const SurfaceSamples coarse_a = sample_surface(a_, std::min(400, options_.icp_samples), 11);
-  const SurfaceSamples coarse_b = sample_surface(b_, std::min(400, options_.icp_samples), 12);
+  // The coarse scan matches few samples against small clouds (far-off starts make every
+  // nearest-point search wide); the refinement more against dense ones.
+  const SurfaceSamples coarse_a = sample_surface(a_, std::min(300, options_.icp_samples), 11);
+  const SurfaceSamples coarse_b = sample_surface(b_, std::min(300, options_.icp_samples), 12);
+  SampleCloud cloud_a, cloud_b, fine_cloud_a, fine_cloud_b;
+  parallel::both(
+      options_.threads,
+      [&] {
+        cloud_a = SampleCloud(sample_surface(a_, kCoarseCloud, 31));
+        fine_cloud_a = SampleCloud(sample_surface(a_, kFineCloud, 41));
+      },
+      [&] {
+        cloud_b = SampleCloud(sample_surface(b_, kCoarseCloud, 32));
+        fine_cloud_b = SampleCloud(sample_surface(b_, kFineCloud, 42));
+      });
   IcpProblem pr;
   pr.a = &coarse_a;
   pr.b = &coarse_b;
-  pr.tree_a = &tree_a_;
-  pr.tree_b = &tree_b_;
+  pr.cloud_a = &cloud_a;
+  pr.cloud_b = &cloud_b;
   pr.pair_a = pa;
   pr.pair_b = pb;
   pr.pair_weight = pa.empty() ? 0.0 : kPairPull;
   pr.diag_b = diag_b_;
-  pr.iterations = std::max(5, options_.icp_iterations / 3);
+  pr.iterations = std::max(5, options_.icp_iterations / 2);
   pr.threads = options_.threads;
   auto scored = [&](IcpFit f) {
     f.score += pair_rms(f.transform, pa, pb) / diag_b_;
@@ -218,6 +233,8 @@ std::vector<IcpFit> CorrespondenceModel::rigid_candidates(const std::vector<Vec3
   const SurfaceSamples fine_b = sample_surface(b_, options_.icp_samples, 22);
   pr.a = &fine_a;
   pr.b = &fine_b;
+  pr.cloud_a = &fine_cloud_a;
+  pr.cloud_b = &fine_cloud_b;
   pr.iterations = options_.icp_iterations;
   std::vector<IcpFit> fine;
   for (size_t k = 0; k < std::min<size_t>(kRefinedStarts, coarse.size()); ++k) fine.push_back(scored(symmetric_icp(pr, coarse[k].transform)));

@@ -128,32 +128,33 @@ struct Matches {
   size_t kept = 0;
 };
 
-void match_side(const SurfaceSamples& from, const TriangleTree& onto, const Similarity& t, bool forward, int threads,
+void match_side(const SurfaceSamples& from, const SampleCloud& onto, const Similarity& t, bool forward, int threads,
                 Matches& out) {
   const size_t n = from.points.size();
-  std::vector<SurfaceHit> hits(n);
-  std::vector<double> dots(n);
+  std::vector<int> hit(n, -1);
+  std::vector<double> d2(n, 0.0), dots(n, -1.0);
   parallel::for_each_index((n + 255) / 256, threads, [&](size_t c) {
     for (size_t i = c * 256; i < std::min(n, (c + 1) * 256); ++i) {
-      hits[i] = onto.closest(t.apply(from.points[i]));
-      dots[i] = hits[i].found() ? onto.face_normal(hits[i].face).dot(t.rotation * from.normals[i]) : -1.0;
+      hit[i] = onto.tree.nearest(t.apply(from.points[i]), &d2[i]);
+      if (hit[i] >= 0) dots[i] = onto.samples.normals[static_cast<size_t>(hit[i])].dot(t.rotation * from.normals[i]);
     }
   });
   std::vector<size_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   const size_t keep = n - n / 10;
   std::nth_element(order.begin(), order.begin() + static_cast<long>(std::min(keep, n - 1)), order.end(),
-                   [&](size_t x, size_t y) { return hits[x].dist2 < hits[y].dist2; });
+                   [&](size_t x, size_t y) { return d2[x] < d2[y]; });
   for (size_t k = 0; k < keep; ++k) {
     const size_t i = order[k];
-    if (!hits[i].found()) continue;
+    if (hit[i] < 0) continue;
+    const Vec3& q = onto.samples.points[static_cast<size_t>(hit[i])];
     // Facing samples count fully; samples matched to a surface facing away count a little.
     const double w = 0.1 + 0.9 * std::max(0.0, dots[i]);
-    // Pairs are (A point, B point): backward, `from` is B and the hit is on A.
-    out.src.push_back(forward ? from.points[i] : hits[i].point);
-    out.dst.push_back(forward ? hits[i].point : from.points[i]);
+    // Pairs are (A point, B point): backward, `from` is B and the match is on A.
+    out.src.push_back(forward ? from.points[i] : q);
+    out.dst.push_back(forward ? q : from.points[i]);
     out.w.push_back(w);
-    out.sq += hits[i].dist2;
+    out.sq += d2[i];
     out.dots += dots[i];
     ++out.kept;
   }
@@ -169,10 +170,10 @@ IcpFit symmetric_icp(const IcpProblem& pr, const Similarity& start) {
   for (int it = 0; it < pr.iterations; ++it) {
     m = Matches{};
     const Similarity t = fit.transform;
-    match_side(*pr.a, *pr.tree_b, t, true, pr.threads, m);
+    match_side(*pr.a, *pr.cloud_b, t, true, pr.threads, m);
     const Similarity inv = t.inverse();
     Matches back;
-    match_side(*pr.b, *pr.tree_a, inv, false, pr.threads, back);
+    match_side(*pr.b, *pr.cloud_a, inv, false, pr.threads, back);
     // B -> A distances are in A's units; B's units are scale times larger.
     const double sq_b = back.sq * t.scale * t.scale;
     m.src.insert(m.src.end(), back.src.begin(), back.src.end());

@@ -42,13 +42,22 @@ struct SurfaceSamples {
 };
 SurfaceSamples sample_surface(const SurfaceMesh& mesh, int count, std::uint32_t seed);
 
-/// What symmetric ICP works on: samples and closest-point trees of both meshes, and the picked
-/// pairs (A point, B point), which pull with `pair_weight` each (relative to one sample).
+/// Dense samples of a surface with a k-d tree over them: what ICP matches against (nearest
+/// sample; cheaper than the closest point on the faces when the pose is still far off).
+struct SampleCloud {
+  SurfaceSamples samples;
+  PointTree tree;
+  SampleCloud() = default;
+  explicit SampleCloud(SurfaceSamples s) : samples(std::move(s)), tree(samples.points) {}
+};
+
+/// What symmetric ICP works on: the moving samples and the dense clouds of both meshes, and the
+/// picked pairs (A point, B point), which pull with `pair_weight` together (relative to all samples).
 struct IcpProblem {
   const SurfaceSamples* a = nullptr;
   const SurfaceSamples* b = nullptr;
-  const TriangleTree* tree_a = nullptr;
-  const TriangleTree* tree_b = nullptr;
+  const SampleCloud* cloud_a = nullptr;
+  const SampleCloud* cloud_b = nullptr;
   std::vector<Vec3> pair_a, pair_b;
   double pair_weight = 0.0;
   double diag_b = 1.0;  ///< B's bounding-box diagonal: the unit of the scores
@@ -64,9 +73,9 @@ struct IcpFit {
   int iterations = 0;
 };
 
-/// Rigid ICP with uniform scale from `start`: each round matches A's samples to their closest
-/// points on B and B's to A (both directions, so the scale cannot collapse), drops the worst 10%
-/// of each side and refits the similarity.
+/// Rigid ICP with uniform scale from `start`: each round matches A's samples to their nearest
+/// points of B's cloud and B's to A's (both directions, so the scale cannot collapse), drops the
+/// worst 10% of each side and refits the similarity.
 IcpFit symmetric_icp(const IcpProblem& problem, const Similarity& start);
 
 }  // namespace polymorph::correspond

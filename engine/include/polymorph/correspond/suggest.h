@@ -33,8 +33,8 @@ constexpr int kMaxSuggestions = 1000;
 struct SuggestOptions {
   int count = 8;                ///< pairs to propose, 1..kMaxSuggestions
   int threads = 2;              ///< thread budget (core/parallel.h)
-  int icp_samples = 1000;       ///< surface samples per mesh for the rigid search
-  int icp_iterations = 30;      ///< ICP rounds per start (the coarse scan of every start uses fewer)
+  int icp_samples = 600;        ///< surface samples per mesh for the rigid search
+  int icp_iterations = 20;      ///< ICP rounds per start (the coarse scan of every start uses fewer)
   int nonrigid_rounds = 6;      ///< coarse-to-fine refinement rounds of the warp; 0: rigid + closest point
   int nonrigid_controls = 250;  ///< control samples per mesh in each round
 };
