@@ -178,25 +178,38 @@ TEST(Suggest, SpotBlubWithoutPairsFindsTheTurnedAlignment) {
   EXPECT_TRUE(parts[0].vertex.is_valid());
 }
 
-// One picked pair, nose to nose, settles it: blub is turned round (about the vertical), spot's
-// rump lands on blub's back half and its horns on top.
+// One picked pair, nose to nose, settles front and back: blub is turned round (about the
+// vertical) and spot's rump lands on blub's back half. A second pair on top (spot's horn, blub's
+// dorsal fin) also fixes the roll about the long axis: the horns land on top.
 TEST(Suggest, SpotBlubNosePairTurnsBlubRound) {
   const SurfaceMesh spot = load("genus0/small/spot_dec300.obj"), blub = load("genus0/small/blub_dec300.obj");
+  const Vec3 spot_horn(0.206645, 0.952947, -0.242556), blub_fin(-0.046541, 1.071669, -0.0679);
   FeatureSpec spec;
   FeaturePair p;
   p.a.vertex = nearest(spot, kSpotNose).idx();
   p.b.vertex = nearest(blub, kBlubNose).idx();
   spec.features.push_back(p);
-  cr::Alignment al;
-  const auto parts = cr::map_to_b(spot, blub, spec, {nearest(spot, kSpotTail), nearest(spot, Vec3(0.206645, 0.952947, -0.242556))}, {}, &al);
-  const Eigen::AngleAxisd turn(al.rotation);
-  std::printf("spot -> blub, nose pair: %.1f degrees about (%.2f %.2f %.2f); rump lands at z = %.2f, horn at y = %.2f\n", al.rotation_degrees,
-              turn.axis().x(), turn.axis().y(), turn.axis().z(), blub.position(parts[0].vertex).z(), blub.position(parts[1].vertex).y());
-  EXPECT_EQ(al.method, cr::AlignmentMethod::kPrincipalAxes);
-  EXPECT_GT(al.rotation_degrees, 150.0);
-  EXPECT_GT(std::abs(turn.axis().y()), 0.8);
-  EXPECT_LT(blub.position(parts[0].vertex).z(), 0.0);
-  EXPECT_GT(blub.position(parts[1].vertex).y(), 0.2);
+  for (int pairs : {1, 2}) {
+    if (pairs == 2) {
+      p.a.vertex = nearest(spot, spot_horn).idx();
+      p.b.vertex = nearest(blub, blub_fin).idx();
+      spec.features.push_back(p);
+    }
+    cr::Alignment al;
+    const auto parts = cr::map_to_b(spot, blub, spec, {nearest(spot, kSpotTail), nearest(spot, Vec3(-0.2, 0.95, -0.24))}, {}, &al);
+    const Eigen::AngleAxisd turn(al.rotation);
+    const Vec3 rump = blub.position(parts[0].vertex), horn = blub.position(parts[1].vertex);
+    std::printf("spot -> blub, %d pair(s): %.1f degrees about (%.2f %.2f %.2f); rump lands at z = %.2f, the other horn at (%.2f %.2f %.2f)\n",
+                pairs, al.rotation_degrees, turn.axis().x(), turn.axis().y(), turn.axis().z(), rump.z(), horn.x(), horn.y(), horn.z());
+    EXPECT_EQ(al.method, cr::AlignmentMethod::kPrincipalAxes);
+    EXPECT_GT(al.rotation_degrees, 150.0);
+    EXPECT_GT(std::abs(turn.axis().y()), 0.8);
+    EXPECT_LT(rump.z(), 0.0);
+    EXPECT_GT(horn.z(), -0.3);  // in the front half (blub spans z -1.93 .. 1.01)
+    if (pairs == 2) {
+      EXPECT_GT(horn.y(), 0.2);
+    }
+  }
 }
 
 // Genus 1: from 4 pairs picked by angle round the hole and round the tube, the suggestions cover
@@ -236,6 +249,12 @@ TEST(Suggest, TorusBobSuggestionsCompleteTheNet) {
     EXPECT_GE(inner, 4) << "mesh " << side;
     EXPECT_GE(outer, 4) << "mesh " << side;
   }
+  // Too few in all for completion: a warning says so.
+  cr::SuggestOptions few;
+  few.count = 2;
+  const nlohmann::json short_doc = cr::suggest(torus, bob, doc, few);
+  ASSERT_TRUE(short_doc["alignment"].contains("warnings"));
+  EXPECT_NE(short_doc["alignment"]["warnings"][0].get<std::string>().find("genus 1"), std::string::npos);
   pipeline::MorphRequest req = pipeline::parse_morph_request(out);
   ASSERT_TRUE(req.spec.options.complete_net);
   const pipeline::Morph m = pipeline::run(torus, bob, req);
@@ -321,14 +340,14 @@ TEST(Suggest, BadInputNamesWhatIsWrong) {
 // never a vertex a feature uses, never a partner twice.
 TEST(Suggest, NeverReusesAVertex) {
   const SurfaceMesh a = mesh_of(sphere_data(1)), b = mesh_of(octahedron_data());
-  const FeatureSpec spec = identity_pairs({0, 1});
+  const FeatureSpec spec = identity_pairs({0, 1, 2});
   cr::SuggestOptions opt;
   opt.count = 10;
   const cr::SuggestResult r = cr::suggest_pairs(a, b, spec, opt);
-  EXPECT_EQ(r.suggestions.size(), 4u);  // the octahedron has 6 vertices, 2 taken
+  EXPECT_EQ(r.suggestions.size(), 3u);  // the octahedron has 6 vertices, 3 taken
   ASSERT_EQ(r.warnings.size(), 1u);
-  EXPECT_NE(r.warnings[0].find("only 4 of 10"), std::string::npos) << r.warnings[0];
-  std::set<int> ua{0, 1}, ub{0, 1};
+  EXPECT_NE(r.warnings[0].find("only 3 of 10"), std::string::npos) << r.warnings[0];
+  std::set<int> ua{0, 1, 2}, ub{0, 1, 2};
   for (const auto& s : r.suggestions) {
     EXPECT_TRUE(ua.insert(s.a.idx()).second);
     EXPECT_TRUE(ub.insert(s.b.idx()).second);

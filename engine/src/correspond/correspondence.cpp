@@ -26,7 +26,7 @@ constexpr double kUnmatched = 0.1;    // distance a control without a facing mat
 constexpr double kPairPull = 0.2;     // weight of all picked pairs together in ICP, relative to the samples
 constexpr int kCoarseCloud = 1500;   // surface samples per mesh the coarse ICP scan matches against
 constexpr int kFineCloud = 8000;     // and the refinement
-constexpr size_t kRefinedStarts = 6;  // coarse ICP starts refined
+constexpr size_t kRefinedStarts = 4;  // coarse ICP starts refined
 constexpr double kCloseScore = 0.15;  // refined fits within this fraction of the best go through the warp
 constexpr size_t kWarpedStarts = 4;   // at most this many
 constexpr double kAmbiguousAxes = 0.8;  // variance ratio above which two principal axes may swap
@@ -72,22 +72,32 @@ Vertex snap(const SurfaceMesh& m, int f, const Vec3& p) {
 }
 
 // Start rotations (A's principal frame onto B's): the sign flips that keep a proper rotation,
-// and every axis order as well when two axes of either mesh have nearly equal variances.
+// for the axis order by variance and, where two consecutive axes of either mesh have nearly
+// equal variances (their order means nothing), for the orders that swap such axes.
 std::vector<Eigen::Matrix3d> start_rotations(const PrincipalFrame& fa, const PrincipalFrame& fb) {
-  auto ambiguous = [](const Vec3& v) {
-    return v[1] > kAmbiguousAxes * v[0] || v[2] > kAmbiguousAxes * v[1];
+  bool close[2];
+  for (int k = 0; k < 2; ++k)
+    close[k] = fa.variances[k + 1] > kAmbiguousAxes * fa.variances[k] || fb.variances[k + 1] > kAmbiguousAxes * fb.variances[k];
+  // An order is allowed when every axis it moves stays within its run of close axes.
+  auto allowed = [&](const std::array<int, 3>& perm) {
+    for (int k = 0; k < 3; ++k) {
+      const int lo = std::min(k, perm[static_cast<size_t>(k)]), hi = std::max(k, perm[static_cast<size_t>(k)]);
+      for (int j = lo; j < hi; ++j)
+        if (!close[j]) return false;
+    }
+    return true;
   };
-  const bool all_orders = ambiguous(fa.variances) || ambiguous(fb.variances);
   std::array<int, 3> perm{0, 1, 2};
   std::vector<Eigen::Matrix3d> out;
   do {
+    if (!allowed(perm)) continue;
     for (int s = 0; s < 8; ++s) {
       Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
       for (int k = 0; k < 3; ++k) p(perm[static_cast<size_t>(k)], k) = (s >> k & 1) ? -1.0 : 1.0;
       const Eigen::Matrix3d r = fb.axes * p * fa.axes.transpose();
       if (r.determinant() > 0.0) out.push_back(r);
     }
-  } while (all_orders && std::next_permutation(perm.begin(), perm.end()));
+  } while (std::next_permutation(perm.begin(), perm.end()));
   return out;
 }
 

@@ -26,39 +26,44 @@ std::optional<Similarity> fit_similarity(const std::vector<Vec3>& src, const std
                                          const std::vector<double>& weights, bool with_scale) {
   const size_t n = std::min(src.size(), dst.size());
   if (n < 3) return std::nullopt;
-  auto w = [&](size_t i) { return weights.empty() ? 1.0 : weights[i]; };
-  double sw = 0.0;
-  Vec3 cs = Vec3::Zero(), cd = Vec3::Zero();
+  // Sums on plain doubles (this runs for every ICP round over every match).
+  double sw = 0.0, cs[3] = {0, 0, 0}, cd[3] = {0, 0, 0};
   for (size_t i = 0; i < n; ++i) {
-    sw += w(i);
-    cs += w(i) * src[i];
-    cd += w(i) * dst[i];
+    const double w = weights.empty() ? 1.0 : weights[i];
+    sw += w;
+    for (int k = 0; k < 3; ++k) cs[k] += w * src[i][k], cd[k] += w * dst[i][k];
   }
   if (!(sw > 0.0)) return std::nullopt;
-  cs /= sw;
-  cd /= sw;
-  Eigen::Matrix3d h = Eigen::Matrix3d::Zero(), cov_s = Eigen::Matrix3d::Zero(), cov_d = Eigen::Matrix3d::Zero();
-  double var_s = 0.0;
+  for (int k = 0; k < 3; ++k) cs[k] /= sw, cd[k] /= sw;
+  double h[9] = {}, ss[9] = {}, sd[9] = {}, var_s = 0.0;
   for (size_t i = 0; i < n; ++i) {
-    const Vec3 ds = src[i] - cs, dd = dst[i] - cd;
-    h += w(i) * dd * ds.transpose();
-    cov_s += w(i) * ds * ds.transpose();
-    cov_d += w(i) * dd * dd.transpose();
-    var_s += w(i) * ds.squaredNorm();
+    const double w = weights.empty() ? 1.0 : weights[i];
+    const double ds[3] = {src[i][0] - cs[0], src[i][1] - cs[1], src[i][2] - cs[2]};
+    const double dd[3] = {dst[i][0] - cd[0], dst[i][1] - cd[1], dst[i][2] - cd[2]};
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) {
+        h[3 * r + c] += w * dd[r] * ds[c];
+        ss[3 * r + c] += w * ds[r] * ds[c];
+        sd[3 * r + c] += w * dd[r] * dd[c];
+      }
+    var_s += w * (ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]);
   }
+  const Eigen::Matrix3d hm = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(h);
+  const Eigen::Matrix3d cov_s = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(ss);
+  const Eigen::Matrix3d cov_d = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(sd);
   // Collinear (or coincident) points on either side leave a rotation about their line free.
   auto flat = [](const Eigen::Matrix3d& c) {
     const Vec3 ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(c, Eigen::EigenvaluesOnly).eigenvalues();
     return !(ev[1] > 1e-12 * std::max(ev[2], 1e-300)) || !(ev[2] > 0.0);
   };
   if (flat(cov_s) || flat(cov_d)) return std::nullopt;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(hm, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Vec3 d(1.0, 1.0, (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0);
   Similarity t;
   t.rotation = svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
   if (with_scale) t.scale = svd.singularValues().dot(d) / var_s;
   if (!(t.scale > 0.0) || !std::isfinite(t.scale)) t.scale = 1.0;
-  t.translation = cd - t.scale * (t.rotation * cs);
+  t.translation = Vec3(cd[0], cd[1], cd[2]) - t.scale * (t.rotation * Vec3(cs[0], cs[1], cs[2]));
   return t;
 }
 
@@ -133,10 +138,22 @@ void match_side(const SurfaceSamples& from, const SampleCloud& onto, const Simil
   const size_t n = from.points.size();
   std::vector<int> hit(n, -1);
   std::vector<double> d2(n, 0.0), dots(n, -1.0);
+  // x -> s R x + t and n -> R n on plain doubles.
+  double m[9], r[9];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r[3 * i + j] = t.rotation(i, j), m[3 * i + j] = t.scale * t.rotation(i, j);
+  const double tx = t.translation[0], ty = t.translation[1], tz = t.translation[2];
   parallel::for_each_index((n + 255) / 256, threads, [&](size_t c) {
     for (size_t i = c * 256; i < std::min(n, (c + 1) * 256); ++i) {
-      hit[i] = onto.tree.nearest(t.apply(from.points[i]), &d2[i]);
-      if (hit[i] >= 0) dots[i] = onto.samples.normals[static_cast<size_t>(hit[i])].dot(t.rotation * from.normals[i]);
+      const Vec3& x = from.points[i];
+      const Vec3 y(m[0] * x[0] + m[1] * x[1] + m[2] * x[2] + tx, m[3] * x[0] + m[4] * x[1] + m[5] * x[2] + ty,
+                   m[6] * x[0] + m[7] * x[1] + m[8] * x[2] + tz);
+      hit[i] = onto.tree.nearest(y, &d2[i]);
+      if (hit[i] < 0) continue;
+      const Vec3& nf = from.normals[i];
+      const Vec3& no = onto.samples.normals[static_cast<size_t>(hit[i])];
+      dots[i] = no[0] * (r[0] * nf[0] + r[1] * nf[1] + r[2] * nf[2]) + no[1] * (r[3] * nf[0] + r[4] * nf[1] + r[5] * nf[2]) +
+                no[2] * (r[6] * nf[0] + r[7] * nf[1] + r[8] * nf[2]);
     }
   });
   std::vector<size_t> order(n);

@@ -208,65 +208,73 @@ SurfaceHit TriangleTree::closest_filtered(const Vec3& pv, const Vec3* normal, do
   return best;
 }
 
-PointTree::PointTree(std::vector<Vec3> points) : points_(std::move(points)) {
-  index_.resize(points_.size());
+PointTree::PointTree(const std::vector<Vec3>& points) {
+  const size_t n = points.size();
+  index_.resize(n);
   std::iota(index_.begin(), index_.end(), 0);
-  axis_.assign(points_.size(), 0);
-  build(0, static_cast<int>(points_.size()));
-  // Store the points in tree order so the search reads them without indirection.
-  std::vector<Vec3> ordered(points_.size());
-  for (size_t i = 0; i < index_.size(); ++i) ordered[i] = points_[static_cast<size_t>(index_[i])];
-  points_.swap(ordered);
+  axis_.assign(n, 0);
+  std::vector<Vec3> pts = points;
+  build(pts, 0, static_cast<int>(n));
+  xyz_.resize(3 * n);
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) xyz_[3 * i + static_cast<size_t>(k)] = points[static_cast<size_t>(index_[i])][k];
 }
 
-void PointTree::build(int begin, int end) {
+// Sorts index_[begin, end) into an implicit k-d tree (pts[i] is the point of original index i).
+void PointTree::build(std::vector<Vec3>& pts, int begin, int end) {
   if (end - begin <= 1) return;
-  // The axis of largest spread.
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (int i = begin; i < end; ++i) {
-    const Vec3& q = points_[static_cast<size_t>(index_[static_cast<size_t>(i)])];
+    const Vec3& q = pts[static_cast<size_t>(index_[static_cast<size_t>(i)])];
     lo = lo.cwiseMin(q);
     hi = hi.cwiseMax(q);
   }
-  int axis = 0;
+  int axis = 0;  // the axis of largest spread
   const Vec3 ext = hi - lo;
   if (ext[1] > ext[axis]) axis = 1;
   if (ext[2] > ext[axis]) axis = 2;
   const int mid = (begin + end) / 2;
-  std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end, [&](int x, int y) {
-    return points_[static_cast<size_t>(x)][axis] < points_[static_cast<size_t>(y)][axis];
-  });
+  std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
+                   [&](int x, int y) { return pts[static_cast<size_t>(x)][axis] < pts[static_cast<size_t>(y)][axis]; });
   axis_[static_cast<size_t>(mid)] = static_cast<std::uint8_t>(axis);
-  build(begin, mid);
-  build(mid + 1, end);
+  build(pts, begin, mid);
+  build(pts, mid + 1, end);
 }
 
-void PointTree::search(int begin, int end, const Vec3& p, int& best, double& best_d2) const {
-  while (end > begin) {
-    const int mid = (begin + end) / 2;
-    const Vec3& q = points_[static_cast<size_t>(mid)];
-    const double d2 = (q - p).squaredNorm();
-    if (d2 < best_d2) {
-      best_d2 = d2;
-      best = mid;
-    }
-    if (end - begin == 1) return;
-    const int axis = axis_[static_cast<size_t>(mid)];
-    const double diff = p[axis] - q[axis];
-    const int near_b = diff < 0 ? begin : mid + 1, near_e = diff < 0 ? mid : end;
-    const int far_b = diff < 0 ? mid + 1 : begin, far_e = diff < 0 ? end : mid;
-    search(near_b, near_e, p, best, best_d2);
-    if (diff * diff >= best_d2) return;
-    begin = far_b;
-    end = far_e;
-  }
-}
-
-int PointTree::nearest(const Vec3& p, double* dist2) const {
-  if (points_.empty()) return -1;
+int PointTree::nearest(const Vec3& pv, double* dist2) const {
+  if (index_.empty()) return -1;
+  const double p[3] = {pv[0], pv[1], pv[2]};
   int best = -1;
   double best_d2 = std::numeric_limits<double>::infinity();
-  search(0, static_cast<int>(points_.size()), p, best, best_d2);
+  // Ranges still to visit, each with the squared distance of its splitting plane (a lower bound).
+  struct Range {
+    int begin, end;
+    double bound;
+  };
+  Range stack[64];
+  int top = 0;
+  stack[top++] = {0, static_cast<int>(index_.size()), 0.0};
+  while (top > 0) {
+    Range r = stack[--top];
+    if (r.bound >= best_d2) continue;
+    while (r.end > r.begin) {
+      const int mid = (r.begin + r.end) / 2;
+      const double* q = &xyz_[3 * static_cast<size_t>(mid)];
+      const double d0 = q[0] - p[0], d1 = q[1] - p[1], d2 = q[2] - p[2];
+      const double d = d0 * d0 + d1 * d1 + d2 * d2;
+      if (d < best_d2) {
+        best_d2 = d;
+        best = mid;
+      }
+      if (r.end - r.begin == 1) break;
+      const int axis = axis_[static_cast<size_t>(mid)];
+      const double diff = p[axis] - q[axis];
+      // Descend into the near side now; the far side waits with the plane's distance as bound.
+      if (top < 64) stack[top++] = diff < 0 ? Range{mid + 1, r.end, diff * diff} : Range{r.begin, mid, diff * diff};
+      if (diff < 0) r.end = mid;
+      else r.begin = mid + 1;
+    }
+  }
   if (dist2) *dist2 = best_d2;
   return index_[static_cast<size_t>(best)];
 }

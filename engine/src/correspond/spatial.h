@@ -60,16 +60,17 @@ class TriangleTree {
 class PointTree {
  public:
   PointTree() = default;
-  explicit PointTree(std::vector<Vec3> points);
+  explicit PointTree(const std::vector<Vec3>& points);
   int nearest(const Vec3& p, double* dist2 = nullptr) const;
-  size_t size() const { return points_.size(); }
+  size_t size() const { return index_.size(); }
 
  private:
-  void build(int begin, int end);
-  void search(int begin, int end, const Vec3& p, int& best, double& best_d2) const;
-  std::vector<Vec3> points_;  ///< in tree order
-  std::vector<int> index_;  ///< original index of each stored point
-  std::vector<std::uint8_t> axis_;  ///< split axis of the subtree whose median sits at this slot
+  void build(std::vector<Vec3>& pts, int begin, int end);
+  // Slot i of the implicit tree (the median of its range): coordinates xyz_[3i..3i+2], the
+  // point's original index index_[i], the split axis axis_[i].
+  std::vector<double> xyz_;
+  std::vector<int> index_;
+  std::vector<std::uint8_t> axis_;
 };
 
 }  // namespace polymorph::correspond

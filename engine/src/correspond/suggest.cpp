@@ -23,6 +23,8 @@ std::string_view alignment_method_name(AlignmentMethod m) {
 
 namespace {
 
+constexpr size_t kTorusCompletionMinimum = 7;  // features/net_completion.h: the smallest torus triangulation
+
 void check_meshes(const SurfaceMesh& a, const SurfaceMesh& b) {
   for (auto [m, name] : {std::pair<const SurfaceMesh*, const char*>{&a, "A"}, {&b, "B"}})
     if (m->empty()) throw Error(ErrorCode::kEmptyMesh, std::string("mesh ") + name + " has no faces", {{"mesh", name}});
@@ -149,6 +151,10 @@ SuggestResult suggest_pairs(const SurfaceMesh& a, const SurfaceMesh& b, const Fe
   if (static_cast<int>(out.suggestions.size()) < options.count)
     out.warnings.push_back("only " + std::to_string(out.suggestions.size()) + " of " + std::to_string(options.count) +
                            " pairs could be suggested (every other vertex of A is taken)");
+  const size_t total = spec.features.size() + out.suggestions.size();
+  if (out.genus == 1 && total < kTorusCompletionMinimum)
+    out.warnings.push_back("mesh A has genus 1: net completion needs at least " + std::to_string(kTorusCompletionMinimum) +
+                           " pairs spread round the handle (about 20 is safe); there are " + std::to_string(total));
   return out;
 }
 

@@ -2,12 +2,46 @@
 
 #include "warp.h"
 
+#include <algorithm>
 #include <cmath>
 
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
-
 namespace polymorph::correspond {
+
+namespace {
+
+// Solves K W = D in place (K: n x n symmetric positive definite, row-major, lower triangle used;
+// D: n x 3, overwritten by W) by Cholesky on plain doubles. False when K is not positive definite.
+bool cholesky_solve(std::vector<double>& k, std::vector<double>& d, size_t n) {
+  for (size_t j = 0; j < n; ++j) {
+    double* kj = &k[j * n];
+    double diag = kj[j];
+    for (size_t m = 0; m < j; ++m) diag -= kj[m] * kj[m];
+    if (!(diag > 0.0)) return false;
+    const double l = std::sqrt(diag);
+    kj[j] = l;
+    for (size_t i = j + 1; i < n; ++i) {
+      double* ki = &k[i * n];
+      double v = ki[j];
+      for (size_t m = 0; m < j; ++m) v -= ki[m] * kj[m];
+      ki[j] = v / l;
+    }
+  }
+  for (size_t c = 0; c < 3; ++c) {
+    for (size_t i = 0; i < n; ++i) {  // L y = d
+      double v = d[3 * i + c];
+      for (size_t m = 0; m < i; ++m) v -= k[i * n + m] * d[3 * m + c];
+      d[3 * i + c] = v / k[i * n + i];
+    }
+    for (size_t i = n; i-- > 0;) {  // L^T w = y
+      double v = d[3 * i + c];
+      for (size_t m = i + 1; m < n; ++m) v -= k[m * n + i] * d[3 * m + c];
+      d[3 * i + c] = v / k[i * n + i];
+    }
+  }
+  return true;
+}
+
+}  // namespace
 
 RbfWarp RbfWarp::fit(const std::vector<Vec3>& src, const std::vector<Vec3>& dst, const std::vector<double>& lambda,
                      double beta) {
@@ -16,31 +50,30 @@ RbfWarp RbfWarp::fit(const std::vector<Vec3>& src, const std::vector<Vec3>& dst,
   if (n == 0 || !(beta > 0.0)) return w;
   w.inv2b2_ = 1.0 / (2.0 * beta * beta);
   w.cutoff2_ = 16.1 / w.inv2b2_;  // exp(-16.1) ~ 1e-7
-  Eigen::MatrixXd k(n, n);
-  Eigen::MatrixXd d(n, 3);
+  std::vector<double> k(n * n), d(3 * n);
   for (size_t i = 0; i < n; ++i) {
-    for (size_t j = i; j < n; ++j) {
-      const double v = std::exp(-(src[i] - src[j]).squaredNorm() * w.inv2b2_);
-      k(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = v;
-      k(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(i)) = v;
+    for (size_t j = 0; j < i; ++j) {
+      const double d0 = src[i][0] - src[j][0], d1 = src[i][1] - src[j][1], d2 = src[i][2] - src[j][2];
+      k[i * n + j] = std::exp(-(d0 * d0 + d1 * d1 + d2 * d2) * w.inv2b2_);
     }
-    // A tiny floor keeps the system positive definite when two centres coincide.
-    k(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) += std::max(lambda[i], 1e-9);
-    d.row(static_cast<Eigen::Index>(i)) = (dst[i] - src[i]).transpose();
+    for (size_t c = 0; c < 3; ++c) d[3 * i + c] = dst[i][static_cast<Eigen::Index>(c)] - src[i][static_cast<Eigen::Index>(c)];
   }
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(k);
-  Eigen::MatrixXd sol;
-  if (ldlt.info() == Eigen::Success) sol = ldlt.solve(d);
-  if (sol.size() == 0 || !sol.allFinite()) sol = k.fullPivLu().solve(d);
-  if (!sol.allFinite()) return RbfWarp{};
-  w.centers_.resize(3 * n);
-  w.weights_.resize(3 * n);
-  for (size_t i = 0; i < n; ++i)
-    for (int k = 0; k < 3; ++k) {
-      w.centers_[3 * i + static_cast<size_t>(k)] = src[i][k];
-      w.weights_[3 * i + static_cast<size_t>(k)] = sol(static_cast<Eigen::Index>(i), k);
-    }
-  return w;
+  // The kernel is positive definite for distinct centres; the diagonal term (at least a tiny
+  // floor, raised when the factorization still fails: coinciding centres) keeps it so.
+  for (double floor = 1e-9; floor < 1.0; floor *= 100.0) {
+    std::vector<double> kk = k, dd = d;
+    for (size_t i = 0; i < n; ++i) kk[i * n + i] = 1.0 + std::max(lambda[i], floor);
+    if (!cholesky_solve(kk, dd, n)) continue;
+    bool finite = true;
+    for (double v : dd) finite = finite && std::isfinite(v);
+    if (!finite) continue;
+    w.centers_.resize(3 * n);
+    w.weights_ = std::move(dd);
+    for (size_t i = 0; i < n; ++i)
+      for (size_t c = 0; c < 3; ++c) w.centers_[3 * i + c] = src[i][static_cast<Eigen::Index>(c)];
+    return w;
+  }
+  return RbfWarp{};
 }
 
 Vec3 RbfWarp::apply(const Vec3& x) const {
