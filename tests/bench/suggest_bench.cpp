@@ -4,6 +4,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "fixtures.h"
 #include "net_cases.h"
 #include "polymorph/correspond/suggest.h"
 

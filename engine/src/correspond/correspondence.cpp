@@ -34,21 +34,29 @@ constexpr double kAmbiguousAxes = 0.8;  // variance ratio above which two princi
 // Farthest-point sampling of `count` vertices by Euclidean distance (deterministic: starts at the
 // vertex farthest from the mean).
 std::vector<Vertex> euclidean_fps(const SurfaceMesh& m, int count) {
-  const auto& pos = m.positions();
-  const size_t n = pos.size();
+  const size_t n = m.n_vertices();
   std::vector<Vertex> out;
   if (n == 0 || count <= 0) return out;
-  Vec3 mean = Vec3::Zero();
-  for (const Vec3& p : pos) mean += p;
-  mean /= static_cast<double>(n);
+  std::vector<double> xyz(3 * n);
+  double mean[3] = {0, 0, 0};
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      xyz[3 * i + static_cast<size_t>(k)] = m.positions()[i][k];
+      mean[k] += m.positions()[i][k] / static_cast<double>(n);
+    }
+  auto dist2 = [&](size_t i, const double* q) {
+    const double* p = &xyz[3 * i];
+    return (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]);
+  };
   std::vector<double> d(n);
-  for (size_t i = 0; i < n; ++i) d[i] = m.is_isolated(Vertex(static_cast<int>(i))) ? -1.0 : (pos[i] - mean).squaredNorm();
+  for (size_t i = 0; i < n; ++i) d[i] = m.is_isolated(Vertex(static_cast<int>(i))) ? -1.0 : dist2(i, mean);
   for (int k = 0; k < count && k < static_cast<int>(n); ++k) {
     const size_t best = static_cast<size_t>(std::max_element(d.begin(), d.end()) - d.begin());
     if (!(d[best] > 0.0) && k > 0) break;
     out.push_back(Vertex(static_cast<int>(best)));
+    const double q[3] = {xyz[3 * best], xyz[3 * best + 1], xyz[3 * best + 2]};
     for (size_t i = 0; i < n; ++i)
-      if (d[i] >= 0.0) d[i] = k == 0 ? (pos[i] - pos[best]).squaredNorm() : std::min(d[i], (pos[i] - pos[best]).squaredNorm());
+      if (d[i] >= 0.0) d[i] = k == 0 ? dist2(i, q) : std::min(d[i], dist2(i, q));
   }
   return out;
 }

@@ -223,19 +223,19 @@ PointTree::PointTree(const std::vector<Vec3>& points) {
 // Sorts index_[begin, end) into an implicit k-d tree (pts[i] is the point of original index i).
 void PointTree::build(std::vector<Vec3>& pts, int begin, int end) {
   if (end - begin <= 1) return;
-  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  double lo[3], hi[3];
+  for (int k = 0; k < 3; ++k) lo[k] = std::numeric_limits<double>::infinity(), hi[k] = -lo[k];
   for (int i = begin; i < end; ++i) {
-    const Vec3& q = pts[static_cast<size_t>(index_[static_cast<size_t>(i)])];
-    lo = lo.cwiseMin(q);
-    hi = hi.cwiseMax(q);
+    const double* q = pts[static_cast<size_t>(index_[static_cast<size_t>(i)])].data();
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], q[k]), hi[k] = std::max(hi[k], q[k]);
   }
   int axis = 0;  // the axis of largest spread
-  const Vec3 ext = hi - lo;
-  if (ext[1] > ext[axis]) axis = 1;
-  if (ext[2] > ext[axis]) axis = 2;
+  if (hi[1] - lo[1] > hi[axis] - lo[axis]) axis = 1;
+  if (hi[2] - lo[2] > hi[axis] - lo[axis]) axis = 2;
   const int mid = (begin + end) / 2;
+  const Vec3* data = pts.data();
   std::nth_element(index_.begin() + begin, index_.begin() + mid, index_.begin() + end,
-                   [&](int x, int y) { return pts[static_cast<size_t>(x)][axis] < pts[static_cast<size_t>(y)][axis]; });
+                   [data, axis](int x, int y) { return data[x].data()[axis] < data[y].data()[axis]; });
   axis_[static_cast<size_t>(mid)] = static_cast<std::uint8_t>(axis);
   build(pts, begin, mid);
   build(pts, mid + 1, end);
