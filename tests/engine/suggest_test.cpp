@@ -270,8 +270,10 @@ TEST(Suggest, DISABLED_Genus1Census) {
   for (const char* bname : {"genus1/small/bob_dec300.obj", "genus1/small/bob_dec600.obj", "genus1/medium/bob_tri.obj"}) {
     const SurfaceMesh bob = load(bname);
     const auto uvb = torus_angles(bob, 1, Vec3(0.15, 0, 0));
+    int ok_rigid = 0, ok_warped = 0;
     for (double phase : {0.0, 0.4, 0.8, 1.2}) {
       for (int count : {8, 12, 16, 20, 26}) {
+       for (int rounds : {0, 6}) {
         nlohmann::json doc;
         doc["features"] = nlohmann::json::array();
         for (int k = 0; k < 4; ++k) {
@@ -281,6 +283,7 @@ TEST(Suggest, DISABLED_Genus1Census) {
         doc["options"] = {{"complete_net", true}};
         cr::SuggestOptions opt;
         opt.count = count;
+        opt.nonrigid_rounds = rounds;
         std::string result = "ok";
         try {
           const nlohmann::json out = cr::suggest(torus, bob, doc, opt);
@@ -289,9 +292,12 @@ TEST(Suggest, DISABLED_Genus1Census) {
         } catch (const Error& e) {
           result = e.what();
         }
-        std::printf("%s phase %.1f count %d: %s\n", bname, phase, count, result.substr(0, 150).c_str());
+        if (result == "ok") (rounds ? ok_warped : ok_rigid)++;
+        std::printf("%s phase %.1f count %d rounds %d: %s\n", bname, phase, count, rounds, result.substr(0, 150).c_str());
+       }
       }
     }
+    std::printf("%s: valid morphs %d of 20 with the warp, %d of 20 rigid + closest point only\n", bname, ok_warped, ok_rigid);
   }
 }
 
