@@ -469,3 +469,30 @@ TEST(Suggest, DISABLED_Large) {
                 std::string(cr::alignment_method_name(r.alignment.method)).c_str());
   }
 }
+
+// B is A moved by a known similarity: the alignment (B onto A) is its inverse, from pairs and from
+// the principal axes alike, and every vertex's partner is itself.
+TEST(Suggest, RecoversAKnownSimilarity) {
+  const SurfaceMesh a = load("genus0/small/spot_dec600.obj");
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.9, Vec3(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  const double s = 1.7;
+  const Vec3 t(0.3, -2.0, 1.0);
+  SurfaceMesh b = a;
+  for (Vec3& p : b.positions()) p = s * (r * p) + t;
+  std::vector<Vertex> all;
+  for (size_t v = 0; v < a.n_vertices(); ++v) all.push_back(Vertex(static_cast<int>(v)));
+  for (const FeatureSpec& spec : {identity_pairs({0, 50, 100, 150}), FeatureSpec{}}) {
+    cr::Alignment al;
+    const auto parts = cr::map_to_b(a, b, spec, all, {}, &al);
+    EXPECT_EQ(al.method, spec.features.empty() ? cr::AlignmentMethod::kPrincipalAxes : cr::AlignmentMethod::kPairs);
+    EXPECT_LT((al.rotation - r.transpose()).norm(), 0.02) << al.rotation;
+    EXPECT_NEAR(al.scale, 1.0 / s, 0.01);
+    EXPECT_LT((al.translation + r.transpose() * t / s).norm(), 0.02) << al.translation.transpose();
+    int same = 0;
+    for (size_t v = 0; v < all.size(); ++v) {
+      same += parts[v].vertex == all[v];
+      EXPECT_GE(parts[v].confidence, 0.0);
+    }
+    EXPECT_GE(same, static_cast<int>(0.98 * static_cast<double>(all.size()))) << spec.features.size() << " pairs";
+  }
+}

@@ -14,21 +14,22 @@ namespace polymorph::correspond {
 
 namespace {
 
-// Tunables, measured on human_man -> human_woman, spot -> blub and torus -> bob (tests/engine/suggest_test.cpp).
-constexpr double kBetaStart = 0.25;   // warp kernel width, first round (fraction of B's diagonal)
-constexpr double kBetaEnd = 0.06;     // last round
-constexpr double kPairLambda = 1e-6;  // picked pairs: interpolated
-constexpr double kSampleLambda = 0.5; // closest-point constraints: soft
-constexpr double kFacing = 0.3;       // minimum normal agreement of a closest-point constraint
-constexpr int kBackSamples = 20000;   // warped A vertices kept for the mutual check
-constexpr int kDenseSamples = 10000;   // warped A vertices B's controls land on in each round
-constexpr double kUnmatched = 0.1;    // distance a control without a facing match counts (fraction of B's diagonal)
-constexpr double kPairPull = 0.2;     // weight of all picked pairs together in ICP, relative to the samples
-constexpr int kCoarseCloud = 1500;   // surface samples per mesh the coarse ICP scan matches against
-constexpr int kFineCloud = 8000;     // and the refinement
-constexpr size_t kRefinedStarts = 4;  // coarse ICP starts refined
-constexpr double kCloseScore = 0.15;  // refined fits within this fraction of the best go through the warp
-constexpr size_t kWarpedStarts = 4;   // at most this many
+// Tunables, measured on human_man -> human_woman, spot -> blub and torus -> bob
+// (tests/engine/suggest_test.cpp).
+constexpr double kBetaStart = 0.25;     // warp kernel width, first round (fraction of B's diagonal)
+constexpr double kBetaEnd = 0.06;       // last round
+constexpr double kPairLambda = 1e-6;    // picked pairs: interpolated
+constexpr double kSampleLambda = 0.5;   // closest-point constraints: soft
+constexpr double kFacing = 0.3;         // minimum normal agreement of a closest-point constraint
+constexpr int kBackSamples = 20000;     // warped A vertices kept for the mutual check
+constexpr int kDenseSamples = 10000;    // warped A vertices B's controls land on in each round
+constexpr double kUnmatched = 0.1;      // distance a control without a facing match counts (fraction of B's diagonal)
+constexpr double kPairPull = 0.2;       // weight of all picked pairs together in ICP, relative to the samples
+constexpr int kCoarseCloud = 1500;      // surface samples per mesh the coarse ICP scan matches against
+constexpr int kFineCloud = 8000;        // and the refinement
+constexpr size_t kRefinedStarts = 4;    // coarse ICP starts refined
+constexpr double kCloseScore = 0.15;    // refined fits within this fraction of the best go through the warp
+constexpr size_t kWarpedStarts = 4;     // at most this many
 constexpr double kAmbiguousAxes = 0.8;  // variance ratio above which two principal axes may swap
 
 // Farthest-point sampling of `count` vertices by Euclidean distance (deterministic: starts at the
@@ -161,7 +162,6 @@ CorrespondenceModel::CorrespondenceModel(const SurfaceMesh& a, const SurfaceMesh
       options.threads,
       [&] {
         normals_a_ = vertex_normals(a);
-        tree_a_ = TriangleTree(a);
         controls_a_ = euclidean_fps(a, options.nonrigid_controls);
       },
       [&] {

@@ -60,7 +60,7 @@ class CorrespondenceModel {
   SuggestOptions options_;
   double diag_a_ = 1.0, diag_b_ = 1.0;
   std::vector<Vec3> normals_a_, normals_b_;
-  TriangleTree tree_a_, tree_b_;
+  TriangleTree tree_b_;  ///< B's faces: where warped points land
   std::vector<Vertex> controls_a_, controls_b_;  ///< spread vertices: the warp's closest-point constraints
   std::vector<Vertex> dense_a_;                  ///< A's vertices (a subsample on large meshes) B's controls land on
   Fit fit_;

@@ -5,8 +5,9 @@
 //
 //   rigid:     >= 3 picked pairs: the similarity (rotation, translation, uniform scale) of the pairs
 //              (Umeyama). Fewer (none included): the principal-axes frames of A and B with their
-//              sign flips (proper rotations; all axis orders when two axes are nearly equal), each
-//              refined by symmetric rigid ICP with scale, the best fit kept.
+//              sign flips (proper rotations; also the swapped orders of axes whose variances are
+//              nearly equal), each refined by symmetric rigid ICP with scale; the close fits go on
+//              through the warp and the one that fits best after it is kept.
 //   nonrigid:  a Gaussian RBF displacement field that interpolates the picked pairs, refined over a
 //              few coarse-to-fine rounds by closest points (A's samples onto B and B's onto A, each
 //              facing the same way) as soft constraints.
