@@ -2,11 +2,14 @@
 // decoder module from npm `draco3d`, and the unit tests call it with the same module in node.
 //
 // decodeDraco( draco, bytes, request ) -> { index, attributes: [{ name, array, itemSize, normalized }],
-//                                            vertexCount, faceCount, geometryType }
+//                                            vertexCount, faceCount, geometryType, metadata? }
 // request.attributeIDs   : { name: draco unique id }  (glTF KHR_draco_mesh_compression, stream headers)
 // request.attributeTypes : { name: 'Float32Array' | 'Uint16Array' | ... } (default Float32Array)
 // request.byMetadata     : also decode every attribute that carries a metadata entry "name"
 // request.includeAll     : also decode every remaining attribute, named by its type and unique id
+// request.geometryMetadata : also read the geometry metadata entries the stream payloads carry
+//                          (proto/stream-frames.md) into result.metadata: { generator, polymorph_format,
+//                          keyframes, patch, patch_count }, each only when present
 
 const TYPED = {
 	Float32Array: { ctor: Float32Array, dt: 'DT_FLOAT32' },
@@ -75,6 +78,7 @@ function _extract( draco, decoder, geometry, isMesh, request ) {
 
 	}
 
+	if ( request.geometryMetadata ) out.metadata = _geometryMetadata( draco, decoder, geometry );
 	const wanted = new Map(); // unique id -> name
 	const types = request.attributeTypes || {};
 	for ( const name in request.attributeIDs || {} ) wanted.set( request.attributeIDs[ name ], name );
@@ -114,6 +118,31 @@ function _extract( draco, decoder, geometry, isMesh, request ) {
 		const array = new typed.ctor( draco.HEAPF32.buffer, ptr, count ).slice();
 		draco._free( ptr );
 		out.attributes.push( { name, array, itemSize, normalized: attribute.normalized() } );
+
+	}
+
+	return out;
+
+}
+
+// Draco metadata entries have no type tag: the names the payloads use, with their types.
+const METADATA_INTS = [ 'polymorph_format', 'keyframes', 'patch', 'patch_count' ];
+const METADATA_STRINGS = [ 'generator' ];
+
+function _geometryMetadata( draco, decoder, geometry ) {
+
+	const out = {};
+	const meta = decoder.GetMetadata( geometry );
+	if ( ! meta || meta.ptr === 0 ) return out;
+	const querier = new draco.MetadataQuerier();
+	try {
+
+		for ( const name of METADATA_INTS ) if ( querier.HasEntry( meta, name ) ) out[ name ] = querier.GetIntEntry( meta, name );
+		for ( const name of METADATA_STRINGS ) if ( querier.HasEntry( meta, name ) ) out[ name ] = querier.GetStringEntry( meta, name );
+
+	} finally {
+
+		draco.destroy( querier );
 
 	}
 

@@ -3,6 +3,7 @@
 // with P0 = `position` (on A), P1 = `control1`, P2 = `control2`, P3 = `positionB`, and
 // t = easing( clamp( (time - start) / (end - start) ) ) from the vertex's `timing` (start, end).
 // Shading is flat from screen-space derivatives, so no normals need to be streamed.
+// KeyframeMaterial (below) draws keyframed patches (payload format 3, keyframes.js) instead.
 
 import { Color, DoubleSide, ShaderMaterial, Vector4 } from 'three';
 import { EASING_MODES } from './bezier.js';
@@ -62,8 +63,15 @@ const fragmentShader = /* glsl */ `
 uniform vec3 uColor;
 uniform float uOpacity;
 varying vec3 vViewPosition;
+#ifdef PM_NORMALS
+varying vec3 vNormal;
+#endif
 void main() {
+#ifdef PM_NORMALS
+	vec3 n = normalize( vNormal );
+#else
 	vec3 n = normalize( cross( dFdx( vViewPosition ), dFdy( vViewPosition ) ) );
+#endif
 	vec3 l = normalize( vec3( 0.3, 0.5, 1.0 ) );
 	float diffuse = abs( dot( n, l ) );
 	vec3 c = uColor * ( 0.28 + 0.72 * diffuse );
@@ -113,6 +121,104 @@ export class MorphMaterial extends ShaderMaterial {
 	setUseTiming( on ) {
 
 		this.uniforms.uUseTiming.value = on ? 1 : 0;
+		return this;
+
+	}
+
+	setColor( color ) {
+
+		this.uniforms.uColor.value.set( color );
+		return this;
+
+	}
+
+}
+
+// Keyframed patches (format 3): p = (1 - t) P0 + t P3 + (1 - u) offset_k + u offset_{k+1} with the
+// offsets of the segment's two keys as attributes `keyLo`, `keyHi` (MorphPatches gathers them when
+// t enters another segment) and u the position inside it. No timing window and no easing: the
+// keys have them baked in. With normals on A and B and the rotation vector A -> B (PM_NORMALS):
+// n(t) = normalize( (1 - t) Rot( t r ) n_a + t Rot( (t - 1) r ) n_b ), shaded smooth.
+export const KEYFRAME_GLSL = /* glsl */ `
+vec3 pm_rotate( vec3 w, vec3 v ) {
+	float a = length( w );
+	if ( a < 1e-8 ) return v;
+	vec3 k = w / a;
+	float c = cos( a ), s = sin( a );
+	return v * c + cross( k, v ) * s + k * dot( k, v ) * ( 1.0 - c );
+}
+vec3 pm_keyframe_position( vec3 p0, vec3 p3, vec3 lo, vec3 hi, float t, float u ) {
+	return mix( p0, p3, t ) + mix( lo, hi, u );
+}
+`;
+
+const keyframeVertexShader = /* glsl */ `
+attribute vec3 positionB;
+attribute vec3 keyLo;
+attribute vec3 keyHi;
+uniform float uTime;
+uniform float uSegmentU;
+varying vec3 vViewPosition;
+#ifdef PM_NORMALS
+attribute vec3 normalA;
+attribute vec3 normalB;
+attribute vec3 rotation;
+varying vec3 vNormal;
+#endif
+${ KEYFRAME_GLSL }
+void main() {
+	vec3 p = pm_keyframe_position( position, positionB, keyLo, keyHi, uTime, uSegmentU );
+#ifdef PM_NORMALS
+	vec3 n = ( 1.0 - uTime ) * pm_rotate( uTime * rotation, normalA ) + uTime * pm_rotate( ( uTime - 1.0 ) * rotation, normalB );
+	float len = length( n );
+	vNormal = normalMatrix * ( len > 1e-12 ? n / len : normalA );
+#endif
+	vec4 mv = modelViewMatrix * vec4( p, 1.0 );
+	vViewPosition = - mv.xyz;
+	gl_Position = projectionMatrix * mv;
+}
+`;
+
+export class KeyframeMaterial extends ShaderMaterial {
+
+	/** normals: the patch has normal_a, normal_b and rotation (smooth shading), else flat. */
+	constructor( { color = 0xcccccc, normals = false } = {} ) {
+
+		super( {
+			uniforms: {
+				uTime: { value: 0 },
+				uSegmentU: { value: 0 },
+				uColor: { value: new Color( color ) },
+				uOpacity: { value: 1 },
+			},
+			defines: normals ? { PM_NORMALS: '' } : {},
+			vertexShader: keyframeVertexShader,
+			fragmentShader,
+			side: DoubleSide,
+		} );
+		this.isMorphMaterial = true;
+		this.isKeyframeMaterial = true;
+
+	}
+
+	/** t: the morph time; u: where t lies between the two keys whose offsets keyLo, keyHi hold. */
+	setTime( t, u = 0 ) {
+
+		this.uniforms.uTime.value = t;
+		this.uniforms.uSegmentU.value = u;
+		return this;
+
+	}
+
+	/** Easing is baked into the keys (the server applies the job's easing): nothing to do. */
+	setEasing() {
+
+		return this;
+
+	}
+
+	setUseTiming() {
+
 		return this;
 
 	}

@@ -1,9 +1,13 @@
-// The merged mesh as it streams in: one three.js Mesh per patch, with the Bezier control points
-// as vertex attributes and a MorphMaterial that evaluates the morph in the vertex shader.
-// A patch that arrives again (a newer revision) replaces the old one.
+// The merged mesh as it streams in: one three.js Mesh per patch. Bezier patches (payload format 2)
+// carry the control points as vertex attributes and a MorphMaterial evaluates the morph in the
+// vertex shader; keyframed patches (format 3, what as-rigid-as-possible jobs stream as their final
+// frames; keyframes.js) get a KeyframeMaterial and the offsets of the two keys around the current
+// time. A patch that arrives again (a newer revision) replaces the old one, whatever its format.
 
 import { Box3, BufferAttribute, BufferGeometry, Group, Mesh, Sphere, Vector3 } from 'three';
-import { MorphMaterial } from './MorphMaterial.js';
+import { KeyframeMaterial, MorphMaterial } from './MorphMaterial.js';
+import { bernstein3, localTime } from './bezier.js';
+import { evaluateKeyframePositions, gatherKeyOffset, keyframeMotionBox, keyframeSegment } from './keyframes.js';
 import { patchColor } from '../view/SurfaceMesh.js';
 
 const PREFIX = 'MorphPatches: ';
@@ -12,6 +16,7 @@ const PREFIX = 'MorphPatches: ';
 // read through Draco attribute metadata `name`, -> the shader's attribute names.
 // Format 2 payloads carry the control points as offsets from the straight line
 // (control_1_offset = P1 - (2 P0 + P3) / 3, control_2_offset = P2 - (P0 + 2 P3) / 3).
+// Format 3 payloads carry K keys instead (key_offsets, K - 2 inner keys) and a rotation vector.
 export const PAYLOAD_ATTRIBUTES = {
 	position: [ 'position_a' ],
 	control1Offset: [ 'control_1_offset' ],
@@ -21,10 +26,14 @@ export const PAYLOAD_ATTRIBUTES = {
 	positionB: [ 'position_b' ],
 	timing: [ 'timing' ],
 	vertexId: [ 'vertex_id' ],
+	keyOffsets: [ 'key_offsets' ],
+	rotation: [ 'rotation' ],
+	normalA: [ 'normal_a' ],
+	normalB: [ 'normal_b' ],
 };
 
 /** The decode request for a payload: every named attribute, vertex_id as uint32. */
-export const PAYLOAD_DECODE_REQUEST = { byMetadata: true, attributeTypes: { vertex_id: 'Uint32Array', patch_id: 'Uint32Array' } };
+export const PAYLOAD_DECODE_REQUEST = { byMetadata: true, geometryMetadata: true, attributeTypes: { vertex_id: 'Uint32Array', patch_id: 'Uint32Array' } };
 
 /**
  * A payload may hold several small patches (proto/stream-frames.md: a `patch_id` attribute per
@@ -65,6 +74,7 @@ export function splitPayloadByPatch( decoded, patch ) {
 	return [ ...groups.entries() ].sort( ( a, b ) => a[ 0 ] - b[ 0 ] ).map( ( [ p, g ] ) => ( {
 		patch: p,
 		decoded: {
+			metadata: decoded.metadata,
 			index: new Uint32Array( g.faces ),
 			vertexCount: g.points.length,
 			faceCount: g.faces.length / 3,
@@ -85,9 +95,23 @@ export function splitPayloadByPatch( decoded, patch ) {
 }
 
 /**
- * Maps a decode result's attributes to the shader's names. Returns
- * { index, attributes: { position, control1, control2, positionB, timing? } } or throws naming
- * what is missing.
+ * The payload format of a decode result: its geometry metadata `polymorph_format` when the decode
+ * read it, else 3 when it has `key_offsets` (and no control points), else 2 (1 and 2 read alike).
+ */
+export function payloadFormat( decoded ) {
+
+	const f = decoded.metadata && decoded.metadata.polymorph_format;
+	if ( Number.isInteger( f ) ) return f;
+	const names = new Set( decoded.attributes.map( ( a ) => a.name ) );
+	return names.has( 'key_offsets' ) && ! names.has( 'control_1_offset' ) && ! names.has( 'control_1' ) ? 3 : 2;
+
+}
+
+/**
+ * Maps a decode result's attributes to the shader's names. Returns, for formats 1 and 2,
+ * { format: 2, index, attributes: { position, control1, control2, positionB, timing?, vertexId? } };
+ * for format 3, { format: 3, keyframes: K, index, attributes: { position, positionB, keyOffsets?
+ * (absent when K = 2), rotation?, normalA?, normalB?, vertexId? } }. Throws naming what is missing.
  */
 export function mapPayloadAttributes( decoded, patch = '?' ) {
 
@@ -100,6 +124,11 @@ export function mapPayloadAttributes( decoded, patch = '?' ) {
 
 	}
 
+	const format = payloadFormat( decoded );
+	const missing = ( name ) => new Error( PREFIX + 'patch ' + patch + ' has no ' + name + ' attribute (got ' + [ ...byName.keys() ].join( ', ' ) + ')' );
+	if ( format === 3 ) return _mapKeyframes( decoded, out, patch, missing );
+	if ( format > 3 ) throw new Error( PREFIX + 'patch ' + patch + ' has payload format ' + format + ', which this page does not read (it reads 1, 2 and 3): reload the page' );
+
 	// Absolute control points from their offsets (format 2) once both ends are known.
 	for ( const [ key, offset, wa ] of [ [ 'control1', 'control1Offset', 2 / 3 ], [ 'control2', 'control2Offset', 1 / 3 ] ] ) {
 
@@ -111,17 +140,40 @@ export function mapPayloadAttributes( decoded, patch = '?' ) {
 
 	}
 
-	for ( const need of [ 'position', 'control1', 'control2', 'positionB' ] ) {
+	for ( const need of [ 'position', 'control1', 'control2', 'positionB' ] ) if ( ! out[ need ] ) throw missing( PAYLOAD_ATTRIBUTES[ need ][ 0 ] );
+	const attributes = {};
+	for ( const k of [ 'position', 'control1', 'control2', 'positionB', 'timing', 'vertexId' ] ) if ( out[ k ] ) attributes[ k ] = out[ k ];
+	return { format: 2, index: decoded.index, attributes };
 
-		if ( ! out[ need ] ) {
+}
 
-			throw new Error( PREFIX + 'patch ' + patch + ' has no ' + PAYLOAD_ATTRIBUTES[ need ][ 0 ] + ' attribute (got ' + [ ...byName.keys() ].join( ', ' ) + ')' );
+function _mapKeyframes( decoded, out, patch, missing ) {
+
+	for ( const need of [ 'position', 'positionB' ] ) if ( ! out[ need ] ) throw missing( PAYLOAD_ATTRIBUTES[ need ][ 0 ] );
+	const meta = decoded.metadata || {};
+	let keyframes = meta.keyframes;
+	if ( keyframes === undefined && out.keyOffsets ) keyframes = out.keyOffsets.itemSize / 3 + 2;
+	if ( ! Number.isInteger( keyframes ) || keyframes < 2 ) {
+
+		throw new Error( PREFIX + 'patch ' + patch + ' (format 3) has ' + ( keyframes === undefined ? 'no keyframes count in its metadata' : 'keyframes = ' + keyframes + ', not an integer >= 2' ) );
+
+	}
+
+	if ( keyframes > 2 ) {
+
+		if ( ! out.keyOffsets ) throw missing( 'key_offsets' );
+		if ( out.keyOffsets.itemSize !== 3 * ( keyframes - 2 ) ) {
+
+			throw new Error( PREFIX + 'patch ' + patch + ': key_offsets has ' + out.keyOffsets.itemSize + ' components per point, ' + keyframes + ' keyframes need ' + 3 * ( keyframes - 2 ) );
 
 		}
 
 	}
 
-	return { index: decoded.index, attributes: out };
+	const attributes = { position: out.position, positionB: out.positionB };
+	if ( keyframes > 2 ) attributes.keyOffsets = out.keyOffsets;
+	for ( const k of [ 'rotation', 'normalA', 'normalB', 'vertexId' ] ) if ( out[ k ] ) attributes[ k ] = out[ k ];
+	return { format: 3, keyframes, index: decoded.index, attributes };
 
 }
 
@@ -130,7 +182,7 @@ export class MorphPatches extends Group {
 	constructor() {
 
 		super();
-		this.patches = new Map(); // patch -> { mesh, revision }
+		this.patches = new Map(); // patch -> { mesh, revision, format, keys? }
 		this.time = 0;
 		this.easing = { mode: 'linear' };
 		this.useTiming = true;
@@ -139,12 +191,36 @@ export class MorphPatches extends Group {
 
 	}
 
+	/** How many patches are keyframed (format 3). */
+	get keyframedCount() {
+
+		let n = 0;
+		for ( const p of this.patches.values() ) if ( p.format === 3 ) n ++;
+		return n;
+
+	}
+
 	/** Adds or replaces a patch from a decode result. Returns false for an older revision. */
 	setPatch( patch, revision, decoded ) {
 
 		const old = this.patches.get( patch );
 		if ( old && old.revision > revision ) return false;
-		const { index, attributes } = mapPayloadAttributes( decoded, patch );
+		const mapped = mapPayloadAttributes( decoded, patch );
+		const entry = mapped.format === 3 ? this._keyframePatch( patch, mapped ) : this._bezierPatch( patch, mapped );
+		entry.revision = revision;
+		entry.mesh.name = 'patch ' + patch;
+		entry.mesh.userData.patch = patch;
+		if ( old ) this._removeMesh( old.mesh );
+		this.add( entry.mesh );
+		this.patches.set( patch, entry );
+		if ( entry.format === 3 ) this._setKeyframeTime( entry, this.time );
+		this._count();
+		return true;
+
+	}
+
+	_bezierPatch( patch, { index, attributes } ) {
+
 		const g = new BufferGeometry();
 		if ( index ) g.setIndex( new BufferAttribute( index, 1 ) );
 		g.setAttribute( 'position', new BufferAttribute( attributes.position.array, 3 ) );
@@ -162,21 +238,80 @@ export class MorphPatches extends Group {
 		for ( let i = 0; i < mid.length; i ++ ) mid[ i ] = ( p0[ i ] + 3 * p1[ i ] + 3 * p2[ i ] + p3[ i ] ) / 8;
 		g.userData.fitPoints = [ p0, p3, mid ];
 		const material = new MorphMaterial( { color: patchColor( patch ), time: this.time } ).setEasing( this.easing ).setUseTiming( this.useTiming && !! attributes.timing );
-		const mesh = new Mesh( g, material );
-		mesh.name = 'patch ' + patch;
-		mesh.userData.patch = patch;
-		if ( old ) this._removeMesh( old.mesh );
-		this.add( mesh );
-		this.patches.set( patch, { mesh, revision } );
-		this._count();
-		return true;
+		return { mesh: new Mesh( g, material ), format: 2, hasTiming: !! attributes.timing };
+
+	}
+
+	_keyframePatch( patch, { index, keyframes, attributes } ) {
+
+		const g = new BufferGeometry();
+		if ( index ) g.setIndex( new BufferAttribute( index, 1 ) );
+		const p0 = attributes.position.array, p3 = attributes.positionB.array;
+		const offsets = attributes.keyOffsets ? attributes.keyOffsets.array : null;
+		g.setAttribute( 'position', new BufferAttribute( p0, 3 ) );
+		g.setAttribute( 'positionB', new BufferAttribute( p3, 3 ) );
+		g.setAttribute( 'keyLo', new BufferAttribute( new Float32Array( p0.length ), 3 ) );
+		g.setAttribute( 'keyHi', new BufferAttribute( new Float32Array( p0.length ), 3 ) );
+		const normals = !! ( attributes.normalA && attributes.normalB );
+		if ( normals ) {
+
+			g.setAttribute( 'normalA', new BufferAttribute( attributes.normalA.array, 3 ) );
+			g.setAttribute( 'normalB', new BufferAttribute( attributes.normalB.array, 3 ) );
+			g.setAttribute( 'rotation', new BufferAttribute( attributes.rotation ? attributes.rotation.array : new Float32Array( p0.length ), 3 ) );
+
+		}
+
+		const box = keyframeMotionBox( p0, p3, offsets, keyframes );
+		g.boundingSphere = new Box3( new Vector3().fromArray( box.min ), new Vector3().fromArray( box.max ) ).getBoundingSphere( new Sphere() );
+		g.userData.fitPoints = [ p0, p3, evaluateKeyframePositions( p0, p3, offsets, keyframes, 0.5 ) ];
+		const material = new KeyframeMaterial( { color: patchColor( patch ), normals } );
+		return { mesh: new Mesh( g, material ), format: 3, keys: { keyframes, offsets, segment: - 1 } };
+
+	}
+
+	/** Shows keyframed patch `entry` at time t: the offsets of the keys around t, t and u to the shader. */
+	_setKeyframeTime( entry, t ) {
+
+		const keys = entry.keys;
+		const { k, u } = keyframeSegment( t, keys.keyframes );
+		const g = entry.mesh.geometry;
+		if ( k !== keys.segment ) {
+
+			let lo = g.getAttribute( 'keyLo' ), hi = g.getAttribute( 'keyHi' );
+			if ( k === keys.segment + 1 ) {
+
+				// One segment on (playing forwards): the old upper key is the new lower one.
+				[ lo, hi ] = [ hi, lo ];
+				g.setAttribute( 'keyLo', lo );
+				g.setAttribute( 'keyHi', hi );
+
+			} else {
+
+				gatherKeyOffset( keys.offsets, keys.keyframes, k, lo.array );
+				lo.needsUpdate = true;
+
+			}
+
+			gatherKeyOffset( keys.offsets, keys.keyframes, k + 1, hi.array );
+			hi.needsUpdate = true;
+			keys.segment = k;
+
+		}
+
+		entry.mesh.material.setTime( t <= 0 ? 0 : t >= 1 ? 1 : t, u );
 
 	}
 
 	setTime( t ) {
 
 		this.time = t;
-		for ( const { mesh } of this.patches.values() ) mesh.material.setTime( t );
+		for ( const entry of this.patches.values() ) {
+
+			if ( entry.format === 3 ) this._setKeyframeTime( entry, t );
+			else entry.mesh.material.setTime( t );
+
+		}
+
 		return this;
 
 	}
@@ -186,6 +321,57 @@ export class MorphPatches extends Group {
 		this.easing = easing;
 		for ( const { mesh } of this.patches.values() ) mesh.material.setEasing( easing );
 		return this;
+
+	}
+
+	/**
+	 * Every patch's vertex positions at morph time t, on the CPU by the shaders' formulas (Bezier
+	 * with timing and easing, or keyframes): [ { patch, positions } ].
+	 */
+	positionsAt( t ) {
+
+		const out = [];
+		for ( const [ patch, entry ] of this.patches ) {
+
+			const g = entry.mesh.geometry;
+			const p0 = g.getAttribute( 'position' ).array, p3 = g.getAttribute( 'positionB' ).array;
+			if ( entry.format === 3 ) {
+
+				out.push( { patch, positions: evaluateKeyframePositions( p0, p3, entry.keys.offsets, entry.keys.keyframes, t ) } );
+				continue;
+
+			}
+
+			const p1 = g.getAttribute( 'control1' ).array, p2 = g.getAttribute( 'control2' ).array, timing = g.getAttribute( 'timing' ).array;
+			const useTiming = this.useTiming && entry.hasTiming;
+			const positions = new Float32Array( p0.length );
+			for ( let v = 0; v < p0.length / 3; v ++ ) {
+
+				const w = bernstein3( useTiming ? localTime( t, timing[ 2 * v ], timing[ 2 * v + 1 ], this.easing ) : localTime( t, 0, 1, this.easing ) );
+				for ( let c = 0; c < 3; c ++ ) {
+
+					const i = 3 * v + c;
+					positions[ i ] = w[ 0 ] * p0[ i ] + w[ 1 ] * p1[ i ] + w[ 2 ] * p2[ i ] + w[ 3 ] * p3[ i ];
+
+				}
+
+			}
+
+			out.push( { patch, positions } );
+
+		}
+
+		return out;
+
+	}
+
+	/** The box around the merged mesh at morph time t (what is drawn then). */
+	boxAt( t ) {
+
+		const box = new Box3();
+		const v = new Vector3();
+		for ( const { positions } of this.positionsAt( t ) ) for ( let i = 0; i < positions.length; i += 3 ) box.expandByPoint( v.set( positions[ i ], positions[ i + 1 ], positions[ i + 2 ] ) );
+		return box;
 
 	}
 

@@ -18,8 +18,11 @@ export function decoderModule() {
 
 }
 
-/** Encodes faces (Uint32Array) and { name: { array, itemSize } } attributes; returns Uint8Array. */
-export async function encodeMesh( faces, attributes, { quantizationBits = 0, sequential = true } = {} ) {
+/**
+ * Encodes faces (Uint32Array) and { name: { array, itemSize } } attributes; returns Uint8Array.
+ * `metadata` ({ name: int | string }) becomes the geometry metadata (polymorph_format, keyframes, ...).
+ */
+export async function encodeMesh( faces, attributes, { quantizationBits = 0, sequential = true, metadata = null } = {} ) {
 
 	const draco = await encoderModule();
 	const encoder = new draco.Encoder();
@@ -29,10 +32,25 @@ export async function encodeMesh( faces, attributes, { quantizationBits = 0, seq
 	const numFaces = faces.length / 3;
 	builder.AddFacesToMesh( mesh, numFaces, faces );
 	let numPoints = 0;
+	// The geometry metadata first: attribute metadata lives inside it, once made AddMetadata fails.
+	if ( metadata ) {
+
+		const meta = new draco.Metadata();
+		for ( const [ name, value ] of Object.entries( metadata ) ) {
+
+			if ( typeof value === 'string' ) metaBuilder.AddStringEntry( meta, name, value );
+			else metaBuilder.AddIntEntry( meta, name, value );
+
+		}
+
+		if ( ! builder.AddMetadata( mesh, meta ) ) throw new Error( 'test encoder: AddMetadata failed' );
+
+	}
+
 	for ( const [ name, a ] of Object.entries( attributes ) ) {
 
 		numPoints = a.array.length / a.itemSize;
-		const type = name === 'position_a' ? draco.POSITION : draco.GENERIC;
+		const type = name === 'position_a' ? draco.POSITION : /^normal_/.test( name ) ? draco.NORMAL : draco.GENERIC;
 		const id = a.array instanceof Uint32Array ? builder.AddUInt32Attribute( mesh, type, numPoints, a.itemSize, a.array ) : builder.AddFloatAttributeToMesh( mesh, type, numPoints, a.itemSize, a.array );
 		const meta = new draco.Metadata();
 		metaBuilder.AddStringEntry( meta, 'name', name );
