@@ -302,16 +302,18 @@ function fakePlayer() {
 
 }
 
-function makeJobs( { inputs = { a: 'A', b: 'B', net: { features: [ { a: 1, b: 2 } ] } } } = {} ) {
+function makeJobs( { inputs = { a: 'A', b: 'B', net: { features: [ { a: 1, b: 2 } ] } }, jobFields = undefined } = {} ) {
 
 	const report = fakeReport();
 	const player = fakePlayer();
 	const streams = [];
 	const api = {
 		submitted: [],
-		submitJob( a, b, net ) {
+		fields: [],
+		submitJob( a, b, net, fields ) {
 
 			api.submitted.push( [ a, b, net ] );
+			api.fields.push( fields );
 			return Promise.resolve( { id: 'job-1', state: 'queued' } );
 
 		},
@@ -327,7 +329,7 @@ function makeJobs( { inputs = { a: 'A', b: 'B', net: { features: [ { a: 1, b: 2 
 	const net = { inputs: () => inputs, trajectories: () => [ { feature: 0, tangent_a: [ 1, 0, 0 ] } ], featureEnds: () => [ 'ends' ] };
 	const decoder = { decodeAsync: ( payload ) => Promise.resolve( { bytes: payload.length } ) };
 	const jobs = new JobController( {
-		api, decoder, net, player, report,
+		api, decoder, net, player, report, jobFields,
 		viewDirection: () => [ 0, 0, 1 ],
 		createStream: ( url ) => {
 
@@ -352,7 +354,8 @@ describe( 'JobController', () => {
 		const job = await jobs.runJob();
 		expect( job ).toEqual( { id: 'job-1', state: 'queued' } );
 		expect( submitting ).toBe( 1 );
-		expect( report.said.clears ).toBe( 1 );
+		// Run's own messages, then the old job's quality warning (forget)
+		expect( report.said.cleared ).toEqual( [ [ 'job' ], [ 'quality' ] ] );
 		expect( api.submitted ).toEqual( [ [ 'A', 'B', { features: [ { a: 1, b: 2 } ] } ] ] );
 		expect( player.calls ).toEqual( [ [ 'reset' ] ] );
 		expect( streams[ 0 ].url ).toBe( 'ws://x/api/v1/jobs/job-1/stream?follow=true' );
@@ -385,6 +388,39 @@ describe( 'JobController', () => {
 		] );
 		expect( report.said.info ).toEqual( [ 'Morph ready: 0 merged triangles in 2 patches. Play, scrub the timeline or drag the green tangent handles.' ] );
 		expect( jobs.events.map( ( e ) => e.type ) ).toEqual( [ 'hello', 'progress', 'patch', 'patch', 'done' ] );
+
+	} );
+
+	it( 'sends the chosen interpolation with the job and shows the quality line after done, warning on a collapse', async () => {
+
+		const fields = { interpolation: 'linear' };
+		const { jobs, api, report, send } = makeJobs( { jobFields: () => fields } );
+		await jobs.runJob();
+		expect( api.fields ).toEqual( [ { interpolation: 'linear' } ] );
+		expect( $( 'quality' ).textContent ).toBe( '' );
+		const quality = { samples: 17, volume_ratio_min: 0.12, volume_ratio_min_t: 0.5, flipped_faces_max: 34, flipped_faces_max_t: 0.5625 };
+		send( { type: 'done', job: { id: 'job-1', state: 'done', revision: 1, stats: { interpolation: { mode: 'linear' }, quality } } } );
+		await jobs._pendingFrames;
+		await new Promise( ( r ) => setTimeout( r, 0 ) );
+		expect( $( 'quality' ).textContent ).toBe( 'volume kept ≥ 12% · 34 flipped triangles' );
+		expect( $( 'quality' ).classList.contains( 'warn' ) ).toBe( true );
+		expect( $( 'quality' ).title ).toMatch( /^Interpolation: linear\. Measured at 17 times .*lowest at t = 0\.50.*most at t = 0\.56/ );
+		expect( report.said.info[ 0 ] ).toMatch( /^Morph ready \(linear\): / );
+		expect( report.said.warn ).toEqual( [ 'The morph keeps only 12% of its volume at t = 0.50 and turns 34 triangles over at t = 0.56. Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.' ] );
+
+		// an as-rigid-as-possible run that keeps its shape: the line, no warning
+		fields.interpolation = 'arap';
+		fields.pose_scale = false;
+		await jobs.runJob();
+		expect( api.fields[ 1 ] ).toEqual( { interpolation: 'arap', pose_scale: false } );
+		expect( $( 'quality' ).textContent ).toBe( '' ); // the old job's line went with it
+		send( { type: 'done', job: { id: 'job-1', state: 'done', revision: 1, stats: { interpolation: { mode: 'arap', keyframes: 17 }, quality: { ...quality, volume_ratio_min: 0.8342, flipped_faces_max: 0 } } } } );
+		await jobs._pendingFrames;
+		await new Promise( ( r ) => setTimeout( r, 0 ) );
+		expect( $( 'quality' ).textContent ).toBe( 'volume kept ≥ 83% · 0 flipped triangles' );
+		expect( $( 'quality' ).classList.contains( 'warn' ) ).toBe( false );
+		expect( report.said.warn.length ).toBe( 1 );
+		expect( report.said.info[ report.said.info.length - 1 ] ).toMatch( /^Morph ready \(as-rigid-as-possible\): / );
 
 	} );
 

@@ -26,12 +26,12 @@ describe( 'SessionStore', () => {
 
 		const storage = memoryStorage();
 		const s = new SessionStore( storage );
-		expect( s.state ).toEqual( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null } );
+		expect( s.state ).toEqual( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null, morph: null } );
 		s.update( { meshes: { a: 'ma' } } ).update( { meshes: { b: 'mb' } } );
 		s.update( { net: { features: [ { a: 1, b: 2 } ], options: {} }, mode: 'pairs' } );
 		s.update( { job: 'j1' } );
 		const again = new SessionStore( storage );
-		expect( again.state ).toEqual( { meshes: { a: 'ma', b: 'mb' }, net: { features: [ { a: 1, b: 2 } ], options: {} }, mode: 'pairs', job: 'j1' } );
+		expect( again.state ).toEqual( { meshes: { a: 'ma', b: 'mb' }, net: { features: [ { a: 1, b: 2 } ], options: {} }, mode: 'pairs', job: 'j1', morph: null } );
 		again.update( { job: null } );
 		expect( new SessionStore( storage ).state.job ).toBe( null );
 
@@ -40,8 +40,8 @@ describe( 'SessionStore', () => {
 	it( 'reads a broken or foreign record as empty, and clear forgets', () => {
 
 		expect( new SessionStore( memoryStorage( { [ SESSION_KEY ]: '{not json' } ) ).state.meshes ).toEqual( { a: null, b: null } );
-		const odd = new SessionStore( memoryStorage( { [ SESSION_KEY ]: JSON.stringify( { meshes: { a: 3 }, net: { features: 'x' }, mode: 7, job: {} } ) } ) );
-		expect( odd.state ).toEqual( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null } );
+		const odd = new SessionStore( memoryStorage( { [ SESSION_KEY ]: JSON.stringify( { meshes: { a: 3 }, net: { features: 'x' }, mode: 7, job: {}, morph: [ 'arap' ] } ) } ) );
+		expect( odd.state ).toEqual( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null, morph: null } );
 		const storage = memoryStorage();
 		const s = new SessionStore( storage ).update( { job: 'j' } );
 		expect( storage.map.has( SESSION_KEY ) ).toBe( true );

@@ -170,10 +170,26 @@ export class ApiClient {
 
 	// ---- jobs -----------------------------------------------------------------------------
 
-	/** Submits a morph job { mesh_a, mesh_b, features: featureFile }; resolves to the Job (202). */
-	submitJob( meshA, meshB, featureFile ) {
+	/**
+	 * Submits a morph job { mesh_a, mesh_b, features: featureFile, ...fields } (fields: the job's
+	 * options, e.g. { interpolation, pose_scale, keyframes }); resolves to the Job (202).
+	 */
+	submitJob( meshA, meshB, featureFile, fields = {} ) {
 
-		return this.request( 'POST', '/jobs', { json: { mesh_a: meshA, mesh_b: meshB, features: featureFile }, what: 'submitting the job' } );
+		return this.request( 'POST', '/jobs', { json: { mesh_a: meshA, mesh_b: meshB, features: featureFile, ...fields }, what: 'submitting the job' } );
+
+	}
+
+	/**
+	 * Suggested feature pairs (POST /jobs/suggest): from the pairs picked so far (the feature file),
+	 * `count` more spread over A with their partners on B. Resolves to { suggestions: [{ feature,
+	 * a: { vertex, point }, b: { vertex, point }, confidence }], features, alignment, ... }.
+	 */
+	async suggest( meshA, meshB, featureFile, count ) {
+
+		const body = await this.request( 'POST', '/jobs/suggest', { json: { mesh_a: meshA, mesh_b: meshB, features: featureFile, count }, what: 'suggesting pairs' } );
+		if ( ! body || ! Array.isArray( body.suggestions ) ) throw new ApiError( 200, 'bad_response', PREFIX + 'POST /jobs/suggest: no "suggestions" array' );
+		return body;
 
 	}
 

@@ -2,6 +2,7 @@
 //   MeshLibrary   (Meshes: stored meshes, uploads, A and B)          src/meshes/
 //   NetEditor     (Feature net: picks, chains, feature file, patches) src/features/
 //   JobController (Run/Cancel, progress, the job's stream)            src/jobs/
+//   MorphOptions  (the interpolation chosen before Run)               src/jobs/
 //   MorphPlayer   (the morph view, timeline, tangents, download)      src/morph/
 // The parts do not know each other; App hands each the few functions of another it needs and
 // connects their events. Exposed as window.polymorph for the end-to-end tests (the getters below
@@ -11,6 +12,7 @@ import { DracoWorkerDecoder } from '../draco/DracoWorkerDecoder.js';
 import { ApiClient } from '../api/ApiClient.js';
 import { NetEditor } from '../features/NetEditor.js';
 import { JobController } from '../jobs/JobController.js';
+import { MorphOptions } from '../jobs/MorphOptions.js';
 import { MeshLibrary } from '../meshes/MeshLibrary.js';
 import { MorphPlayer } from '../morph/MorphPlayer.js';
 import { GeometryLoader } from '../view/GeometryLoader.js';
@@ -48,7 +50,9 @@ export class App {
 		this.netEditor = new NetEditor( { api: this.api, views: this.views, meshId: ( side ) => this.library.meshId( side ), meshRecord: ( side ) => this.library.selected[ side ], report } );
 		this.netEditor.onLoadFile = ( text ) => this.loadFeatures( text );
 		this.player = new MorphPlayer( { view: this.viewMorph, api: this.api, job: () => this.jobs.job, report } );
+		this.morphOptions = new MorphOptions( this.sessionStore.state.morph );
 		this.jobs = new JobController( {
+			jobFields: () => this.morphOptions.requestFields(),
 			api: this.api,
 			decoder: this.decoder,
 			net: this.netEditor,
@@ -88,11 +92,14 @@ export class App {
 
 		} );
 		this.player.on( 'tangents', ( feature, t ) => this.onTangentsChanged( feature, t ) );
+		this.player.on( 'easing', () => this.onEasingChanged() );
+		this.morphOptions.on( 'change', ( value ) => this._save( { morph: value } ) );
 
 		this.library.bindControls();
 		this.netEditor.bindControls();
 		this.jobs.bindControls();
 		this.player.bindControls();
+		this.morphOptions.bindControls();
 		const guard = guarded( ( e ) => this.error( e, 'job' ) );
 		$( 'open-job' ).addEventListener( 'click', guard( () => this.openJob( $( 'job-list' ).value ) ) );
 		$( 'job-list' ).addEventListener( 'change', guard( () => {
@@ -149,7 +156,7 @@ export class App {
 
 		}
 
-		this._save( { meshes: { a: this.library.meshId( 'a' ), b: this.library.meshId( 'b' ) }, net: this.net.toJSON(), mode: this.netEditor.session.mode, job: this.jobs.job ? this.jobs.job.id : null } );
+		this._save( { meshes: { a: this.library.meshId( 'a' ), b: this.library.meshId( 'b' ) }, net: this.net.toJSON(), mode: this.netEditor.session.mode, job: this.jobs.job ? this.jobs.job.id : null, morph: { ...this.morphOptions.value } } );
 		this.jobs.refreshJobList().catch( ( e ) => this.error( e, 'job' ) );
 		return this;
 
@@ -456,6 +463,34 @@ export class App {
 	pushTrajectories() {
 
 		return this.jobs.pushTrajectories();
+
+	}
+
+	/**
+	 * The easing was changed: a Bezier morph eases in the shader at once; a keyframed one
+	 * (as-rigid-as-possible) has its timing baked into the keys, so the server re-solves it.
+	 */
+	async onEasingChanged() {
+
+		if ( ! this.player.morph.keyframedCount || ! this.jobs.job || this.jobs.job.state !== 'done' ) return;
+		try {
+
+			this.info( 'Easing ' + this.player.easingText + ': the as-rigid-as-possible keyframes are solved again on the server…', 'trajectory' );
+			await this.jobs.pushTrajectories();
+
+		} catch ( e ) {
+
+			this.error( e, 'trajectory' );
+
+		}
+
+	}
+
+	/** Chooses the interpolation of the next Run: { interpolation?, poseScale?, keyframes? }. */
+	setInterpolation( patch ) {
+
+		this.morphOptions.set( typeof patch === 'string' ? { interpolation: patch } : patch );
+		return this;
 
 	}
 

@@ -5,12 +5,14 @@
 //   'submitting' ()  — a job is about to be submitted (the inputs were complete)
 //   'job' ( job )    — the job shown is now `job` (submitted, finished or reopened); null: none
 // A finished job can be reopened (openJob: its result.drc, no stream); the Jobs list under Morph
-// offers every finished job the server keeps (GET /jobs).
+// offers every finished job the server keeps (GET /jobs). A finished job's stats.quality is shown
+// under the progress bar, with a warning when the morph collapses or flips triangles.
 
 import { ApiError } from '../api/ApiClient.js';
 import { Emitter } from '../app/Emitter.js';
 import { $, guarded } from '../app/dom.js';
 import { PAYLOAD_DECODE_REQUEST } from '../morph/MorphPatches.js';
+import { INTERPOLATIONS, jobInterpolation, jobQuality, qualityAdvice, qualityLine, qualityTitle } from './MorphOptions.js';
 import { JobStream } from '../stream/JobStream.js';
 import { StreamFrameParser, FRAME_KIND_DRACO_PATCH } from '../stream/StreamFrameParser.js';
 
@@ -27,8 +29,10 @@ export class JobController extends Emitter {
 	 *                     there), or null
 	 * @param report       { info( text ), error( e ), clear() }: messages on the page
 	 * @param createStream ( url ) => a JobStream (tests pass one over a fake socket)
+	 * @param jobFields    () => the job request's option fields ({ interpolation, pose_scale, ... },
+	 *                     MorphOptions.requestFields)
 	 */
-	constructor( { api, decoder, net, player, viewDirection, report, createStream = ( url ) => new JobStream( url ), meshName = ( id ) => id.slice( 0, 8 ) } ) {
+	constructor( { api, decoder, net, player, viewDirection, report, createStream = ( url ) => new JobStream( url ), meshName = ( id ) => id.slice( 0, 8 ), jobFields = () => ( {} ) } ) {
 
 		super();
 		this.api = api;
@@ -39,6 +43,8 @@ export class JobController extends Emitter {
 		this.report = report;
 		this.createStream = createStream;
 		this.meshName = meshName;
+		this.jobFields = jobFields;
+		this.asked = null; // the option fields the shown job was submitted with
 		this.jobList = []; // finished jobs from GET /jobs
 		this.job = null; // the newest job record (from the submit, the stream or a PUT)
 		this.stream = null;
@@ -59,9 +65,11 @@ export class JobController extends Emitter {
 		this.emit( 'submitting' );
 		this.forget();
 		this._setProgress( 0, 'submitting' );
+		const fields = this.jobFields();
 		try {
 
-			this.job = await this.api.submitJob( inputs.a, inputs.b, inputs.net );
+			this.job = await this.api.submitJob( inputs.a, inputs.b, inputs.net, fields );
+			this.asked = fields;
 
 		} catch ( e ) {
 
@@ -87,10 +95,12 @@ export class JobController extends Emitter {
 		this.stream = null;
 		const had = this.job;
 		this.job = null;
+		this.asked = null;
 		this._revisionWaiters = [];
 		this.player.reset();
 		$( 'cancel-job' ).disabled = true;
 		this._setProgress( 0, 'idle' );
+		this.showQuality( null );
 		if ( had ) this.emit( 'job', null );
 
 	}
@@ -181,6 +191,7 @@ export class JobController extends Emitter {
 		this.lastTrajectoryUpdateMs = performance.now() - started;
 		this.report.clearScopes( [ 'trajectory' ] );
 		this.report.info( 'Trajectories updated (revision ' + job.revision + ', ' + this.lastTrajectoryUpdateMs.toFixed( 0 ) + ' ms round trip).', 'trajectory' );
+		this.showQuality( job );
 		this.emit( 'job', job );
 		return job;
 
@@ -300,7 +311,42 @@ export class JobController extends Emitter {
 	_onJobDone() {
 
 		this.player.showResult( this.api.resultGlbUrl( this.job.id ) + ( this.job.revision ? '?revision=' + this.job.revision : '' ), this.net.featureEnds() );
-		this.report.info( 'Morph ready: ' + this.player.faceCount + ' merged triangles in ' + this.player.patchCount + ' patches. Play, scrub the timeline or drag the green tangent handles.', 'job' );
+		const mode = this.interpolation();
+		const named = mode && INTERPOLATIONS[ mode ] ? ' (' + INTERPOLATIONS[ mode ].name + ')' : '';
+		this.report.info( 'Morph ready' + named + ': ' + this.player.faceCount + ' merged triangles in ' + this.player.patchCount + ' patches. Play, scrub the timeline or drag the green tangent handles.', 'job' );
+		this.showQuality( this.job );
+
+	}
+
+	/** The interpolation of the job shown (what its stats say, else what was asked), or null. */
+	interpolation() {
+
+		return jobInterpolation( this.job, this.asked ? this.asked.interpolation : null );
+
+	}
+
+	/**
+	 * The quality line under the progress bar from `job`'s stats.quality ("volume kept ≥ 83% · 0
+	 * flipped triangles"), and a warning suggesting another interpolation when the morph collapses
+	 * (volume_ratio_min < 0.5) or flips triangles; null or a job without stats clears them.
+	 */
+	showQuality( job ) {
+
+		this.report.clearScopes( [ 'quality' ] );
+		const el = $( 'quality' );
+		const quality = jobQuality( job );
+		const mode = job ? this.interpolation() : null;
+		el.textContent = qualityLine( quality ) || '';
+		el.title = qualityTitle( quality, mode );
+		const advice = qualityAdvice( quality, mode );
+		if ( advice ) {
+
+			el.classList.add( 'warn' );
+			this.report.warn( advice, 'quality' );
+
+		} else el.classList.remove( 'warn' );
+
+		return quality;
 
 	}
 

@@ -2,6 +2,7 @@
 // frames fill, the timeline, play/pause, speed, repeat, easing, the tangent handles and the .glb
 // download. Emits
 //   'tangents' ( feature, { tangent_a, tangent_b } )  — a tangent handle was dragged
+//   'easing' ( text )                                 — the person chose another easing
 
 import { Emitter } from '../app/Emitter.js';
 import { $, saveBlob } from '../app/dom.js';
@@ -202,7 +203,12 @@ export class MorphPlayer extends Emitter {
 		$( 'timeline' ).addEventListener( 'input', ( e ) => this.playback.seek( parseFloat( e.target.value ) ) );
 		$( 'speed' ).addEventListener( 'change', ( e ) => this.playback.setSpeed( parseFloat( e.target.value ) ) );
 		$( 'repeat' ).addEventListener( 'change', ( e ) => this.playback.setRepeat( e.target.value ) );
-		$( 'easing' ).addEventListener( 'change', ( e ) => this.setEasing( e.target.value ) );
+		$( 'easing' ).addEventListener( 'change', ( e ) => {
+
+			this.setEasing( e.target.value );
+			this.emit( 'easing', e.target.value );
+
+		} );
 		$( 'show-handles' ).addEventListener( 'change', ( e ) => {
 
 			this.handles.visible = e.target.checked;

@@ -1,10 +1,10 @@
 // What the page keeps across reloads (localStorage): the meshes chosen as A and B, the feature
-// net, the picking mode and the last job. One JSON record under one key; a broken or foreign
+// net, the picking mode, the morph's interpolation choice and the last job. One JSON record under one key; a broken or foreign
 // record reads as empty. `storage` is anything with getItem / setItem / removeItem.
 
 export const SESSION_KEY = 'polymorph.session.v1';
 
-const EMPTY = () => ( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null } );
+const EMPTY = () => ( { meshes: { a: null, b: null }, net: null, mode: 'single', job: null, morph: null } );
 
 export class SessionStore {
 
@@ -37,16 +37,18 @@ export class SessionStore {
 		if ( json.net && typeof json.net === 'object' && Array.isArray( json.net.features ) ) out.net = json.net;
 		if ( typeof json.mode === 'string' ) out.mode = json.mode;
 		if ( typeof json.job === 'string' ) out.job = json.job;
+		// { interpolation, poseScale } as MorphOptions keeps it (it checks the values itself)
+		if ( json.morph && typeof json.morph === 'object' && ! Array.isArray( json.morph ) ) out.morph = json.morph;
 		return out;
 
 	}
 
-	/** Merges `patch` ({ meshes?: { a?, b? }, net?, mode?, job? }) into the session and writes it. */
+	/** Merges `patch` ({ meshes?: { a?, b? }, net?, mode?, job?, morph? }) into the session and writes it. */
 	update( patch ) {
 
 		const s = this.state;
 		if ( patch.meshes ) s.meshes = { ...s.meshes, ...patch.meshes };
-		for ( const k of [ 'net', 'mode', 'job' ] ) if ( k in patch ) s[ k ] = patch[ k ];
+		for ( const k of [ 'net', 'mode', 'job', 'morph' ] ) if ( k in patch ) s[ k ] = patch[ k ];
 		this._write();
 		return this;
 
