@@ -2,15 +2,15 @@
 // controller over a JobStream fed by hand, all on a fake `document`.
 
 import { afterEach, beforeEach, describe, expect, it } from 'vitest';
-import { Group, Vector3 } from 'three';
+import { Group } from 'three';
 import { ApiError } from '../src/api/ApiClient.js';
 import { Emitter } from '../src/app/Emitter.js';
-import { NetEditor } from '../src/features/NetEditor.js';
 import { JobController } from '../src/jobs/JobController.js';
 import { MorphPlayer } from '../src/morph/MorphPlayer.js';
 import { JobStream } from '../src/stream/JobStream.js';
 import { StreamFrameParser } from '../src/stream/StreamFrameParser.js';
 import { installFakeDocument } from './support/fakeDom.js';
+import { fakeReport, makeEditor } from './support/fakes.js';
 
 let restoreDocument;
 beforeEach( () => {
@@ -21,91 +21,6 @@ beforeEach( () => {
 afterEach( () => restoreDocument() );
 
 const $ = ( id ) => document.getElementById( id );
-
-/** Records what the parts say on the page. */
-function fakeReport() {
-
-	const said = { info: [], warn: [], error: [], clears: 0 };
-	return {
-		said,
-		info: ( text ) => {
-
-			said.info.push( text );
-			return { remove() {}, textContent: text };
-
-		},
-		warn: ( text ) => said.warn.push( text ),
-		error: ( e ) => said.error.push( e ),
-		clear: () => said.clears ++,
-		clearScopes: ( scopes ) => {
-
-			said.clears ++;
-			said.cleared = ( said.cleared || [] ).concat( [ scopes ] );
-
-		},
-	};
-
-}
-
-/** A viewport with a mesh whose vertex v sits at ( v, 0, 0 ); records what is drawn on it. */
-function fakeView() {
-
-	const view = {
-		radius: 10,
-		onMiss() {},
-		onDoubleClick() {},
-		markers: [],
-		lines: [],
-		pickHandler: null,
-		surface: {
-			position: ( v ) => new Vector3( v, 0, 0 ),
-			nearestVertex: ( p ) => Math.round( p[ 0 ] ),
-			resetColors() {},
-			colorFaces() {},
-		},
-		clearOverlay() {
-
-			view.markers = [];
-			view.lines = [];
-
-		},
-		addFeatureMarker: ( vertex, label, options ) => view.markers.push( { vertex, label, ...options } ),
-		addPolyline: ( points, options ) => view.lines.push( { points, ...options } ),
-		onPick: ( fn ) => {
-
-			view.pickHandler = fn;
-
-		},
-	};
-	return view;
-
-}
-
-/** An API whose path() answers a straight line between the two vertices. */
-function fakeApi() {
-
-	const api = {
-		paths: [],
-		path: ( mesh, from, to ) => {
-
-			api.paths.push( [ mesh, from, to ] );
-			return Promise.resolve( { vertices: [ from, to ], points: [ [ from, 0, 0 ], [ to, 0, 0 ] ] } );
-
-		},
-	};
-	return api;
-
-}
-
-function makeEditor( { meshes = { a: 'mesh-a', b: 'mesh-b' } } = {} ) {
-
-	const views = { a: fakeView(), b: fakeView() };
-	const api = fakeApi();
-	const report = fakeReport();
-	const editor = new NetEditor( { api, views, meshId: ( side ) => meshes[ side ] || null, report } );
-	return { editor, views, api, report };
-
-}
 
 describe( 'Emitter', () => {
 

@@ -247,6 +247,12 @@ export class App {
 
 	}
 
+	get suggestions() {
+
+		return this.netEditor.suggestions;
+
+	}
+
 	get decomposition() {
 
 		return this.netEditor.decomposition;
@@ -357,6 +363,25 @@ export class App {
 	finishChain() {
 
 		this.netEditor.finishChain();
+
+	}
+
+	/** Suggested pairs from the server, shown as ghosts (see NetEditor.suggest). */
+	suggestPairs( count ) {
+
+		return this.netEditor.suggest( count );
+
+	}
+
+	acceptSuggestion( id ) {
+
+		return this.netEditor.acceptSuggestion( id );
+
+	}
+
+	undo() {
+
+		return this.netEditor.undo();
 
 	}
 
@@ -586,6 +611,11 @@ export class App {
 
 				e.preventDefault();
 				this.player.toggle();
+
+			} else if ( ( e.ctrlKey || e.metaKey ) && ! e.shiftKey && e.key.toLowerCase() === 'z' ) {
+
+				e.preventDefault();
+				this.netEditor.undo();
 
 			} else if ( e.key === 'Enter' ) this.netEditor.finishChain();
 			else if ( e.key === 'Escape' ) this.netEditor.cancelPending();

@@ -5,6 +5,9 @@
 //                        'trajectory' (a tangent); App keeps the session and drops stale messages
 // Before the first try it says what the net still needs (netGuidance); after a failed net
 // completion it marks where features are most likely missing (farthestFromFeatures).
+// Suggest pairs asks the server for more pairs (POST /jobs/suggest): they show as ghosts
+// (Suggestions.js) to accept, move or drop. Every edit of the net or the ghosts can be undone
+// (Undo, Ctrl+Z).
 
 import { Vector3 } from 'three';
 import { Emitter } from '../app/Emitter.js';
@@ -14,10 +17,13 @@ import { paintPatches } from '../view/PatchPainter.js';
 import { FeatureFileBuilder } from './FeatureFileBuilder.js';
 import { farthestFromFeatures, netGuidance, netProblem } from './guidance.js';
 import { PickSession } from './PickSession.js';
+import { SuggestionSet, confidenceText } from './Suggestions.js';
 
 const SIDES = [ 'a', 'b' ];
 const NO_HIGHLIGHT = () => ( { feature: - 1, patch: - 1, chain: null } );
 const DOUBLE_CLICK_MS = 600; // a pick this recent is undone by a double-click (which refits the view)
+const UNDO_LIMIT = 100; // edits kept for Undo
+export const SUGGEST_COUNT_DEFAULT = 6;
 
 export class NetEditor extends Emitter {
 
@@ -43,6 +49,82 @@ export class NetEditor extends Emitter {
 		this.pathCache = { a: new Map(), b: new Map() }; // "from-to" -> { value: path | null, promise }
 		this.decomposition = null;
 		this.highlight = NO_HIGHLIGHT(); // the feature and patch an error named
+		this.suggestions = new SuggestionSet();
+		this.history = []; // [{ label, net, suggestions, session }]: the state before each edit (Undo)
+
+	}
+
+	// ---- undo -----------------------------------------------------------------------------
+
+	_state() {
+
+		return {
+			net: JSON.stringify( this.net.toJSON() ),
+			suggestions: this.suggestions.snapshot(),
+			session: { pending: this.session.pending, selected: this.session.selected, sequence: this.session.sequence.slice() },
+		};
+
+	}
+
+	/**
+	 * Runs `edit` and keeps the state before it for Undo when it changed the net or the ghosts.
+	 * Returns what `edit` returned.
+	 */
+	_recorded( label, edit ) {
+
+		const before = this._state();
+		const out = edit();
+		const after = this._state();
+		if ( after.net !== before.net || after.suggestions !== before.suggestions ) {
+
+			this.history.push( { label, ...before } );
+			if ( this.history.length > UNDO_LIMIT ) this.history.shift();
+
+		}
+
+		this._renderUndo();
+		return out;
+
+	}
+
+	/** Takes back the last edit of the net or the ghosts; returns its label, or null when none. */
+	undo() {
+
+		const last = this.history.pop();
+		if ( ! last ) {
+
+			$( 'pick-hint' ).textContent = 'Nothing to undo. ' + this.session.hint();
+			this._renderUndo();
+			return null;
+
+		}
+
+		this._restoreState( last );
+		this.redraw();
+		$( 'pick-hint' ).textContent = 'Undid: ' + last.label + '. ' + this.session.hint();
+		this.emit( 'change', 'net' );
+		return last.label;
+
+	}
+
+	_restoreState( state ) {
+
+		const mode = this.session.mode;
+		this.net.parse( state.net );
+		this.suggestions.restore( state.suggestions );
+		Object.assign( this.session, { pending: state.session.pending, selected: state.session.selected, sequence: state.session.sequence.slice() } );
+		this.session.mode = mode;
+		this.decomposition = null;
+		this.gaps = null;
+
+	}
+
+	_renderUndo() {
+
+		const last = this.history[ this.history.length - 1 ];
+		const button = $( 'undo-net' );
+		button.disabled = ! last;
+		button.title = last ? 'Undo: ' + last.label + ' (Ctrl+Z)' : 'Nothing to undo';
 
 	}
 
@@ -73,9 +155,18 @@ export class NetEditor extends Emitter {
 
 		try {
 
-			this._undo = { at: Date.now(), text: JSON.stringify( this.net.toJSON() ), pending: this.session.pending, selected: this.session.selected, sequence: this.session.sequence.slice() };
+			const historyBefore = this.history.length;
+			this._undo = { at: Date.now(), text: JSON.stringify( this.net.toJSON() ), suggestions: this.suggestions.snapshot(), pending: this.session.pending, selected: this.session.selected, sequence: this.session.sequence.slice() };
+			if ( this._pickGhost( side, pick.vertexId ) ) {
+
+				this._undo.history = this.history.length > historyBefore;
+				return;
+
+			}
+
 			const chainHit = this._chainAt( side, pick.vertexId );
-			const result = this.session.pick( side, pick.vertexId, chainHit );
+			const result = this._recorded( this._pickLabel( side, pick.vertexId ), () => this.session.pick( side, pick.vertexId, chainHit ) );
+			this._undo.history = this.history.length > historyBefore;
 			this.decomposition = null;
 			this.gaps = null;
 			this.redraw();
@@ -90,16 +181,180 @@ export class NetEditor extends Emitter {
 
 	}
 
+	_pickLabel( side, vertex ) {
+
+		const tool = { 'pick': 'pick', 'remove-chain': 'remove chain', 'split-chain': 'split chain', 'move-feature': 'move', 'delete-feature': 'delete' }[ this.session.tool ] || this.session.tool;
+		return tool + ' on ' + side.toUpperCase() + ' at vertex ' + vertex;
+
+	}
+
+	/**
+	 * A pick that moves a ghost: while a ghost waits to be moved (its A or B button, or the move
+	 * tool on a ghost), the pick on that side puts it there. Returns true when the pick was that.
+	 */
+	_pickGhost( side, vertex ) {
+
+		const ghosts = this.suggestions;
+		const S = side.toUpperCase();
+		if ( ghosts.moving ) {
+
+			const { id, side: want } = ghosts.moving;
+			if ( want !== side ) {
+
+				$( 'pick-hint' ).textContent = 'Click on ' + want.toUpperCase() + ' where suggestion s' + id + ' goes (Esc cancels).';
+				return true;
+
+			}
+
+			this._recorded( 'move suggestion s' + id + ' on ' + S, () => ghosts.moveTo( side, vertex, this.net ) );
+			this.redraw();
+			$( 'pick-hint' ).textContent = 'Moved suggestion s' + id + ' on ' + S + ' to vertex ' + vertex + '. ' + this.session.hint();
+			return true;
+
+		}
+
+		if ( this.session.tool === 'move-feature' && this.session.selected === null ) {
+
+			const id = ghosts.findAt( side, vertex );
+			if ( id >= 0 ) {
+
+				ghosts.startMove( id, side );
+				this.redraw();
+				$( 'pick-hint' ).textContent = 'Now click where suggestion s' + id + ' goes on ' + S + ' (Esc cancels).';
+				return true;
+
+			}
+
+		}
+
+		return false;
+
+	}
+
+	// ---- suggested pairs ------------------------------------------------------------------
+
+	/**
+	 * Asks the server for `count` more pairs from the ones picked so far (none: it aligns the
+	 * meshes by their principal axes); they replace the ghosts shown. Resolves to the ghosts.
+	 */
+	async suggest( count = SUGGEST_COUNT_DEFAULT ) {
+
+		this.report.clearScopes( [ 'suggest' ] );
+		if ( ! this.meshId( 'a' ) || ! this.meshId( 'b' ) ) {
+
+			this.report.error( new Error( 'Choose or upload both meshes first.' ), 'suggest' );
+			return null;
+
+		}
+
+		const n = Math.max( 1, Math.min( 100, Math.round( Number( count ) ) || SUGGEST_COUNT_DEFAULT ) );
+		const button = $( 'suggest-pairs' );
+		button.disabled = true;
+		try {
+
+			const body = await this.api.suggest( this.meshId( 'a' ), this.meshId( 'b' ), this.net.toJSON(), n );
+			this._recorded( 'suggest ' + n + ' pairs', () => this.suggestions.setFromResponse( body, this.net ) );
+			this.redraw();
+			const got = this.suggestions.items;
+			const low = got.filter( ( g ) => g.low ).length;
+			if ( ! got.length ) this.report.warn( 'No pairs to suggest' + ( this.suggestions.skipped ? ' (' + this.suggestions.skipped + ' fell on picked features)' : '' ) + '.', 'suggest' );
+			else this.report.info( got.length + ' suggested pair' + ( got.length > 1 ? 's' : '' ) + ( low ? ' (' + low + ' of low confidence, drawn faint)' : '' ) + ': accept, move or drop them under Suggest pairs; accepted ones become feature pairs.', 'suggest' );
+			return got;
+
+		} catch ( e ) {
+
+			this.report.error( e, 'suggest' );
+			return null;
+
+		} finally {
+
+			button.disabled = false;
+
+		}
+
+	}
+
+	/** Ghost `id` becomes an ordinary feature pair; returns its feature index. */
+	acceptSuggestion( id ) {
+
+		try {
+
+			const feature = this._recorded( 'accept suggestion s' + id, () => this.suggestions.accept( id, this.net ) );
+			this._netEdited();
+			$( 'pick-hint' ).textContent = 'Suggestion s' + id + ' is feature ' + feature + ' now. ' + this.session.hint();
+			return feature;
+
+		} catch ( e ) {
+
+			this.report.error( e, 'suggest' );
+			return - 1;
+
+		}
+
+	}
+
+	/** Every ghost becomes a feature pair (those whose vertex is a feature already stay, said so). */
+	acceptAllSuggestions() {
+
+		const { accepted, refused } = this._recorded( 'accept ' + this.suggestions.size + ' suggestions', () => this.suggestions.acceptAll( this.net ) );
+		if ( accepted.length ) this._netEdited();
+		else this.redraw();
+		$( 'pick-hint' ).textContent = 'Accepted ' + accepted.length + ' suggestion' + ( accepted.length === 1 ? '' : 's' ) + '. ' + this.session.hint();
+		for ( const r of refused ) this.report.warn( 'Suggestion s' + r.id + ' stays a ghost: ' + r.reason + '.', 'suggest' );
+		return accepted.map( ( a ) => a.feature );
+
+	}
+
+	dropSuggestion( id ) {
+
+		this._recorded( 'drop suggestion s' + id, () => this.suggestions.drop( id ) );
+		this.redraw();
+
+	}
+
+	dropAllSuggestions() {
+
+		this._recorded( 'drop ' + this.suggestions.size + ' suggestions', () => this.suggestions.dropAll() );
+		this.redraw();
+
+	}
+
+	/** The next pick on `side` moves that side of ghost `id` (Esc cancels). */
+	moveSuggestion( id, side ) {
+
+		this.suggestions.startMove( id, side );
+		this.redraw();
+		$( 'pick-hint' ).textContent = 'Click on ' + side.toUpperCase() + ' where suggestion s' + id + ' goes (Esc cancels).';
+
+	}
+
+	/** Shows ghost `id` as the one looked at (bigger on both meshes, marked in the list); null: none. */
+	selectSuggestion( id ) {
+
+		this.suggestions.select( this.suggestions.selected === id ? null : id );
+		this.redraw();
+
+	}
+
+	/** After an edit of the net outside a pick: the decomposition is stale; redraw and say so. */
+	_netEdited() {
+
+		this.decomposition = null;
+		this.gaps = null;
+		this.redraw();
+		this.emit( 'change', 'net' );
+
+	}
+
 	/** A double-click refits the view: the pick its first click made is taken back. */
 	undoPickForDoubleClick() {
 
 		const u = this._undo;
 		this._undo = null;
 		if ( ! u || Date.now() - u.at > DOUBLE_CLICK_MS ) return false;
-		const mode = this.session.mode;
-		this.net.parse( u.text );
-		Object.assign( this.session, { pending: u.pending, selected: u.selected, sequence: u.sequence } );
-		this.session.mode = mode;
+		if ( u.history ) this.history.pop(); // the pick's own Undo entry goes with it
+		this._restoreState( { net: u.text, suggestions: u.suggestions, session: u } );
+		this._renderUndo();
 		this.redraw();
 		$( 'pick-hint' ).textContent = 'Double-click refits the view (no pick). ' + this.session.hint();
 		this.emit( 'change', 'net' );
@@ -118,7 +373,7 @@ export class NetEditor extends Emitter {
 
 		try {
 
-			this.session.finish();
+			this._recorded( 'finish the ' + ( this.session.mode === 'loop' ? 'loop' : 'multi-chain' ), () => this.session.finish() );
 			this.redraw();
 			this.emit( 'change', 'net' );
 
@@ -130,17 +385,23 @@ export class NetEditor extends Emitter {
 
 	}
 
-	/** Drops the pick waiting for its other end (Escape). */
+	/** Drops the pick waiting for its other end, or a ghost's move (Escape). */
 	cancelPending() {
 
 		this.session.cancelPending();
+		this.suggestions.cancelMove();
 		this.redraw();
 
 	}
 
 	clear() {
 
-		this.net.clear();
+		this._recorded( 'clear the net', () => {
+
+			this.net.clear();
+			this.suggestions.dropAll();
+
+		} );
 		this.session.reset();
 		this.decomposition = null;
 		this.gaps = null;
@@ -168,6 +429,10 @@ export class NetEditor extends Emitter {
 		this.pathCache[ side ].clear();
 		this.decomposition = null;
 		this.gaps = null;
+		// Ghosts and undo steps name vertices of the old mesh.
+		this.suggestions.dropAll();
+		this.history = [];
+		this._renderUndo();
 		if ( ! this.fits( side ) ) {
 
 			this.net.clear();
@@ -212,6 +477,7 @@ export class NetEditor extends Emitter {
 		}
 
 		this.session.reset();
+		this.history = [];
 		this.setMode( mode || ( this.net.options.complete_net ? 'pairs' : 'single' ) );
 		return true;
 
@@ -262,15 +528,20 @@ export class NetEditor extends Emitter {
 
 		const json = typeof text === 'string' ? JSON.parse( text ) : { ...text };
 		delete json.meshes;
-		this.net.fromJSON( json );
+		this._recorded( 'load a feature file', () => {
+
+			this.net.fromJSON( json );
+			this.suggestions.dropAll();
+			// 3D points snap to the nearest vertex, as the engine does.
+			for ( const f of this.net.features ) {
+
+				if ( Array.isArray( f.a ) && this.views.a.surface ) f.a = this.views.a.surface.nearestVertex( f.a );
+				if ( Array.isArray( f.b ) && this.views.b.surface ) f.b = this.views.b.surface.nearestVertex( f.b );
+
+			}
+
+		} );
 		this.gaps = null;
-		// 3D points snap to the nearest vertex, as the engine does.
-		for ( const f of this.net.features ) {
-
-			if ( Array.isArray( f.a ) && this.views.a.surface ) f.a = this.views.a.surface.nearestVertex( f.a );
-			if ( Array.isArray( f.b ) && this.views.b.surface ) f.b = this.views.b.surface.nearestVertex( f.b );
-
-		}
 
 		this.session.reset();
 		this.decomposition = null;
@@ -430,13 +701,88 @@ export class NetEditor extends Emitter {
 			} );
 			const pending = this.session.pending;
 			if ( pending && pending.side === side ) view.addFeatureMarker( pending.vertex, '?' + pending.vertex, { selected: true } );
+			this._drawGhosts( side );
 
 		}
 
 		this._renderFeatureList();
+		this._renderSuggestions();
+		this._renderUndo();
 		$( 'pick-hint' ).textContent = this.session.hint();
 		$( 'finish' ).disabled = ! this.session.canFinish();
 		this.renderGuidance();
+
+	}
+
+	/** The ghosts of suggested pairs on one side: dimmed, numbered s1, s2, ...; confidence on hover. */
+	_drawGhosts( side ) {
+
+		const view = this.views[ side ];
+		const count = view.surface && Number.isInteger( view.surface.vertexCount ) ? view.surface.vertexCount : Infinity;
+		const ghosts = this.suggestions;
+		for ( const g of ghosts.items ) {
+
+			if ( ! ( g[ side ] < count ) ) continue;
+			const moving = ghosts.moving && ghosts.moving.id === g.id;
+			view.addFeatureMarker( g[ side ], 's' + g.id + ( moving && ghosts.moving.side === side ? ' → ?' : '' ), {
+				ghost: true,
+				low: g.low,
+				selected: ghosts.selected === g.id,
+				title: this._ghostTitle( g ),
+				onClick: () => this.selectSuggestion( g.id ),
+			} );
+
+		}
+
+	}
+
+	_ghostTitle( g ) {
+
+		return 'Suggestion s' + g.id + ': A ' + g.a + ' ↔ B ' + g.b + ', ' + confidenceText( g ) + '. Accept, move or drop it under Suggest pairs.';
+
+	}
+
+	/** The ghosts' list under Suggest pairs: accept (✓), repick A or B, drop (✕) each; all at once. */
+	_renderSuggestions() {
+
+		const ghosts = this.suggestions;
+		const box = $( 'suggestion-box' );
+		box.className = 'suggestions' + ( ghosts.size ? '' : ' empty' );
+		const low = ghosts.items.filter( ( g ) => g.low ).length;
+		$( 'suggestion-summary' ).textContent = ghosts.size ? ghosts.size + ' suggested' + ( low ? ', ' + low + ' doubtful' : '' ) : '';
+		const list = $( 'suggestion-list' );
+		list.textContent = '';
+		for ( const g of ghosts.items ) {
+
+			const li = document.createElement( 'li' );
+			li.className = 'ghost-row' + ( g.low ? ' low' : '' ) + ( ghosts.selected === g.id ? ' selected' : '' );
+			li.title = this._ghostTitle( g );
+			const text = document.createElement( 'span' );
+			text.className = 'ghost-text';
+			text.textContent = 's' + g.id + ' · A ' + g.a + ' ↔ B ' + g.b + ' · ' + ( g.moved ? 'moved' : g.confidence === null ? '?' : Math.round( 100 * g.confidence ) + '%' );
+			text.addEventListener( 'click', () => this.selectSuggestion( g.id ) );
+			li.appendChild( text );
+			const moving = ghosts.moving && ghosts.moving.id === g.id ? ghosts.moving.side : null;
+			for ( const [ label, title, action, on ] of [
+				[ '✓', 'Accept: make it a feature pair', () => this.acceptSuggestion( g.id ), false ],
+				[ 'A', 'Move its A side: then click the vertex on A', () => this.moveSuggestion( g.id, 'a' ), moving === 'a' ],
+				[ 'B', 'Move its B side: then click the vertex on B', () => this.moveSuggestion( g.id, 'b' ), moving === 'b' ],
+				[ '✕', 'Drop it', () => this.dropSuggestion( g.id ), false ],
+			] ) {
+
+				const b = document.createElement( 'button' );
+				b.className = 'mini' + ( on ? ' on' : '' );
+				b.textContent = label;
+				b.title = title;
+				b.dataset.ghost = String( g.id );
+				b.addEventListener( 'click', action );
+				li.appendChild( b );
+
+			}
+
+			list.appendChild( li );
+
+		}
 
 	}
 
@@ -597,6 +943,10 @@ export class NetEditor extends Emitter {
 		for ( const r of document.querySelectorAll( 'input[name="tool"]' ) ) r.addEventListener( 'change', () => this.setTool( r.value ) );
 		$( 'finish' ).addEventListener( 'click', () => this.finishChain() );
 		$( 'clear-net' ).addEventListener( 'click', () => this.clear() );
+		$( 'undo-net' ).addEventListener( 'click', () => this.undo() );
+		$( 'suggest-pairs' ).addEventListener( 'click', guard( () => this.suggest( parseInt( $( 'suggest-count' ).value, 10 ) ) ) );
+		$( 'accept-all-suggestions' ).addEventListener( 'click', () => this.acceptAllSuggestions() );
+		$( 'drop-all-suggestions' ).addEventListener( 'click', () => this.dropAllSuggestions() );
 		$( 'decompose' ).addEventListener( 'click', guard( () => this.decompose() ) );
 		$( 'save-features' ).addEventListener( 'click', () => this.save() );
 		$( 'load-features' ).addEventListener( 'change', guard( async ( e ) => {

@@ -454,18 +454,40 @@ export class Viewport {
 
 	}
 
-	/** A feature marker at a vertex id, labelled with the feature index. */
-	addFeatureMarker( vertexId, label, { color = 0xffcc33, selected = false, highlight = false, gap = false } = {} ) {
+	/**
+	 * A feature marker at a vertex id, labelled with the feature index. A `ghost` (a suggested pair
+	 * not yet accepted) is drawn dimmed, fainter and in another colour when `low` (low confidence);
+	 * its label shows `title` on hover and calls `onClick` when clicked.
+	 */
+	addFeatureMarker( vertexId, label, { color = 0xffcc33, selected = false, highlight = false, gap = false, ghost = false, low = false, title = '', onClick = null } = {} ) {
 
 		const p = this.surface.position( vertexId );
-		const r = this.radius * ( selected || highlight || gap ? 0.03 : 0.022 );
-		const m = new Mesh( new SphereGeometry( r, 16, 12 ), new MeshBasicMaterial( { color: highlight ? 0xff2a2a : selected ? 0x66ddff : color, depthTest: true } ) );
+		const r = this.radius * ( selected || highlight || gap ? 0.03 : ghost ? 0.02 : 0.022 );
+		const tint = highlight ? 0xff2a2a : ghost ? ( selected ? 0xe2ccff : low ? 0xff9a76 : 0xb592ff ) : selected ? 0x66ddff : color;
+		const material = new MeshBasicMaterial( { color: tint, depthTest: true } );
+		if ( ghost ) {
+
+			material.transparent = true;
+			material.opacity = selected ? 0.85 : low ? 0.35 : 0.55;
+			material.depthWrite = false;
+
+		}
+
+		const m = new Mesh( new SphereGeometry( r, 16, 12 ), material );
 		m.position.copy( p );
-		m.renderOrder = 2;
+		m.renderOrder = ghost ? 3 : 2;
+		m.userData.ghost = ghost;
 		this.overlay.add( m );
 		const el = document.createElement( 'div' );
-		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' ) + ( gap ? ' gap' : '' );
+		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' ) + ( gap ? ' gap' : '' ) + ( ghost ? ' ghost' : '' ) + ( low ? ' low' : '' );
 		el.textContent = label;
+		if ( title ) el.title = title;
+		if ( onClick ) el.addEventListener( 'click', ( e ) => {
+
+			e.stopPropagation();
+			onClick();
+
+		} );
 		this.labels.appendChild( el );
 		this._labelItems.push( { el, point: p.clone(), normal: this.surface.normal( vertexId ).clone(), always: gap } );
 		this.requestRender();

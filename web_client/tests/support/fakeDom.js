@@ -16,6 +16,7 @@ class FakeElement {
 		this.checked = false;
 		this.className = '';
 		this.style = {};
+		this.dataset = {};
 		this.listeners = new Map();
 		this._classes = new Set();
 		this._queried = new Map();
