@@ -146,7 +146,7 @@ describe( 'NetEditor with suggested pairs', () => {
 		// the ordinary feature is still an ordinary marker
 		expect( views.a.markers.filter( ( m ) => ! m.ghost ).map( ( m ) => m.label ) ).toEqual( [ '0' ] );
 		expect( $( 'suggestion-box' ).className ).toBe( 'suggestions' );
-		expect( $( 'suggestion-summary' ).textContent ).toBe( '3 suggested, 1 doubtful' );
+		expect( $( 'suggestion-summary' ).textContent ).toBe( '3 suggested, 1 doubtful (% = confidence)' );
 		const rows = $( 'suggestion-list' ).children;
 		expect( rows.map( ( li ) => li.children[ 0 ].textContent ) ).toEqual( [ 's1 · A 10 ↔ B 20 · 91%', 's2 · A 11 ↔ B 21 · 64%', 's3 · A 12 ↔ B 22 · 20%' ] );
 		expect( rows[ 2 ].className ).toBe( 'ghost-row low' );

@@ -749,7 +749,7 @@ export class NetEditor extends Emitter {
 		const box = $( 'suggestion-box' );
 		box.className = 'suggestions' + ( ghosts.size ? '' : ' empty' );
 		const low = ghosts.items.filter( ( g ) => g.low ).length;
-		$( 'suggestion-summary' ).textContent = ghosts.size ? ghosts.size + ' suggested' + ( low ? ', ' + low + ' doubtful' : '' ) : '';
+		$( 'suggestion-summary' ).textContent = ghosts.size ? ghosts.size + ' suggested' + ( low ? ', ' + low + ' doubtful' : '' ) + ' (% = confidence)' : '';
 		const list = $( 'suggestion-list' );
 		list.textContent = '';
 		for ( const g of ghosts.items ) {

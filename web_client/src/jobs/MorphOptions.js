@@ -10,16 +10,19 @@ export const INTERPOLATIONS = {
 	linear: {
 		label: 'linear',
 		name: 'linear',
+		short: 'Straight paths plus your tangents; fast.',
 		tip: 'Linear: every point moves on a straight line from A to B, bent by the tangents you drag (the green handles). Fast; the shape can flatten half way when A and B face different ways.',
 	},
 	rigid: {
 		label: 'rigid',
 		name: 'rigid',
+		short: 'Turns the pose of the feature points; for meshes facing different ways.',
 		tip: 'Rigid: the pose between the feature points is rotated (and moved) from A to B, every point follows in that moving frame. Good when the meshes face different ways.',
 	},
 	arap: {
 		label: 'as-rigid-as-possible',
 		name: 'as-rigid-as-possible',
+		short: 'Each triangle turns as rigidly as possible; keeps the volume; slower.',
 		tip: 'As-rigid-as-possible: each triangle rotates and stretches as rigidly as possible from A to B. Keeps the volume and the shape half way; slower.',
 	},
 };
@@ -149,7 +152,7 @@ export class MorphOptions extends Emitter {
 
 	}
 
-	/** Shows the choice in the controls: the radio, the checkbox (off for linear), the note. */
+	/** Shows the choice in the controls: the radio, the checkbox (off for linear), the note (short; the tip on hover). */
 	render() {
 
 		const { interpolation, poseScale } = this.value;
@@ -159,7 +162,9 @@ export class MorphOptions extends Emitter {
 		const scale = $( 'pose-scale' );
 		scale.checked = poseScale;
 		scale.disabled = interpolation === 'linear';
-		$( 'interpolation-note' ).textContent = INTERPOLATIONS[ interpolation ].tip;
+		const note = $( 'interpolation-note' );
+		note.textContent = INTERPOLATIONS[ interpolation ].short;
+		note.title = INTERPOLATIONS[ interpolation ].tip;
 		return this;
 
 	}
