@@ -4,9 +4,11 @@
 //
 // Starts polymorphd on a free port with a temporary data dir, opens the page, uploads spot and
 // blub, picks an octahedral feature net by clicking the projected positions of the meshes'
-// axis-extreme vertices (loop, multi-chain and single-chain modes), decomposes, runs the job,
-// follows the stream to done, scrubs the timeline, drags a tangent handle, downloads the .glb
-// and validates it. Then, as a person would: reloads the page (meshes, net, mode and the finished
+// axis-extreme vertices (loop, multi-chain and single-chain modes), decomposes, chooses the
+// as-rigid-as-possible interpolation, runs the job, follows the stream to done (keyframed final
+// frames, the quality line), scrubs the timeline (half way the mesh is drawn about as large as at
+// the ends, not collapsed), drags a tangent handle, downloads the .glb and validates it, asks for
+// suggested pairs (ghosts on both meshes; accepting one adds a pair, Ctrl+Z takes it back). Then, as a person would: reloads the page (meshes, net, mode and the finished
 // job come back; the jobs list offers the job), looks from the top and double-clicks to refit
 // (no pick; a vertical drag still orbits), replaces mesh A by a torus (a confirm; the net and the
 // morph go; no failing chain-preview requests), puts a torus on B too (the genus-1 guidance is
@@ -364,6 +366,17 @@ async function main() {
 
 		}
 
+		// The interpolation, chosen in the sidebar as a person would: as-rigid-as-possible.
+		await setRadio( 'interpolation', 'linear' );
+		await setRadio( 'interpolation', 'arap' );
+		const choice = await page.evaluate( () => ( {
+			fields: window.polymorph.morphOptions.requestFields(),
+			note: document.getElementById( 'interpolation-note' ).textContent,
+			tips: [ ...document.querySelectorAll( '#interpolation label' ) ].map( ( l ) => l.title ),
+			scale: ! document.getElementById( 'pose-scale' ).disabled,
+		} ) );
+		check( 'interpolation chosen in the sidebar: as-rigid-as-possible (each choice says what it does on hover; fit scale offered)', choice.fields.interpolation === 'arap' && choice.tips.length === 3 && choice.tips.every( ( t ) => t.length > 40 ) && /rigid/.test( choice.note ) && choice.scale, JSON.stringify( choice.fields ) + ' · ' + choice.note );
+
 		// Run: progress, streamed patches, done.
 		const t0 = Date.now();
 		await page.click( '#run-job', FORCE );
@@ -388,6 +401,16 @@ async function main() {
 		if ( ! check( 'job done', job.state === 'done', JSON.stringify( { state: job.state, error: job.error, ms: Date.now() - t0 } ) ) ) return finish();
 		check( 'every patch streamed and shown', job.patches === 8 && job.streamed === 8, job.patches + ' patches in ' + job.frames + ' frames, ' + job.faces + ' triangles' );
 		check( 'progress events with stage names', job.events.includes( 'progress' ) && job.events.includes( 'hello' ), job.events.filter( ( e ) => e !== 'patch' ).slice( 0, 8 ).join( ',' ) + ' … ' + job.label );
+
+		const arap = await page.evaluate( () => {
+
+			const app = window.polymorph;
+			const st = app.job.stats || {};
+			return { mode: st.interpolation && st.interpolation.mode, keyframed: app.morph.keyframedCount, patches: app.morph.patches.size, quality: document.getElementById( 'quality' ).textContent, volume: st.quality && st.quality.volume_ratio_min, flipped: st.quality && st.quality.flipped_faces_max };
+
+		} );
+		check( 'the as-rigid-as-possible job streamed keyframed final frames (format 3) for every patch', arap.mode === 'arap' && arap.patches > 0 && arap.keyframed === arap.patches, JSON.stringify( arap ) );
+		check( 'the quality line shows after the job', /^volume kept ≥ \d+% · \d+ flipped triangles?$/.test( arap.quality ), arap.quality );
 
 		// Scrub the timeline through the UI and compare frames.
 		const scrub = async ( t ) => {
@@ -447,10 +470,58 @@ async function main() {
 		const d01 = diff( f0, f1 );
 		check( 'canvas differs between t=0 and t=1', d01 > 0.01, ( 100 * d01 ).toFixed( 2 ) + '% of pixels' );
 		check( 'scrubbing back to t=0 gives the same frame', diff( f0, f0again ) < 0.001 );
+		// Half way the mesh is drawn and not collapsed: its pixels and their box on the morph canvas,
+		// against t = 0 and t = 1 (tangent handles hidden), and the box of the geometry at t.
+		const drawn = ( t ) => page.evaluate( ( t ) => {
+
+			const app = window.polymorph;
+			const src = app.viewMorph.canvas;
+			const c = document.createElement( 'canvas' );
+			c.width = src.width;
+			c.height = src.height;
+			const g = c.getContext( '2d' );
+			g.drawImage( src, 0, 0 );
+			const d = g.getImageData( 0, 0, c.width, c.height ).data;
+			const bg = [ 0x18, 0x1b, 0x20 ];
+			let n = 0, x0 = Infinity, x1 = - Infinity, y0 = Infinity, y1 = - Infinity;
+			for ( let y = 0; y < c.height; y ++ ) for ( let x = 0; x < c.width; x ++ ) {
+
+				const i = 4 * ( y * c.width + x );
+				if ( Math.abs( d[ i ] - bg[ 0 ] ) + Math.abs( d[ i + 1 ] - bg[ 1 ] ) + Math.abs( d[ i + 2 ] - bg[ 2 ] ) <= 30 ) continue;
+				n ++;
+				x0 = Math.min( x0, x );
+				x1 = Math.max( x1, x );
+				y0 = Math.min( y0, y );
+				y1 = Math.max( y1, y );
+
+			}
+
+			const box = app.morph.boxAt( t );
+			const size = box.getSize( box.min.clone() ).toArray();
+			return { pixels: n / ( c.width * c.height ), w: x1 - x0, h: y1 - y0, size };
+
+		}, t );
+		const ext = {};
+		for ( const t of [ 0, 1, 0.5 ] ) {
+
+			await scrub( t );
+			ext[ t ] = await drawn( t );
+
+		}
+
+		await page.screenshot( { path: join( out, 'morph-arap-t05.png' ) } );
+		const ends = Math.min( ext[ 0 ].pixels, ext[ 1 ].pixels );
+		const thinnest = ( e ) => Math.min( ...e.size );
+		check( 'half way the arap morph is drawn about as large as at the ends (not collapsed)', ext[ 0.5 ].pixels > 0.6 * ends && ext[ 0.5 ].w * ext[ 0.5 ].h > 0.5 * Math.min( ext[ 0 ].w * ext[ 0 ].h, ext[ 1 ].w * ext[ 1 ].h ) && thinnest( ext[ 0.5 ] ) > 0.5 * Math.min( thinnest( ext[ 0 ] ), thinnest( ext[ 1 ] ) ),
+			[ 0, 0.5, 1 ].map( ( t ) => 't=' + t + ': ' + ( 100 * ext[ t ].pixels ).toFixed( 1 ) + '% of the canvas, ' + ext[ t ].w + '×' + ext[ t ].h + ' px, box ' + ext[ t ].size.map( ( x ) => x.toFixed( 2 ) ).join( '×' ) ).join( '; ' ) );
+		await scrub( 0 );
 		await page.check( '#show-handles', FORCE );
 		await scrub( 0.5 );
 		const fHalf = await pixels();
+		// The sidebar shows the Morph section (the interpolation chosen, the quality line).
+		await page.evaluate( () => document.getElementById( 'run' ).scrollIntoView() );
 		await page.screenshot( { path: join( out, 'morph.png' ) } );
+		await page.evaluate( () => document.getElementById( 'sidebar' ).scrollTo( 0, 0 ) );
 		await measure( [ fHalf, f0 ], [ fHalf, f1 ] );
 		check( 'mid-morph differs from both ends', diff( fHalf, f0 ) > 0.002 && diff( fHalf, f1 ) > 0.002 );
 
@@ -466,6 +537,7 @@ async function main() {
 		if ( ! caps.trajectories ) skip( 'tangent drag', 'polymorphd has no trajectory recompute' );
 		else await dragTangent();
 		await downloadAndValidate();
+		await suggestPairs();
 		await asAPerson( savedPath );
 		return finish();
 
@@ -692,9 +764,50 @@ async function main() {
 		const framesAfter = await pixels();
 		await measure( [ framesBefore, framesAfter ] );
 		check( 'tangent drag makes a new revision', after.revision === before + 1 && after.traj && after.traj[ 0 ].feature === 4, 'revision ' + after.revision + ', ' + after.ms.toFixed( 0 ) + ' ms round trip' );
+		const revised = await page.evaluate( () => ( { keyframed: window.polymorph.morph.keyframedCount, patches: window.polymorph.morph.patches.size, revisions: [ ...window.polymorph.morph.patches.values() ].map( ( p ) => p.revision ), quality: document.getElementById( 'quality' ).textContent } ) );
+		check( 'the re-solved revision is keyframed again, every patch replaced, the quality line kept', revised.keyframed === revised.patches && revised.revisions.every( ( r ) => r === after.revision ) && /^volume kept/.test( revised.quality ), JSON.stringify( { ...revised, revisions: [ ...new Set( revised.revisions ) ] } ) );
 		check( 'the new revision came over the open follow stream', after.from === 'stream', 'frames from ' + after.from );
 		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
 		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
+
+		}
+
+		async function suggestPairs() {
+
+		// Suggest pairs from the 6 picked: ghosts on both meshes; accept one; Ctrl+Z takes it back.
+		const before = await page.evaluate( () => window.polymorph.net.features.length );
+		await page.fill( '#suggest-count', '4' );
+		await page.click( '#suggest-pairs', FORCE );
+		await page.waitForFunction( () => window.polymorph.suggestions.size > 0 || document.querySelector( '#messages .msg.error' ), null, { timeout: 60000 } ).catch( () => {} ); // a page that never gets there fails the checks below
+		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
+		const ghosts = await page.evaluate( () => {
+
+			const app = window.polymorph;
+			const labels = ( side ) => [ ...document.querySelectorAll( '#view-' + side + ' .feature-label.ghost' ) ];
+			const err = document.querySelector( '#messages .msg.error' );
+			return {
+				size: app.suggestions.size,
+				items: app.suggestions.items.map( ( g ) => [ g.a, g.b, g.confidence ] ),
+				a: labels( 'a' ).length,
+				b: labels( 'b' ).length,
+				titles: labels( 'a' ).map( ( l ) => l.title ),
+				rows: document.querySelectorAll( '#suggestion-list li' ).length,
+				error: err ? err.textContent : null,
+			};
+
+		} );
+		check( 'Suggest pairs shows numbered ghosts on both meshes, confidence on hover, and lists them', ghosts.size >= 1 && ghosts.size <= 4 && ghosts.a === ghosts.size && ghosts.b === ghosts.size && ghosts.rows === ghosts.size && ghosts.titles.every( ( t ) => /^Suggestion s\d+: .*(confidence \d+%|confidence unknown)/.test( t ) ), JSON.stringify( { ...ghosts, titles: ghosts.titles.slice( 0, 1 ) } ) );
+		await page.screenshot( { path: join( out, 'suggestions.png' ) } );
+		if ( ! ghosts.size ) return;
+		await page.click( '#suggestion-list li:first-child button[title^="Accept"]', FORCE );
+		const accepted = await page.evaluate( () => ( { features: window.polymorph.net.toJSON().features, size: window.polymorph.suggestions.size, ghostsA: document.querySelectorAll( '#view-a .feature-label.ghost' ).length } ) );
+		const last = accepted.features[ accepted.features.length - 1 ];
+		check( 'accepting a ghost adds it as an ordinary feature pair', accepted.features.length === before + 1 && last.a === ghosts.items[ 0 ][ 0 ] && last.b === ghosts.items[ 0 ][ 1 ] && accepted.size === ghosts.size - 1 && accepted.ghostsA === ghosts.size - 1, JSON.stringify( { last, left: accepted.size } ) );
+		await page.evaluate( () => document.activeElement && document.activeElement.blur() );
+		await page.keyboard.press( 'Control+z' );
+		const undone = await page.evaluate( () => ( { features: window.polymorph.net.features.length, size: window.polymorph.suggestions.size } ) );
+		check( 'Ctrl+Z takes the accepted pair back (the ghost returns)', undone.features === before && undone.size === ghosts.size, JSON.stringify( undone ) );
+		await page.click( '#drop-all-suggestions', FORCE );
 
 		}
 
