@@ -166,6 +166,7 @@ export class Viewport {
 		this._doubleClickListeners = [];
 		this._lastClick = null; // { t, x, y } of the last click, to tell a double-click's second click
 		this._labelItems = [];
+		this._markerTitles = new Map(); // vertex id -> what hovering it says (a ghost's confidence)
 		this._downAt = null;
 		this.canvas.addEventListener( 'pointerdown', ( e ) => {
 
@@ -449,6 +450,7 @@ export class Viewport {
 
 		this.labels.textContent = '';
 		this._labelItems = [];
+		this._markerTitles.clear();
 		this.requestRender();
 		return this;
 
@@ -481,7 +483,13 @@ export class Viewport {
 		const el = document.createElement( 'div' );
 		el.className = 'feature-label' + ( highlight ? ' highlight' : '' ) + ( selected ? ' selected' : '' ) + ( gap ? ' gap' : '' ) + ( ghost ? ' ghost' : '' ) + ( low ? ' low' : '' );
 		el.textContent = label;
-		if ( title ) el.title = title;
+		if ( title ) {
+
+			el.title = title;
+			this._markerTitles.set( vertexId, title );
+
+		}
+
 		if ( onClick ) el.addEventListener( 'click', ( e ) => {
 
 			e.stopPropagation();
@@ -608,7 +616,8 @@ export class Viewport {
 		this._hoverAt = null;
 		if ( ! at || ! this.surface ) return;
 		const pick = this.pickAt( at[ 0 ], at[ 1 ] );
-		this.hoverLabel.textContent = pick ? 'vertex ' + pick.vertexId : '';
+		const title = pick ? this._markerTitles.get( pick.vertexId ) : null;
+		this.hoverLabel.textContent = pick ? 'vertex ' + pick.vertexId + ( title ? ' · ' + title : '' ) : '';
 
 	}
 
