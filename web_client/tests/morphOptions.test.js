@@ -122,6 +122,10 @@ describe( 'quality after a job', () => {
 		expect( qualityLine( q( 0.8342, 0 ) ) ).toBe( 'volume kept ≥ 83% · 0 flipped triangles' );
 		expect( qualityLine( q( 0.83, 1 ) ) ).toBe( 'volume kept ≥ 83% · 1 flipped triangle' );
 		expect( qualityLine( q( 1.04, 2 ) ) ).toBe( 'volume kept ≥ 100% · 2 flipped triangles' );
+		// with the flipped faces' share of the area (newer servers)
+		expect( qualityLine( q( 0.9, 5, { flipped_area_max: 0.00042 } ) ) ).toBe( 'volume kept ≥ 90% · 5 flipped triangles (0.04% of the area)' );
+		expect( qualityLine( q( 0.9, 5, { flipped_area_max: 0.0000001 } ) ) ).toBe( 'volume kept ≥ 90% · 5 flipped triangles (< 0.01% of the area)' );
+		expect( qualityLine( q( 0.9, 0, { flipped_area_max: 0 } ) ) ).toBe( 'volume kept ≥ 90% · 0 flipped triangles' );
 		expect( qualityLine( q( - 0.1, 0 ) ) ).toBe( 'volume kept ≥ 0% · 0 flipped triangles' );
 		expect( qualityLine( null ) ).toBe( null );
 		expect( jobQuality( { stats: { quality: q( 0.9, 0 ) } } ).volume_ratio_min ).toBe( 0.9 );
@@ -137,6 +141,7 @@ describe( 'quality after a job', () => {
 		expect( qualityAdvice( q( 0.5, 0 ), 'linear' ) ).toBe( null );
 		expect( qualityAdvice( q( 0.49, 0 ), 'linear' ) ).toBe( 'The morph keeps only 49% of its volume at t = 0.50. Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.' );
 		expect( qualityAdvice( q( 0.9, 3 ), 'rigid' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25. Try as-rigid-as-possible under Morph, then Run again.' );
+		expect( qualityAdvice( q( 0.9, 3, { flipped_area_max: 0.023 } ), 'rigid' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25 (2.3% of the area). Try as-rigid-as-possible under Morph, then Run again.' );
 		expect( qualityAdvice( q( 0.3, 1 ), 'arap' ) ).toMatch( /^The morph keeps only 30% of its volume at t = 0\.50 and turns 1 triangle over at t = 0\.25\. More feature pairs .*Suggest pairs/ );
 		expect( qualityAdvice( null, 'linear' ) ).toBe( null );
 

@@ -81,13 +81,23 @@ export function jobInterpolation( job, asked = null ) {
 
 const plural = ( n, one, many ) => n + ' ' + ( n === 1 ? one : many );
 
+/** A share of the surface as a short percentage: "0.04%", "2.3%", "< 0.01%". */
+function percentOfArea( share ) {
+
+	const p = 100 * share;
+	if ( p > 0 && p < 0.01 ) return '< 0.01%';
+	return ( p < 1 ? p.toFixed( 2 ) : p < 10 ? p.toFixed( 1 ) : p.toFixed( 0 ) ) + '%';
+
+}
+
 /** "volume kept ≥ 83% · 0 flipped triangles" from stats.quality (null without it). */
 export function qualityLine( quality ) {
 
 	if ( ! quality ) return null;
 	const kept = Math.max( 0, Math.min( 100, Math.floor( 100 * quality.volume_ratio_min + 1e-9 ) ) );
 	const flipped = Number.isFinite( quality.flipped_faces_max ) ? quality.flipped_faces_max : 0;
-	return 'volume kept ≥ ' + kept + '% · ' + plural( flipped, 'flipped triangle', 'flipped triangles' );
+	const area = flipped > 0 && Number.isFinite( quality.flipped_area_max ) ? ' (' + percentOfArea( quality.flipped_area_max ) + ' of the area)' : '';
+	return 'volume kept ≥ ' + kept + '% · ' + plural( flipped, 'flipped triangle', 'flipped triangles' ) + area;
 
 }
 
@@ -115,7 +125,7 @@ export function qualityAdvice( quality, mode ) {
 	const at = ( x ) => ( Number.isFinite( x ) ? ' at t = ' + x.toFixed( 2 ) : '' );
 	const what = [];
 	if ( collapsed ) what.push( 'keeps only ' + Math.max( 0, Math.floor( 100 * quality.volume_ratio_min ) ) + '% of its volume' + at( quality.volume_ratio_min_t ) );
-	if ( flipped ) what.push( 'turns ' + plural( quality.flipped_faces_max, 'triangle', 'triangles' ) + ' over' + at( quality.flipped_faces_max_t ) );
+	if ( flipped ) what.push( 'turns ' + plural( quality.flipped_faces_max, 'triangle', 'triangles' ) + ' over' + at( quality.flipped_faces_max_t ) + ( Number.isFinite( quality.flipped_area_max ) ? ' (' + percentOfArea( quality.flipped_area_max ) + ' of the area)' : '' ) );
 	let next;
 	if ( mode === 'linear' || ! mode ) next = 'Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.';
 	else if ( mode === 'rigid' ) next = 'Try as-rigid-as-possible under Morph, then Run again.';
