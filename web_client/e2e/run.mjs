@@ -410,7 +410,7 @@ async function main() {
 
 		} );
 		check( 'the as-rigid-as-possible job streamed keyframed final frames (format 3) for every patch', arap.mode === 'arap' && arap.patches > 0 && arap.keyframed === arap.patches, JSON.stringify( arap ) );
-		check( 'the quality line shows after the job', /^volume kept ≥ \d+% · \d+ flipped triangles?$/.test( arap.quality ), arap.quality );
+		check( 'the quality line shows after the job', /^volume kept ≥ \d+% · \d+ flipped triangles?( \([<\d. ]+% of the area\))?$/.test( arap.quality ), arap.quality );
 
 		// Scrub the timeline through the UI and compare frames.
 		const scrub = async ( t ) => {
