@@ -770,6 +770,16 @@ async function main() {
 		check( 'the morph changed after the tangent edit', diff( framesBefore, framesAfter ) > 0.001, ( 100 * diff( framesBefore, framesAfter ) ).toFixed( 2 ) + '% of pixels' );
 		await page.screenshot( { path: join( out, 'tangent-edit.png' ) } );
 
+		// Easing is baked into the keys of a keyframed morph: choosing another one re-solves it.
+		const revBefore = after.revision;
+		await page.selectOption( '#easing', 'ease-in-out', FORCE );
+		await page.waitForFunction( ( rev ) => window.polymorph.job.revision > rev, revBefore, { timeout: 60000 } ).catch( () => {} ); // a page that never gets there fails the check below
+		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
+		const eased = await page.evaluate( () => ( { revision: window.polymorph.job.revision, keyframed: window.polymorph.morph.keyframedCount, patches: window.polymorph.morph.patches.size } ) );
+		check( 'an easing change re-solves the keyframed morph (a new revision, keyframed)', eased.revision === revBefore + 1 && eased.keyframed === eased.patches, JSON.stringify( eased ) );
+		await page.selectOption( '#easing', 'linear', FORCE );
+		await page.waitForFunction( ( rev ) => window.polymorph.job.revision > rev, eased.revision, { timeout: 60000 } ).catch( () => {} );
+
 		}
 
 		async function suggestPairs() {
