@@ -35,7 +35,8 @@ describe( 'job request fields', () => {
 		expect( jobRequestFields( { interpolation: 'rigid', keyframes: 9 } ) ).toEqual( { interpolation: 'rigid', pose_scale: false } );
 		expect( jobRequestFields( { interpolation: 'arap', poseScale: false } ) ).toEqual( { interpolation: 'arap', pose_scale: false } );
 		expect( jobRequestFields( { interpolation: 'arap', poseScale: true, keyframes: 33 } ) ).toEqual( { interpolation: 'arap', pose_scale: true, keyframes: 33 } );
-		expect( jobRequestFields( null ) ).toEqual( { interpolation: DEFAULT_INTERPOLATION, pose_scale: false } );
+		expect( DEFAULT_INTERPOLATION ).toBe( 'linear' ); // the server's default too
+		expect( jobRequestFields( null ) ).toEqual( { interpolation: 'linear' } );
 
 	} );
 
@@ -136,13 +137,17 @@ describe( 'quality after a job', () => {
 
 	} );
 
-	it( 'warns below half the volume or on a flip, suggesting what the mode used does not do', () => {
+	it( 'warns below half the volume or on a flip, saying what to try for the mode used', () => {
 
 		expect( qualityAdvice( q( 0.5, 0 ), 'linear' ) ).toBe( null );
+		// a collapse: rigid or arap from linear, arap from rigid, more pairs from arap
 		expect( qualityAdvice( q( 0.49, 0 ), 'linear' ) ).toBe( 'The morph keeps only 49% of its volume at t = 0.50. Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.' );
-		expect( qualityAdvice( q( 0.9, 3 ), 'rigid' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25. Try as-rigid-as-possible under Morph, then Run again.' );
-		expect( qualityAdvice( q( 0.9, 3, { flipped_area_max: 0.023 } ), 'rigid' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25 (2.3% of the area). Try as-rigid-as-possible under Morph, then Run again.' );
+		expect( qualityAdvice( q( 0.3, 0 ), 'rigid' ) ).toBe( 'The morph keeps only 30% of its volume at t = 0.50. Try as-rigid-as-possible under Morph, then Run again.' );
 		expect( qualityAdvice( q( 0.3, 1 ), 'arap' ) ).toMatch( /^The morph keeps only 30% of its volume at t = 0\.50 and turns 1 triangle over at t = 0\.25\. More feature pairs .*Suggest pairs/ );
+		// flips only: said with their area; small ones are slivers
+		expect( qualityAdvice( q( 0.9, 3, { flipped_area_max: 0.008 } ), 'linear' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25 (0.80% of the area). Small flips are mostly thin slivers of the merged mesh. When the meshes face different ways, try rigid or as-rigid-as-possible under Morph; feature pairs at corresponding places (Suggest pairs) help every mode.' );
+		expect( qualityAdvice( q( 0.9, 3 ), 'rigid' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25. Feature pairs at corresponding places (Suggest pairs) usually help; as-rigid-as-possible is another try.' );
+		expect( qualityAdvice( q( 0.9, 3, { flipped_area_max: 0.169 } ), 'arap' ) ).toBe( 'The morph turns 3 triangles over at t = 0.25 (17% of the area). Feature pairs at corresponding places (Suggest pairs) usually help.' );
 		expect( qualityAdvice( null, 'linear' ) ).toBe( null );
 
 	} );

@@ -27,8 +27,13 @@ export const INTERPOLATIONS = {
 	},
 };
 
-/** What the page picks before the person does (the choice is kept in the session after). */
-export const DEFAULT_INTERPOLATION = 'arap';
+/**
+ * What the page picks before the person does (the choice is kept in the session after): the
+ * server's default (README, "why linear stays the default": rigid and arap turn over more sliver
+ * triangles on nets that do not turn around, and arap costs a factorization and K key shapes).
+ * A run that collapses says to try rigid or arap (qualityAdvice).
+ */
+export const DEFAULT_INTERPOLATION = 'linear';
 
 export const POSE_SCALE_TIP = 'Rigid and as-rigid-as-possible: also fit a uniform scale from A\'s feature points to B\'s (for meshes of different sizes); without it the pose only rotates and moves.';
 
@@ -127,9 +132,22 @@ export function qualityAdvice( quality, mode ) {
 	if ( collapsed ) what.push( 'keeps only ' + Math.max( 0, Math.floor( 100 * quality.volume_ratio_min ) ) + '% of its volume' + at( quality.volume_ratio_min_t ) );
 	if ( flipped ) what.push( 'turns ' + plural( quality.flipped_faces_max, 'triangle', 'triangles' ) + ' over' + at( quality.flipped_faces_max_t ) + ( Number.isFinite( quality.flipped_area_max ) ? ' (' + percentOfArea( quality.flipped_area_max ) + ' of the area)' : '' ) );
 	let next;
-	if ( mode === 'linear' || ! mode ) next = 'Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.';
-	else if ( mode === 'rigid' ) next = 'Try as-rigid-as-possible under Morph, then Run again.';
-	else next = 'More feature pairs where the shapes differ most (Suggest pairs) usually help; then Run again.';
+	if ( collapsed ) {
+
+		if ( mode === 'linear' || ! mode ) next = 'Try rigid (when the meshes face different ways) or as-rigid-as-possible under Morph, then Run again.';
+		else if ( mode === 'rigid' ) next = 'Try as-rigid-as-possible under Morph, then Run again.';
+		else next = 'More feature pairs where the shapes differ most (Suggest pairs) usually help; then Run again.';
+
+	} else {
+
+		// Only flips: mostly thin slivers of the overlay when their area is small, and rigid or arap
+		// do not always turn fewer over (README, the arap table).
+		const slivers = Number.isFinite( quality.flipped_area_max ) && quality.flipped_area_max < 0.02 ? 'Small flips are mostly thin slivers of the merged mesh. ' : '';
+		if ( mode === 'linear' || ! mode ) next = slivers + 'When the meshes face different ways, try rigid or as-rigid-as-possible under Morph; feature pairs at corresponding places (Suggest pairs) help every mode.';
+		else next = slivers + 'Feature pairs at corresponding places (Suggest pairs) usually help' + ( mode === 'rigid' ? '; as-rigid-as-possible is another try' : '' ) + '.';
+
+	}
+
 	return 'The morph ' + what.join( ' and ' ) + '. ' + next;
 
 }
