@@ -180,6 +180,7 @@ async function main() {
 		// Parts of the engine a polymorphd build lacks are reported by /healthz; their stages are
 		// skipped (and said so) rather than failed, so the page is tested as far as the server goes.
 		const caps = { path: true, decompose: true, morph: true, trajectories: true, ...( health.engine || {} ) };
+		caps.suggest = !! ( health.engine && health.engine.suggest ); // a newer part: absent means no
 		browser = await chromium.launch( {
 			executablePath: chromiumPath,
 			args: [ '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic', '--use-angle=swiftshader', '--enable-unsafe-swiftshader' ],
@@ -537,7 +538,8 @@ async function main() {
 		if ( ! caps.trajectories ) skip( 'tangent drag', 'polymorphd has no trajectory recompute' );
 		else await dragTangent();
 		await downloadAndValidate();
-		await suggestPairs();
+		if ( caps.suggest ) await suggestPairs();
+		else skip( 'Suggest pairs', 'polymorphd has no POST /jobs/suggest (healthz engine.suggest)' );
 		await asAPerson( savedPath );
 		return finish();
 

@@ -4,7 +4,7 @@
 import { afterEach, beforeEach, describe, expect, it } from 'vitest';
 import { ApiClient, ApiError } from '../src/api/ApiClient.js';
 import { FeatureFileBuilder } from '../src/features/FeatureFileBuilder.js';
-import { LOW_CONFIDENCE, SuggestionSet, confidenceText } from '../src/features/Suggestions.js';
+import { LOW_CONFIDENCE, SuggestionSet, confidenceText, splitSuggested } from '../src/features/Suggestions.js';
 import { installFakeDocument } from './support/fakeDom.js';
 import { makeEditor } from './support/fakes.js';
 
@@ -264,6 +264,61 @@ describe( 'NetEditor with suggested pairs', () => {
 		expect( editor.net.features ).toEqual( [ { a: 1, b: 2 } ] );
 		expect( editor.session.pending ).toEqual( { side: 'a', vertex: 3 } );
 		expect( editor.history.length ).toBe( 1 );
+
+	} );
+
+} );
+
+describe( 'feature files with suggestions (polymorph suggest --out)', () => {
+
+	// Two picked pairs with a chain and a tangent, then the three suggested ones appended.
+	const file = () => ( {
+		features: [ { a: 1, b: 2 }, { a: 3, b: 4 }, { a: 10, b: 20 }, { a: 11, b: 21 }, { a: 12, b: 22 } ],
+		chains: [ [ 0, 1 ] ],
+		trajectories: [ { feature: 1, tangent_a: [ 1, 0, 0 ] } ],
+		options: { complete_net: true },
+		suggestions: response().suggestions.map( ( s, k ) => ( { ...s, feature: 2 + k } ) ),
+		alignment: response().alignment,
+	} );
+
+	it( 'splits the suggested pairs off as ghosts, the rest stays the net', () => {
+
+		const { net, ghosts } = splitSuggested( file() );
+		expect( net ).toEqual( { features: [ { a: 1, b: 2 }, { a: 3, b: 4 } ], chains: [ [ 0, 1 ] ], trajectories: [ { feature: 1, tangent_a: [ 1, 0, 0 ] } ], options: { complete_net: true } } );
+		expect( ghosts.map( ( g ) => [ g.feature, g.a.vertex, g.b.vertex, g.confidence ] ) ).toEqual( [ [ 2, 10, 20, 0.91 ], [ 3, 11, 21, 0.64 ], [ 4, 12, 22, 0.2 ] ] );
+
+	} );
+
+	it( 'shifts later indices when a suggested pair is not last; keeps pairs a chain uses; takes vertices from the pair', () => {
+
+		const f = file();
+		// the suggestion in the middle: feature 1 (A 3, B 4), without its own vertices
+		f.suggestions = [ { feature: 1, confidence: 0.7 } ];
+		f.chains = [ [ 0, 2 ] ];
+		f.trajectories = [ { feature: 3, tangent_a: [ 0, 1, 0 ] } ];
+		const { net, ghosts } = splitSuggested( f );
+		expect( net.features.length ).toBe( 4 );
+		expect( net.chains ).toEqual( [ [ 0, 1 ] ] );
+		expect( net.trajectories ).toEqual( [ { feature: 2, tangent_a: [ 0, 1, 0 ] } ] );
+		expect( ghosts ).toEqual( [ { feature: 1, confidence: 0.7, a: { vertex: 3, point: undefined }, b: { vertex: 4, point: undefined } } ] );
+		const chained = file();
+		chained.chains = [ [ 0, 3 ] ];
+		expect( splitSuggested( chained ).ghosts ).toBe( null );
+		expect( splitSuggested( chained ).net.features.length ).toBe( 5 );
+		expect( splitSuggested( { features: [] } ) ).toEqual( { net: { features: [] }, ghosts: null } );
+
+	} );
+
+	it( 'Load shows them as ghosts (one undo step)', () => {
+
+		const { editor, views, report } = makeEditor();
+		editor.load( JSON.stringify( { ...file(), meshes: { a: { id: 'x' } } } ) );
+		expect( editor.net.toJSON().features ).toEqual( [ { a: 1, b: 2 }, { a: 3, b: 4 } ] );
+		expect( editor.suggestions.items.map( ( g ) => [ g.id, g.a, g.b, g.low ] ) ).toEqual( [ [ 1, 10, 20, false ], [ 2, 11, 21, false ], [ 3, 12, 22, true ] ] );
+		expect( views.b.markers.filter( ( m ) => m.ghost ).length ).toBe( 3 );
+		expect( report.said.info[ report.said.info.length - 1 ] ).toBe( 'Loaded 2 features, 1 chains and 3 suggested pairs (ghosts to accept, move or drop).' );
+		editor.undo();
+		expect( [ editor.net.features.length, editor.suggestions.size ] ).toEqual( [ 0, 0 ] );
 
 	} );
 

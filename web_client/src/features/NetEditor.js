@@ -17,13 +17,13 @@ import { paintPatches } from '../view/PatchPainter.js';
 import { FeatureFileBuilder } from './FeatureFileBuilder.js';
 import { farthestFromFeatures, netGuidance, netProblem } from './guidance.js';
 import { PickSession } from './PickSession.js';
-import { SuggestionSet, confidenceText } from './Suggestions.js';
+import { SuggestionSet, confidenceText, splitSuggested } from './Suggestions.js';
 
 const SIDES = [ 'a', 'b' ];
 const NO_HIGHLIGHT = () => ( { feature: - 1, patch: - 1, chain: null } );
 const DOUBLE_CLICK_MS = 600; // a pick this recent is undone by a double-click (which refits the view)
 const UNDO_LIMIT = 100; // edits kept for Undo
-export const SUGGEST_COUNT_DEFAULT = 6;
+export const SUGGEST_COUNT_DEFAULT = 8; // the server's default count too
 
 export class NetEditor extends Emitter {
 
@@ -526,12 +526,15 @@ export class NetEditor extends Emitter {
 	/** Loads a feature file (text or a parsed object; a "meshes" field is ignored here, see App.loadFeatures). */
 	load( text ) {
 
-		const json = typeof text === 'string' ? JSON.parse( text ) : { ...text };
-		delete json.meshes;
+		const parsed = typeof text === 'string' ? JSON.parse( text ) : { ...text };
+		delete parsed.meshes;
+		// A file with suggestions (polymorph suggest --out): its suggested pairs come back as ghosts.
+		const { net: json, ghosts } = splitSuggested( parsed );
 		this._recorded( 'load a feature file', () => {
 
 			this.net.fromJSON( json );
 			this.suggestions.dropAll();
+			if ( ghosts ) this.suggestions.setFromResponse( { suggestions: ghosts }, this.net );
 			// 3D points snap to the nearest vertex, as the engine does.
 			for ( const f of this.net.features ) {
 
@@ -549,7 +552,7 @@ export class NetEditor extends Emitter {
 		this.session.setMode( this.net.options.complete_net ? 'pairs' : 'single' );
 		this.redraw();
 		this.emit( 'change', 'net' );
-		this.report.info( 'Loaded ' + this.net.features.length + ' features, ' + this.net.edges().length + ' chains.', 'net' );
+		this.report.info( 'Loaded ' + this.net.features.length + ' features, ' + this.net.edges().length + ' chains' + ( this.suggestions.size ? ' and ' + this.suggestions.size + ' suggested pairs (ghosts to accept, move or drop)' : '' ) + '.', 'net' );
 		if ( ! this.fits( 'a' ) || ! this.fits( 'b' ) ) this.report.warn( 'The loaded net has vertex ids past the end of the meshes shown: choose the meshes it was made for.', 'net' );
 
 	}

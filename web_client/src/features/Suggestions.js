@@ -217,6 +217,46 @@ export class SuggestionSet {
 
 }
 
+/**
+ * A feature file that carries suggestions (the answer of POST /jobs/suggest, `polymorph suggest
+ * --out`): its suggested pairs are appended to `features` and named by `suggestions[].feature`.
+ * Returns { net, ghosts }: the feature file without them (and without `suggestions` and
+ * `alignment`, which the morph does not use), later indices shifted down, and the suggestions to
+ * show as ghosts; ghosts is null when the file has none, or when a chain or a trajectory uses a
+ * suggested pair (then they stay ordinary pairs).
+ */
+export function splitSuggested( json ) {
+
+	const net = { ...json };
+	const suggestions = net.suggestions;
+	delete net.suggestions;
+	delete net.alignment;
+	if ( ! Array.isArray( suggestions ) || ! suggestions.length || ! Array.isArray( net.features ) ) return { net, ghosts: null };
+	const n = net.features.length;
+	const suggested = new Set( suggestions.map( ( s ) => s && s.feature ).filter( ( f ) => Number.isInteger( f ) && f >= 0 && f < n ) );
+	if ( ! suggested.size ) return { net, ghosts: null };
+	const used = new Set();
+	for ( const key of [ 'chains', 'multichains', 'loops' ] ) for ( const seq of net[ key ] || [] ) for ( const f of Array.isArray( seq ) ? seq : [] ) used.add( f );
+	for ( const t of net.trajectories || [] ) if ( t ) used.add( t.feature );
+	if ( [ ...suggested ].some( ( f ) => used.has( f ) ) ) return { net, ghosts: null };
+	const remap = new Map();
+	let next = 0;
+	for ( let f = 0; f < n; f ++ ) if ( ! suggested.has( f ) ) remap.set( f, next ++ );
+	const out = { ...net, features: net.features.filter( ( _, f ) => ! suggested.has( f ) ) };
+	for ( const key of [ 'chains', 'multichains', 'loops' ] ) if ( Array.isArray( net[ key ] ) ) out[ key ] = net[ key ].map( ( seq ) => ( Array.isArray( seq ) ? seq.map( ( f ) => ( remap.has( f ) ? remap.get( f ) : f ) ) : seq ) );
+	if ( Array.isArray( net.trajectories ) ) out.trajectories = net.trajectories.map( ( t ) => ( t && remap.has( t.feature ) ? { ...t, feature: remap.get( t.feature ) } : t ) );
+	// A suggestion without its own vertices takes them from the pair it names.
+	const ghosts = suggestions.filter( ( s ) => s && suggested.has( s.feature ) ).map( ( s ) => {
+
+		const pair = net.features[ s.feature ] || {};
+		const side = ( own, v ) => ( own && Number.isInteger( own.vertex ) ? own : { vertex: Number.isInteger( v ) ? v : undefined, point: Array.isArray( v ) ? v : own && own.point } );
+		return { ...s, a: side( s.a, pair.a ), b: side( s.b, pair.b ) };
+
+	} );
+	return { net: out, ghosts };
+
+}
+
 /** "s3 · 82%" style text of a ghost's confidence, for labels and tooltips. */
 export function confidenceText( item ) {
 
