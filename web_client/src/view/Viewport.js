@@ -470,7 +470,7 @@ export class Viewport {
 		if ( ghost ) {
 
 			material.transparent = true;
-			material.opacity = selected ? 0.85 : low ? 0.35 : 0.55;
+			material.opacity = selected ? 0.9 : low ? 0.5 : 0.65;
 			material.depthWrite = false;
 
 		}
