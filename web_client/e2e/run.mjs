@@ -843,7 +843,7 @@ async function main() {
 
 				const docs = join( repo, 'docs/images' );
 				mkdirSync( docs, { recursive: true } );
-				for ( const f of [ 'picking.png', 'patches.png', 'morph.png' ] ) if ( existsSync( join( out, f ) ) ) copyFileSync( join( out, f ), join( docs, 'client-' + f ) );
+				for ( const f of [ 'picking.png', 'patches.png', 'morph.png', 'suggestions.png' ] ) if ( existsSync( join( out, f ) ) ) copyFileSync( join( out, f ), join( docs, 'client-' + f ) );
 
 			}
 
