@@ -809,8 +809,18 @@ async function main() {
 
 		} );
 		check( 'Suggest pairs shows numbered ghosts on both meshes, confidence on hover, and lists them', ghosts.size >= 1 && ghosts.size <= 4 && ghosts.a === ghosts.size && ghosts.b === ghosts.size && ghosts.rows === ghosts.size && ghosts.titles.every( ( t ) => /^Suggestion s\d+: .*(confidence \d+%|confidence unknown)/.test( t ) ), JSON.stringify( { ...ghosts, titles: ghosts.titles.slice( 0, 1 ) } ) );
-		await page.screenshot( { path: join( out, 'suggestions.png' ) } );
 		if ( ! ghosts.size ) return;
+		// Look at the first ghost on A (cameras linked: B turns too), so the picture shows one.
+		await page.evaluate( () => {
+
+			const app = window.polymorph;
+			const s = app.viewA.surface;
+			const dir = s.normal( app.suggestions.items[ 0 ].a ).clone().normalize().toArray();
+			app.viewA.lookFrom( dir );
+
+		} );
+		await page.evaluate( () => new Promise( ( r ) => requestAnimationFrame( () => requestAnimationFrame( r ) ) ) );
+		await page.screenshot( { path: join( out, 'suggestions.png' ) } );
 		await page.click( '#suggestion-list li:first-child button[title^="Accept"]', FORCE );
 		const accepted = await page.evaluate( () => ( { features: window.polymorph.net.toJSON().features, size: window.polymorph.suggestions.size, ghostsA: document.querySelectorAll( '#view-a .feature-label.ghost' ).length } ) );
 		const last = accepted.features[ accepted.features.length - 1 ];
