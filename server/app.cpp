@@ -1,16 +1,18 @@
 #include "app.h"
 
+#include "store_open.h"
 #include "util.h"
 
 namespace polymorph::server {
 
 App::App(ServerConfig c)
     : cfg(std::move(c)),
-      store(open_sqlite_store(cfg.data_dir)),
+      store(open_store(cfg)),
       meshes(*store, 16),
       pool(cfg.workers, cfg.queue_capacity),
       jobs(*store, meshes, metrics, cfg),
       started_ms(steady_ms()) {
+  metrics.set_node(cfg.node_id, cfg.database.empty() ? "sqlite" : "postgresql", cfg.role);
   jobs.start();
 }
 

@@ -14,7 +14,7 @@
 namespace polymorph::server {
 
 struct App {
-  /// Opens the store in cfg.data_dir, starts the worker pool and the job workers.
+  /// Opens the store (cfg.database, else cfg.data_dir), starts the worker pool and the job workers.
   explicit App(ServerConfig cfg);
   ~App();
   void shutdown();

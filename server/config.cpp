@@ -4,6 +4,8 @@
 #include <functional>
 #include <map>
 
+#include "pg_conn.h"
+
 namespace polymorph::server {
 
 std::string usage_text() {
@@ -36,6 +38,21 @@ usage: polymorphd [options]
                            most N points; a bigger patch is sent alone at once; 0 = one patch
                            per frame (default 4096, as polymorph morph --draco)
   --quiet                  no request log
+
+scaling out (several nodes on one PostgreSQL; README "Scaling out"):
+  --database URL           keep records, the job queue and blobs in PostgreSQL:
+                           postgresql://user:password@host:port/db (or POLYMORPH_DATABASE_URL);
+                           --data-dir then holds this node's blob cache. Without it: SQLite
+                           and a blob folder in --data-dir, one node
+  --role ROLE              all (default): API and jobs; api: HTTP, WebSocket and the page, no
+                           jobs; worker: runs jobs, serves only /healthz and /metrics
+  --node-id NAME           this node in job records and /metrics (default host:pid)
+  --max-attempts N         runs of a job whose node died or stalled before the job fails
+                           (default 3)
+  --lease-seconds S        a running job's lease: renewed every S/3 s; a job whose lease runs
+                           out goes back to the queue (default 30)
+  --test-frame-delay-ms N  tests only: every stream frame of a job waits N ms, so that a test
+                           can stop a node while it runs a job (default 0)
 )";
 }
 
@@ -72,6 +89,18 @@ ServerConfig parse_config(const std::vector<std::string>& args) {
        }},
       {"--stream-batch-points", [&](auto& f, auto& v) { c.stream_batch_points = static_cast<size_t>(to_long(f, v, 0, 1L << 30)); }},
       {"--ws-queue-limit", [&](auto& f, auto& v) { c.ws_queue_limit = static_cast<size_t>(to_long(f, v, 1024, 1L << 34)); }},
+      {"--database", [&](auto&, auto& v) { c.database = v; }},
+      {"--role", [&](auto& f, auto& v) {
+         if (v != "all" && v != "api" && v != "worker") throw UsageError{"option " + f + " needs all, api or worker, got '" + v + "'"};
+         c.role = v;
+       }},
+      {"--node-id", [&](auto& f, auto& v) {
+         if (v.empty() || v.size() > 200) throw UsageError{"option " + f + " needs a name of 1 to 200 characters"};
+         c.node_id = v;
+       }},
+      {"--max-attempts", [&](auto& f, auto& v) { c.max_attempts = static_cast<int>(to_long(f, v, 1, 1000)); }},
+      {"--lease-seconds", [&](auto& f, auto& v) { c.lease_s = static_cast<int>(to_long(f, v, 2, 86400)); }},
+      {"--test-frame-delay-ms", [&](auto& f, auto& v) { c.test_frame_delay_ms = static_cast<int>(to_long(f, v, 0, 60000)); }},
   };
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -85,6 +114,20 @@ ServerConfig parse_config(const std::vector<std::string>& args) {
     it->second(a, args[++i]);
   }
   return c;
+}
+
+void finish_config(ServerConfig& c) {
+  if (c.database.empty())
+    if (const char* env = std::getenv("POLYMORPH_DATABASE_URL")) c.database = env;
+  if (c.database.empty()) {
+    if (c.role != "all") throw UsageError{"--role " + c.role + " needs --database (several nodes share a PostgreSQL database)"};
+    return;
+  }
+  try {
+    pg::check_url(c.database);
+  } catch (const pg::PgError& e) {
+    throw UsageError{e.what()};
+  }
 }
 
 }  // namespace polymorph::server

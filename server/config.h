@@ -29,6 +29,13 @@ struct ServerConfig {
   std::string align = "vertices";        ///< alignment of the patch maps before the overlay: vertices | none
   size_t stream_batch_points = 4096;     ///< small patches share a stream frame up to this many points (0: one patch per frame)
   bool log = true;                       ///< one line per request on stderr
+  // Scaling out (PostgreSQL: docs/ARCHITECTURE.md, "Scaling out")
+  std::string database;                  ///< postgresql://... (or POLYMORPH_DATABASE_URL); empty: SQLite in data_dir
+  std::string role = "all";              ///< all | api (HTTP + WebSocket) | worker (runs jobs); needs `database`
+  std::string node_id;                   ///< this node in job records and /metrics; empty: host:pid
+  int max_attempts = 3;                  ///< runs of a job whose worker was lost before it fails
+  int lease_s = 30;                      ///< a running job's lease (renewed every lease_s / 3)
+  int test_frame_delay_ms = 0;           ///< tests only: each stream frame of a run waits this long
 };
 
 struct UsageError {
@@ -37,6 +44,10 @@ struct UsageError {
 
 /// Parses polymorphd's arguments. \throw UsageError for unknown flags or bad values.
 ServerConfig parse_config(const std::vector<std::string>& args);
+/// Fills what the environment gives (`database` from POLYMORPH_DATABASE_URL when no
+/// --database) and checks the settings that depend on each other (a role other than `all`
+/// needs a database; the URL must parse). \throw UsageError.
+void finish_config(ServerConfig& cfg);
 std::string usage_text();
 
 }  // namespace polymorph::server

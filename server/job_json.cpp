@@ -5,7 +5,9 @@
 
 namespace polymorph::server {
 
-nlohmann::json job_json(const JobRecord& j) {
+namespace {
+
+nlohmann::json job_fields(const JobRecord& j) {
   const std::string self = "/api/v1/jobs/" + j.id;
   nlohmann::json patches = {{"total", j.patches_total >= 0 ? nlohmann::json(j.patches_total) : nlohmann::json(nullptr)},
                             {"done", j.patches_done}};
@@ -24,6 +26,14 @@ nlohmann::json job_json(const JobRecord& j) {
           {"error", j.error.is_object() ? j.error : nlohmann::json(nullptr)},
           {"links",
            {{"self", self}, {"stream", self + "/stream"}, {"result_glb", self + "/result.glb"}, {"result_drc", self + "/result.drc"}}}};
+}
+
+}  // namespace
+
+nlohmann::json job_json(const JobRecord& j) {
+  nlohmann::json out = job_fields(j);
+  if (!j.node.empty()) out["node"] = j.node;  // several nodes on one database: who runs (ran) it
+  return out;
 }
 
 nlohmann::json final_event(const JobRecord& j) {

@@ -59,13 +59,14 @@ class JobQueue::TrajectoryTurn {
 };
 
 JobQueue::JobQueue(Store& store, MeshCache& meshes, Metrics& metrics, const ServerConfig& cfg, StreamHub& hub)
-    : store_(store), meshes_(meshes), metrics_(metrics), cfg_(cfg), hub_(hub) {}
+    : store_(store), meshes_(meshes), metrics_(metrics), cfg_(cfg), hub_(hub), board_(store.job_board()) {}
 
 JobQueue::~JobQueue() { stop(); }
 
 // --- the queue ---
 
 void JobQueue::start() {
+  if (board_) return start_board();
   // A job left running was interrupted (crash, kill -9): it runs again from the start.
   for (JobRecord j : store_.jobs_in_state(JobState::kRunning)) {
     j.state = JobState::kQueued;
@@ -99,10 +100,13 @@ void JobQueue::stop() {
     for (auto& [id, job] : live_) job->cancel = true;
     workers = std::move(workers_);
   }
+  if (board_) board_->interrupt();  // claimers waiting for work return
   if (workers) workers->stop();  // the running jobs see `cancel` and end
+  if (board_) board_->stop();
 }
 
 JobRecord JobQueue::submit(JobRecord rec) {
+  if (board_) return board_->submit(std::move(rec), cfg_.max_queued_jobs, cfg_.max_jobs_per_client);
   auto job = std::make_shared<Job>(rec);
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -143,6 +147,7 @@ JobRecord JobQueue::submit(JobRecord rec) {
 }
 
 std::optional<JobRecord> JobQueue::get(const std::string& id) {
+  if (board_) return store_.get_job(id);  // the record every node sees
   {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = live_.find(id);
@@ -152,6 +157,7 @@ std::optional<JobRecord> JobQueue::get(const std::string& id) {
 }
 
 JobRecord JobQueue::cancel(const std::string& id) {
+  if (board_) return cancel_board(id);
   std::shared_ptr<Job> job;
   bool was_queued = false;
   JobRecord rec;
@@ -195,24 +201,28 @@ JobRecord JobQueue::cancel(const std::string& id) {
 }
 
 size_t JobQueue::waiting() const {
+  if (board_) return board_->queued();
   std::lock_guard<std::mutex> lock(mu_);
   return queue_.size();
 }
 
 std::map<std::string, long> JobQueue::counts_by_state() {
+  if (board_) return board_->counts_by_state();
   std::map<std::string, long> out = {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"canceled", 0}};
   for (const JobRecord& j : store_.list_jobs()) ++out[std::string(job_state_name(j.state))];
   return out;
 }
 
-std::optional<FinishedReplay> JobQueue::stored_replay(const std::string& id) {
-  auto rec = store_.get_job(id);
+std::optional<FinishedReplay> JobQueue::stored_replay(const std::string& id) { return read_replay(store_, id); }
+
+std::optional<FinishedReplay> read_replay(Store& store, const std::string& id, int revision) {
+  auto rec = store.get_job(id);
   if (!rec) return std::nullopt;
   FinishedReplay r;
-  r.revision = rec->revision;
+  r.revision = revision >= 0 ? revision : rec->revision;
   int total = rec->patches_total;
-  for (PatchFrameRecord& p : store_.patch_frames(id, r.revision)) {
-    auto bytes = store_.get_blob(p.sha256);
+  for (PatchFrameRecord& p : store.patch_frames(id, r.revision)) {
+    auto bytes = store.get_blob(p.sha256);
     if (!bytes || p.patch < 0 || p.patches.empty()) continue;
     total = std::max(total, p.patches.back() + 1);
     r.frames.push_back({std::move(p.patches), std::make_shared<const std::string>(std::move(*bytes))});
@@ -273,17 +283,21 @@ std::optional<JobQueue::Claimed> JobQueue::claim() {
 void JobQueue::release(const std::shared_ptr<Job>& job) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = live_.find(job->id);
-  if (it != live_.end() && it->second == job && job->rec.state != JobState::kQueued) live_.erase(it);
+  if (it != live_.end() && it->second == job && (board_ || job->rec.state != JobState::kQueued)) live_.erase(it);
 }
 
 void JobQueue::run(const Claimed& claimed) {
   Job& job = *claimed.job;
   RunClock clock;
   clock.stage_started = steady_ms();
-  store_.put_job(claimed.rec);
-  hub_.restart(claimed.rec, progress_event("load", 0.0, 0.0));
+  if (board_) {
+    job.lease = board_->hold(claimed.rec, &job.cancel);  // claimed in the database already
+  } else {
+    store_.put_job(claimed.rec);
+    hub_.restart(claimed.rec, progress_event("load", 0.0, 0.0));
+  }
   try {
-    store_.delete_patch_frames(job.id, 0);
+    if (!board_) store_.delete_patch_frames(job.id, 0);
     auto a = meshes_.get(claimed.rec.mesh_a);
     auto b = meshes_.get(claimed.rec.mesh_b);
     MorphCallbacks cb = run_callbacks(claimed.job, clock);
@@ -293,6 +307,11 @@ void JobQueue::run(const Claimed& claimed) {
   } catch (const Error& e) {
     end_with_error(job, e);
   } catch (const ServiceError& e) {
+    if (board_ && e.code() == ServiceCode::kUnavailable) {
+      // Not the job's fault: it stays running until its lease runs out, then any node runs it again.
+      std::cerr << "polymorphd: job " << job.id << ": " << e.what() << "; it runs again when its lease has run out\n";
+      return;
+    }
     end_failed(job, error_body(e));  // a mesh that has gone from the store
   } catch (const std::exception& e) {
     end_failed(job, error_body(Error(ErrorCode::kInternal, std::string("internal error: ") + e.what())));
@@ -335,25 +354,27 @@ MorphCallbacks JobQueue::run_callbacks(const std::shared_ptr<Job>& job, RunClock
     if (stage != previous) {
       metrics_.observe_stage(previous, now - clock.stage_started);
       clock.stage_started = now;
-      store_.put_job(*rec);
+      save_running(*job, *rec);
     }
     clock.last_event_ms = now;
-    hub_.update(*rec, progress_event(stage, f, rec->progress));
+    notify_running(*job, *rec, progress_event(stage, f, rec->progress));
   };
   cb.on_patch_done = [this, job](int done, int total) {
     JobRecord rec = edit(*job, [&](JobRecord& r) {
       r.patches_total = total;
       r.patches_done = done;
     });
-    store_.put_job(rec);
-    hub_.update(rec);
+    save_running(*job, rec);
+    if (!board_) hub_.update(rec);
   };
   // A batch of finished patches (a preview: straight trajectories): stored for late
   // subscribers and for a restart while the job runs, then sent.
-  cb.on_frame = [this, id = job->id](const std::vector<int>& patches, int total, std::string payload) {
+  cb.on_frame = [this, job, id = job->id](const std::vector<int>& patches, int total, std::string payload) {
     if (patches.empty() || total <= 0 || patches.front() < 0 || patches.back() >= total)
       throw Error(ErrorCode::kInternal, "engine reported a frame of " + std::to_string(patches.size()) + " patches of " + std::to_string(total));
+    if (cfg_.test_frame_delay_ms > 0) test_frame_delay(*job);
     StreamFrame f{patches, std::make_shared<const std::string>(encode_frame(patches.front(), total, 0, payload))};
+    if (board_) return add_preview(*job, {patches.front(), store_.put_blob(*f.bytes), patches});
     store_.put_patch_frame(id, 0, {patches.front(), store_.put_blob(*f.bytes), patches});
     hub_.publish_preview(id, std::move(f), total);
   };
@@ -361,6 +382,7 @@ MorphCallbacks JobQueue::run_callbacks(const std::shared_ptr<Job>& job, RunClock
 }
 
 void JobQueue::complete(Job& job, MorphOutput& out, const RunClock& clock) {
+  if (board_) return complete_board(job, out, clock);
   // The first result is revision 1: frames, result.drc, result.glb.
   const int rev = 1;
   const int total = out.patches_total;
@@ -388,6 +410,7 @@ void JobQueue::complete(Job& job, MorphOutput& out, const RunClock& clock) {
 
 void JobQueue::end_with_error(Job& job, const Error& e) {
   if (e.code() != ErrorCode::kCanceled) return end_failed(job, error_body(e));
+  if (board_) return end_board(job, shutdown_.load() ? JobState::kQueued : JobState::kCanceled, error_body(e));
   if (shutdown_.load()) {
     // Interrupted by the server stopping: the job runs again on the next start.
     JobRecord rec = edit(job, [](JobRecord& r) {
@@ -410,6 +433,7 @@ void JobQueue::end_with_error(Job& job, const Error& e) {
 }
 
 void JobQueue::end_failed(Job& job, nlohmann::json error) {
+  if (board_) return end_board(job, JobState::kFailed, std::move(error));
   JobRecord rec = edit(job, [&](JobRecord& r) {
     r.state = JobState::kFailed;
     r.error = std::move(error);
@@ -420,17 +444,25 @@ void JobQueue::end_failed(Job& job, nlohmann::json error) {
 
 std::vector<StreamFrame> JobQueue::store_result(const std::string& id, int revision, const MorphOutput& out,
                                                 const nlohmann::json& trajectories) {
-  std::vector<StreamFrame> frames;
+  EncodedResult r = encode_result(id, revision, out, trajectories);
+  for (const PatchFrameRecord& p : r.records) store_.put_patch_frame(id, revision, p);
+  store_.put_revision(r.revision);
+  return std::move(r.frames);
+}
+
+JobQueue::EncodedResult JobQueue::encode_result(const std::string& id, int revision, const MorphOutput& out,
+                                                const nlohmann::json& trajectories) {
+  EncodedResult r;
   std::string drc;
   for (const StreamPayload& p : out.payloads) {
     if (p.patches.empty()) throw Error(ErrorCode::kInternal, "engine gave a Draco payload without patches");
     auto f = std::make_shared<const std::string>(encode_frame(p.patches.front(), out.patches_total, revision, p.bytes));
-    store_.put_patch_frame(id, revision, {p.patches.front(), store_.put_blob(*f), p.patches});
+    r.records.push_back({p.patches.front(), store_.put_blob(*f), p.patches});
     drc += *f;
-    frames.push_back({p.patches, std::move(f)});
+    r.frames.push_back({p.patches, std::move(f)});
   }
-  store_.put_revision({id, revision, store_.put_blob(out.glb), store_.put_blob(drc), trajectories, now_rfc3339()});
-  return frames;
+  r.revision = {id, revision, store_.put_blob(out.glb), store_.put_blob(drc), trajectories, now_rfc3339()};
+  return r;
 }
 
 // --- trajectory revisions ---
@@ -467,31 +499,45 @@ std::shared_ptr<MorphState> JobQueue::recompute_state(const JobRecord& rec) {
 
 JobRecord JobQueue::update_trajectories(const std::string& id, const nlohmann::json& body) {
   TrajectoryTurn turn(*this);
-  auto rec = get(id);
-  if (!rec) throw ServiceError(ServiceCode::kNotFound, "job " + id + " not found", {{"job", id}});
-  if (rec->state != JobState::kDone)
-    throw ServiceError(ServiceCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
-                {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
-  nlohmann::json features = rec->features;
-  features["trajectories"] = body.at("trajectories");
-  if (body.contains("options")) {
-    if (!features.contains("options") || !features["options"].is_object()) features["options"] = nlohmann::json::object();
-    features["options"].merge_patch(body["options"]);
+  // With the shared queue another node may store the next revision while this one computes
+  // it: then it is computed again on the newer record (a few times at most).
+  for (int tries = 1;; ++tries) {
+    auto rec = get(id);
+    if (!rec) throw ServiceError(ServiceCode::kNotFound, "job " + id + " not found", {{"job", id}});
+    if (rec->state != JobState::kDone)
+      throw ServiceError(ServiceCode::kConflict, "job " + id + " is " + std::string(job_state_name(rec->state)) + "; trajectories need a done job",
+                  {{"job", id}, {"state", std::string(job_state_name(rec->state))}});
+    nlohmann::json features = rec->features;
+    features["trajectories"] = body.at("trajectories");
+    if (body.contains("options")) {
+      if (!features.contains("options") || !features["options"].is_object()) features["options"] = nlohmann::json::object();
+      features["options"].merge_patch(body["options"]);
+    }
+    auto state = recall_state(id);
+    if (!state) state = recompute_state(*rec);
+    MorphOutput out = retrajectory(*state, features);
+    const int rev = rec->revision + 1;
+    rec->features = features;
+    rec->revision = rev;
+    if (out.stats.is_object()) rec->stats = out.stats;
+    rec->updated_at = now_rfc3339();
+    // Stored before it is published: a stream subscribing now gets this revision either as its
+    // replay or live (StreamHub::attach_finished, publish_revision), never both, never neither.
+    std::vector<StreamFrame> frames;
+    if (board_) {
+      EncodedResult result = encode_result(id, rev, out, body);
+      if (!store_revision_board(*rec, result)) {
+        if (tries < 3) continue;
+        throw ServiceError(ServiceCode::kConflict, "job " + id + " got other trajectory revisions meanwhile; retry", {{"job", id}});
+      }
+      frames = std::move(result.frames);
+    } else {
+      frames = store_result(id, rev, out, body);
+      store_.put_job(*rec);
+    }
+    hub_.publish_revision(*rec, rev, out.patches_total, frames);
+    return *rec;
   }
-  auto state = recall_state(id);
-  if (!state) state = recompute_state(*rec);
-  MorphOutput out = retrajectory(*state, features);
-  const int rev = rec->revision + 1;
-  rec->features = features;
-  rec->revision = rev;
-  if (out.stats.is_object()) rec->stats = out.stats;
-  rec->updated_at = now_rfc3339();
-  // Stored before it is published: a stream subscribing now gets this revision either as its
-  // replay or live (StreamHub::attach_finished, publish_revision), never both, never neither.
-  std::vector<StreamFrame> frames = store_result(id, rev, out, body);
-  store_.put_job(*rec);
-  hub_.publish_revision(*rec, rev, out.patches_total, frames);
-  return *rec;
 }
 
 }  // namespace polymorph::server

@@ -6,6 +6,11 @@
 // One mutex guards the queue's memory (queued and running jobs, kept engine states) and
 // nothing else happens under it: records are copied under the lock and then stored, and the
 // Store is written before the memory shows a job done.
+//
+// With a PostgreSQL store (store.job_board() not null) the queue is the database's, shared by
+// every node: workers claim jobs from the board, hold a lease while they run them, and every
+// write of a run is fenced; the streams are fed from the database (job_queue_board.cpp,
+// job_board.h).
 
 #include <atomic>
 #include <condition_variable>
@@ -21,6 +26,7 @@
 
 #include "config.h"
 #include "engine_bridge.h"
+#include "job_board.h"
 #include "mesh_cache.h"
 #include "metrics.h"
 #include "store.h"
@@ -28,6 +34,10 @@
 #include "worker_pool.h"
 
 namespace polymorph::server {
+
+/// A job's stored replay: its record and the frames of `revision` (-1: the job's newest
+/// revision, previews of the current run while it has none); nullopt when the job is unknown.
+std::optional<FinishedReplay> read_replay(Store& store, const std::string& id, int revision = -1);
 
 class JobQueue {
  public:
@@ -61,6 +71,7 @@ class JobQueue {
     const std::string id;
     JobRecord rec;  ///< under mu_
     std::atomic<bool> cancel{false};
+    std::shared_ptr<RunLease> lease;  ///< PostgreSQL: held while the job runs here
   };
   /// The worker side of a run: stage timing for the metrics and the progress event rate.
   struct RunClock {
@@ -70,6 +81,12 @@ class JobQueue {
   struct Claimed {
     std::shared_ptr<Job> job;
     JobRecord rec;  ///< as claimed: running, a new attempt
+  };
+  /// A result's blobs put, its frames and records made (not yet stored).
+  struct EncodedResult {
+    std::vector<StreamFrame> frames;
+    std::vector<PatchFrameRecord> records;
+    RevisionRecord revision;
   };
   /// Waits for the trajectory update before it and holds the turn while alive.
   class TrajectoryTurn;
@@ -90,6 +107,24 @@ class JobQueue {
   JobRecord snapshot(const Job& job);
   /// Encodes and stores the final frames of `revision` and the revision record; returns the frames.
   std::vector<StreamFrame> store_result(const std::string& id, int revision, const MorphOutput& out, const nlohmann::json& trajectories);
+  EncodedResult encode_result(const std::string& id, int revision, const MorphOutput& out, const nlohmann::json& trajectories);
+
+  // The shared queue (job_queue_board.cpp): board_ is not null.
+  void start_board();
+  void claim_loop();
+  JobRecord cancel_board(const std::string& id);
+  /// A fenced write failed: the run has lost the job and stops.
+  void lose(Job& job);
+  /// The run's record is saved (stage changes, patch counts); progress events go to the streams.
+  void save_running(Job& job, const JobRecord& rec);
+  void notify_running(Job& job, const JobRecord& rec, const nlohmann::json& event);
+  void add_preview(Job& job, const PatchFrameRecord& frame);
+  void complete_board(Job& job, MorphOutput& out, const RunClock& clock);
+  void end_board(Job& job, JobState state, nlohmann::json error);
+  /// Stores a trajectory revision unless another node stored one first (false).
+  bool store_revision_board(const JobRecord& rec, const EncodedResult& result);
+  /// test_frame_delay_ms before a frame (tests only), cut short by a cancel.
+  void test_frame_delay(const Job& job) const;
   void remember_state(const std::string& id, std::shared_ptr<MorphState> st);
   std::shared_ptr<MorphState> recall_state(const std::string& id);
   std::shared_ptr<MorphState> recompute_state(const JobRecord& rec);
@@ -99,6 +134,7 @@ class JobQueue {
   Metrics& metrics_;
   ServerConfig cfg_;
   StreamHub& hub_;
+  JobBoard* const board_;  ///< null: the queue is this process's (SQLite)
 
   mutable std::mutex mu_;
   std::deque<std::shared_ptr<Job>> queue_;

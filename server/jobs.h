@@ -53,6 +53,7 @@ class JobManager {
  private:
   StreamHub hub_;    // before queue_: the queue publishes to it until its workers are joined
   JobQueue queue_;
+  JobBoard* board_;  ///< PostgreSQL: the streams come from the board's feed
 };
 
 }  // namespace polymorph::server

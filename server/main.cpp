@@ -5,10 +5,12 @@
 #include <iostream>
 #include <thread>
 
+#include "pg_conn.h"
 #include "sessions.h"
 
 int main(int argc, char** argv) {
   using namespace polymorph::server;
+  using polymorph::server::pg::redact_url;
   std::vector<std::string> args(argv + 1, argv + argc);
   for (const auto& a : args)
     if (a == "--help" || a == "-h") {
@@ -18,6 +20,7 @@ int main(int argc, char** argv) {
   ServerConfig cfg;
   try {
     cfg = parse_config(args);
+    finish_config(cfg);
   } catch (const UsageError& e) {
     std::cerr << "polymorphd: " << e.message << "\n\n" << usage_text();
     return 2;
@@ -29,8 +32,10 @@ int main(int argc, char** argv) {
     auto listener = std::make_shared<Listener>(ioc, tcp::endpoint{address, static_cast<unsigned short>(cfg.port)}, app);
     listener->run();
     const std::string host = address.is_v6() ? "[" + cfg.bind + "]" : cfg.bind;
-    std::cout << "polymorphd listening on http://" << host << ":" << listener->port() << "/ (data in " << cfg.data_dir << ")"
-              << std::endl;
+    std::cout << "polymorphd listening on http://" << host << ":" << listener->port() << "/ ("
+              << (cfg.database.empty() ? "data in " + cfg.data_dir
+                                       : "node " + app.cfg.node_id + ", role " + cfg.role + ", database " + redact_url(cfg.database))
+              << ")" << std::endl;
 
     net::signal_set signals(ioc, SIGINT, SIGTERM);
     signals.async_wait([&](const boost::system::error_code&, int) {

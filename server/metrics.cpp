@@ -11,6 +11,13 @@ void Metrics::observe_request(const std::string& method, unsigned status, double
   ++request_count_;
 }
 
+void Metrics::set_node(std::string node, std::string store, std::string role) {
+  std::lock_guard<std::mutex> lock(mu_);
+  node_ = std::move(node);
+  store_ = std::move(store);
+  role_ = std::move(role);
+}
+
 void Metrics::observe_stage(const std::string& stage, double ms) {
   std::lock_guard<std::mutex> lock(mu_);
   auto& s = stages_[stage];
@@ -42,6 +49,13 @@ std::string Metrics::render(const std::map<std::string, long>& jobs_by_state, si
   }
   o << "# HELP polymorphd_ws_connections Open WebSocket streams.\n# TYPE polymorphd_ws_connections gauge\n";
   o << "polymorphd_ws_connections " << ws_connections_.load() << '\n';
+  auto label = [](std::string v) {
+    std::string out;
+    for (char c : v) out += c == '"' || c == '\\' ? std::string("\\") + c : c == '\n' ? std::string("\\n") : std::string(1, c);
+    return out;
+  };
+  o << "# HELP polymorphd_node_info This node: its --node-id (empty with SQLite), store and --role.\n# TYPE polymorphd_node_info gauge\n";
+  o << "polymorphd_node_info{node=\"" << label(node_) << "\",store=\"" << store_ << "\",role=\"" << role_ << "\"} 1\n";
   return o.str();
 }
 

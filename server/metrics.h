@@ -15,6 +15,8 @@ class Metrics {
   void observe_stage(const std::string& stage, double ms);
   void ws_opened() { ++ws_connections_; }
   void ws_closed() { --ws_connections_; }
+  /// This node (--node-id), its store and role, rendered as polymorphd_node_info.
+  void set_node(std::string node, std::string store, std::string role);
 
   /// Renders every metric; the caller adds the gauges it owns (jobs by state, queue depth).
   std::string render(const std::map<std::string, long>& jobs_by_state, size_t queue_depth,
@@ -27,6 +29,7 @@ class Metrics {
   unsigned long request_count_ = 0;
   std::map<std::string, std::pair<double, unsigned long>> stages_;
   std::atomic<long> ws_connections_{0};
+  std::string node_, store_ = "sqlite", role_ = "all";
 };
 
 }  // namespace polymorph::server

@@ -659,7 +659,7 @@ HttpResponse error_response(unsigned version, bool keep_alive, const ServiceErro
   auto res = error_response(version, keep_alive, http_status_for(e.code()), service_code_name(e.code()), e.what(), d);
   if (e.code() == ServiceCode::kMethodNotAllowed && d.is_object() && d.contains("allow"))
     res.set(http::field::allow, d["allow"].get<std::string>());
-  if (e.code() == ServiceCode::kOverloaded)
+  if (e.code() == ServiceCode::kOverloaded || e.code() == ServiceCode::kUnavailable)
     res.set(http::field::retry_after, std::to_string(d.is_object() ? d.value("retry_after_s", 2) : 2));
   if (e.code() == ServiceCode::kUnauthorized) res.set(http::field::www_authenticate, "Bearer realm=\"polymorphd\"");
   return res;

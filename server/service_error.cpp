@@ -10,6 +10,7 @@ std::string_view service_code_name(ServiceCode code) {
     case ServiceCode::kMethodNotAllowed: return "method_not_allowed";
     case ServiceCode::kOverloaded: return "overloaded";
     case ServiceCode::kTimeout: return "timeout";
+    case ServiceCode::kUnavailable: return "unavailable";
   }
   return "unknown";
 }
@@ -42,6 +43,7 @@ int http_status_for(ServiceCode code) {
     case ServiceCode::kMethodNotAllowed: return 405;
     case ServiceCode::kOverloaded: return 503;
     case ServiceCode::kTimeout: return 408;
+    case ServiceCode::kUnavailable: return 503;
   }
   return 500;
 }

@@ -23,6 +23,7 @@ enum class ServiceCode {
   kMethodNotAllowed,  ///< route exists, method does not (405)
   kOverloaded,        ///< worker queue full, retry later (503)
   kTimeout,           ///< request or work took longer than allowed (408)
+  kUnavailable,       ///< the database cannot be reached, retry later (503 with Retry-After)
 };
 
 /// snake_case name of a code, e.g. "not_found".

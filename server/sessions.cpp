@@ -86,6 +86,14 @@ void HttpSession::on_read(beast::error_code ec, std::size_t) {
   method_ = std::string(req.method_string());
   target_ = std::string(req.target());
 
+  if (app_.cfg.role == "worker") {
+    // A worker node runs jobs; it answers only what monitoring asks.
+    const std::string path = target_.substr(0, target_.find('?'));
+    if (path != "/healthz" && path != "/metrics")
+      return send(error_response(req.version(), req.keep_alive(),
+                                 ServiceError(ServiceCode::kNotFound, "this node only runs jobs (--role worker) and serves /healthz and "
+                                                                      "/metrics; send API requests to a node with --role api or all")));
+  }
   if (websocket::is_upgrade(req)) {
     std::string job_id;
     bool follow = false;

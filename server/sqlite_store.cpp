@@ -12,6 +12,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "blob_folder.h"
 #include "polymorph/core/error.h"
 #include "store.h"
 #include "util.h"
@@ -41,84 +42,6 @@ JobState job_state_from_name(std::string_view s) {
 }
 
 namespace {
-
-[[noreturn]] void io_fail(const std::string& what) {
-  throw Error(ErrorCode::kIoError, what + ": " + std::strerror(errno));
-}
-
-/// Writes all bytes to fd. \throw kIoError.
-void write_all(int fd, std::string_view bytes, const std::string& path) {
-  size_t off = 0;
-  while (off < bytes.size()) {
-    ssize_t n = ::write(fd, bytes.data() + off, bytes.size() - off);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      io_fail("cannot write " + path);
-    }
-    off += static_cast<size_t>(n);
-  }
-}
-
-void fsync_dir(const fs::path& dir) {
-  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd < 0) io_fail("cannot open folder " + dir.string());
-  ::fsync(fd);
-  ::close(fd);
-}
-
-/// Content-addressed folder: blobs/<first 2 hex>/<rest>. Writes go to a temp file in the same
-/// folder, are fsynced, renamed into place, and the folder is fsynced.
-class BlobFolder {
- public:
-  explicit BlobFolder(fs::path root) : root_(std::move(root)) {
-    std::error_code ec;
-    fs::create_directories(root_ / "tmp", ec);
-    if (ec) throw Error(ErrorCode::kIoError, "cannot create " + root_.string() + ": " + ec.message());
-    // Leftovers of writes interrupted by a crash.
-    for (auto& e : fs::directory_iterator(root_ / "tmp", ec)) fs::remove(e.path(), ec);
-  }
-
-  std::string put(std::string_view bytes) {
-    std::string sha = sha256_hex(bytes);
-    fs::path dir = root_ / sha.substr(0, 2);
-    fs::path final_path = dir / sha.substr(2);
-    std::error_code ec;
-    if (fs::exists(final_path, ec) && fs::file_size(final_path, ec) == bytes.size()) return sha;
-    fs::create_directories(dir, ec);
-    if (ec) throw Error(ErrorCode::kIoError, "cannot create " + dir.string() + ": " + ec.message());
-    fs::path tmp = root_ / "tmp" / (sha + "." + random_id());
-    int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd < 0) io_fail("cannot create " + tmp.string());
-    try {
-      write_all(fd, bytes, tmp.string());
-      if (::fsync(fd) != 0) io_fail("cannot fsync " + tmp.string());
-    } catch (...) {
-      ::close(fd);
-      fs::remove(tmp, ec);
-      throw;
-    }
-    ::close(fd);
-    if (::rename(tmp.c_str(), final_path.c_str()) != 0) {
-      fs::remove(tmp, ec);
-      io_fail("cannot rename into " + final_path.string());
-    }
-    fsync_dir(dir);
-    return sha;
-  }
-
-  std::optional<std::string> get(const std::string& sha) {
-    if (sha.size() != 64) return std::nullopt;
-    fs::path p = root_ / sha.substr(0, 2) / sha.substr(2);
-    std::ifstream in(p, std::ios::binary);
-    if (!in) return std::nullopt;
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
-
- private:
-  fs::path root_;
-};
 
 /// A prepared statement that finalizes itself.
 class Stmt {

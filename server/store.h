@@ -1,8 +1,8 @@
 #pragma once
 // The durable state of polymorphd: meshes, jobs, result revisions and patch frames as records,
 // and their bytes as content-addressed blobs. `Store` is the interface; `open_sqlite_store`
-// gives the embedded backend (SQLite records + a blob folder). A PostgreSQL + object-store
-// backend would implement the same interface.
+// gives the embedded backend (SQLite records + a blob folder), `open_store` (store_open.h) the
+// one the configuration names (SQLite, or PostgreSQL shared by several nodes: pg_store.h).
 
 #include <cstdint>
 #include <memory>
@@ -45,6 +45,7 @@ struct JobRecord {
   nlohmann::json stats;            ///< null until done
   nlohmann::json error;            ///< null or {code, message, details}
   std::string created_at, updated_at;
+  std::string node;                ///< node (--node-id) of the newest attempt; PostgreSQL store only
 };
 
 struct RevisionRecord {
@@ -62,9 +63,15 @@ struct PatchFrameRecord {
   std::vector<int> patches{};      ///< every patch of a batched frame, in order; empty = {patch}
 };
 
+class JobBoard;
+
 class Store {
  public:
   virtual ~Store() = default;
+
+  /// The job queue shared by the nodes of a PostgreSQL store (job_board.h); null for a store
+  /// of one process, whose queue JobQueue keeps in memory.
+  virtual JobBoard* job_board() { return nullptr; }
 
   // blobs (content-addressed: the key is sha256 of the bytes; writes are atomic)
   virtual std::string put_blob(std::string_view bytes) = 0;

@@ -166,6 +166,17 @@ void StreamHub::close_followers() {
   deliver();
 }
 
+bool StreamHub::has_sinks(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (auto it = live_.find(job_id); it != live_.end())
+    for (const Subscriber& sub : it->second.subscribers)
+      if (!sub.sink.expired()) return true;
+  if (auto it = followers_.find(job_id); it != followers_.end())
+    for (const Follower& w : it->second.sinks)
+      if (!w.sink.expired()) return true;
+  return false;
+}
+
 void StreamHub::add_follower(const std::string& job_id, const std::shared_ptr<StreamSink>& sink, int revision) {
   // Drop the followers that have gone (closed by the client, idle, 1008) of every job; a job's
   // entry stays while it has published a revision (attach_finished compares with it).

@@ -77,6 +77,9 @@ class StreamHub {
   void publish_revision(const JobRecord& job, int revision, int patches_total, const std::vector<StreamFrame>& frames);
   /// Closes every follow stream (server stopping).
   void close_followers();
+  /// The job has subscribers or followers on this node (the PostgreSQL feed stops following a
+  /// done job that has none).
+  bool has_sinks(const std::string& job_id);
 
  private:
   struct Subscriber {
