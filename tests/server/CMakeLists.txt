@@ -34,3 +34,29 @@ target_compile_definitions(server_parity_test PRIVATE
   POLYMORPH_CLI="$<TARGET_FILE:polymorph>")
 add_dependencies(server_parity_test polymorphd polymorph)
 gtest_discover_tests(server_parity_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS server TIMEOUT 600)
+
+# The store and server suites again on PostgreSQL (ctest names pg.<Suite>.<case>, label
+# postgresql): one throwaway cluster for all of them (tests/server/pg_cluster: initdb + pg_ctl
+# in a temp folder, as the postgres user when run as root), a database per data dir. Without the
+# PostgreSQL server binaries a skipped test says so.
+set(POLYMORPH_PG_STATE ${CMAKE_CURRENT_BINARY_DIR}/pg-cluster)
+file(GLOB POLYMORPH_PG_INITDB /usr/lib/postgresql/*/bin/initdb)
+find_program(POLYMORPH_INITDB_ON_PATH initdb)
+if(POLYMORPH_PG_INITDB OR POLYMORPH_INITDB_ON_PATH)
+  add_test(NAME pg_cluster_start COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster start ${POLYMORPH_PG_STATE})
+  set_tests_properties(pg_cluster_start PROPERTIES FIXTURES_SETUP pg_cluster LABELS "server;postgresql" TIMEOUT 120)
+  add_test(NAME pg_cluster_stop COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster stop ${POLYMORPH_PG_STATE})
+  set_tests_properties(pg_cluster_stop PROPERTIES FIXTURES_CLEANUP pg_cluster LABELS "server;postgresql" TIMEOUT 120)
+  set(POLYMORPH_PG_TEST_PROPERTIES
+    ENVIRONMENT POLYMORPH_TEST_PG_STATE=${POLYMORPH_PG_STATE} FIXTURES_REQUIRED pg_cluster LABELS postgresql TIMEOUT 600)
+  gtest_discover_tests(server_unit_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+  gtest_discover_tests(server_e2e_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+  gtest_discover_tests(server_bad_input_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 TEST_FILTER "-Corpus/*"
+    PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+  add_test(NAME pg.server_bad_input_corpus COMMAND server_bad_input_test --gtest_filter=Corpus/*)
+  set_tests_properties(pg.server_bad_input_corpus PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+else()
+  add_test(NAME pg.suites_skipped
+    COMMAND sh -c "echo 'PostgreSQL server binaries (initdb) not found: the pg.* server suites cannot run; install postgresql (scripts/deps)'; exit 77")
+  set_tests_properties(pg.suites_skipped PROPERTIES SKIP_RETURN_CODE 77 LABELS "server;postgresql")
+endif()

@@ -1,6 +1,10 @@
 #pragma once
 // Test harness for polymorphd: start the daemon on a free port with a temp data dir, talk to it
 // with a Beast HTTP/WebSocket client over real sockets on 127.0.0.1.
+//
+// The same suites run on PostgreSQL (ctest names pg.*): POLYMORPH_TEST_PG_STATE then names the
+// folder of the cluster tests/server/pg_cluster started, every data dir gets a database of its
+// own (pg_database_for), and Daemon passes --database and a short --lease-seconds.
 
 #include <fcntl.h>
 #include <poll.h>
@@ -15,7 +19,9 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -26,6 +32,9 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "pg_conn.h"
+#include "util.h"
 
 namespace polymorph::test {
 
@@ -61,6 +70,55 @@ class TempDir {
   std::string path_;
 };
 
+/// The folder of the PostgreSQL test cluster; empty when the suites run on SQLite.
+inline std::string pg_state() {
+  const char* s = std::getenv("POLYMORPH_TEST_PG_STATE");
+  return s ? s : "";
+}
+inline bool on_postgres() { return !pg_state().empty(); }
+
+/// The test cluster's URL with database `db` (default: the cluster's own postgres database).
+/// Throws when the cluster is not there (tests/server/pg_cluster start writes the reason).
+inline std::string pg_url(const std::string& db = "") {
+  const std::string state = pg_state();
+  std::ifstream absent(state + "/absent");
+  if (absent) {
+    std::stringstream why;
+    why << absent.rdbuf();
+    throw std::runtime_error("no PostgreSQL test cluster: " + why.str());
+  }
+  std::ifstream in(state + "/url");
+  std::string url;
+  if (!in || !std::getline(in, url) || url.empty()) throw std::runtime_error("no PostgreSQL test cluster URL in " + state + "/url");
+  if (db.empty()) return url;
+  // postgresql://[authority]/postgres?params -> .../db?params
+  const size_t path = url.find('/', url.find("://") + 3);
+  const size_t q = url.find('?', path);
+  return url.substr(0, path + 1) + db + (q == std::string::npos ? "" : url.substr(q));
+}
+
+/// A database of its own for `key` (a data dir: a daemon restarted on the same dir finds its
+/// records again), made on first use. \throw when the cluster is absent.
+inline std::string pg_database_for(const std::string& key) {
+  const std::string db = "pmt_" + polymorph::server::sha256_hex(key).substr(0, 20);
+  polymorph::server::pg::Connection c(pg_url());
+  if (c.exec("SELECT 1 FROM pg_database WHERE datname = $1", polymorph::server::pg::Params().add(db)).rows() == 0) {
+    try {
+      c.exec("CREATE DATABASE " + db);
+    } catch (const polymorph::server::pg::PgError& e) {
+      if (e.sqlstate() != "42P04") throw;  // made meanwhile by another process: fine
+    }
+  }
+  return pg_url(db);
+}
+
+/// Removes the database of `key` (tests that start over on the same name).
+inline void pg_drop_database_for(const std::string& key) {
+  const std::string db = "pmt_" + polymorph::server::sha256_hex(key).substr(0, 20);
+  polymorph::server::pg::Connection c(pg_url());
+  c.exec("DROP DATABASE IF EXISTS " + db + " WITH (FORCE)");
+}
+
 /// polymorphd as a child process. Port 0: it picks a free port and prints it.
 class Daemon {
  public:
@@ -74,6 +132,10 @@ class Daemon {
     int fds[2];
     if (pipe(fds) != 0) throw std::runtime_error("pipe failed");
     std::vector<std::string> args = {POLYMORPHD, "--port", "0", "--data-dir", data_dir_};
+    if (on_postgres() && std::find(extra_.begin(), extra_.end(), "--database") == extra_.end()) {
+      // On PostgreSQL a job left running by a killed daemon runs again when its lease has run out.
+      args.insert(args.end(), {"--database", pg_database_for(data_dir_), "--lease-seconds", "2"});
+    }
     args.insert(args.end(), extra_.begin(), extra_.end());
     const std::string log = data_dir_ + "/polymorphd.log";
     pid_ = fork();

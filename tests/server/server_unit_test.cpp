@@ -17,6 +17,7 @@
 #include "routes.h"
 #include "schema_validator.h"
 #include "store.h"
+#include "store_open.h"
 #include "util.h"
 
 namespace ps = polymorph::server;
@@ -64,7 +65,17 @@ ps::ServerConfig test_config(const std::string& dir) {
   ps::ServerConfig c;
   c.data_dir = dir;
   c.log = false;
+  if (pt::on_postgres()) {  // the pg.* run of this suite: a database of its own per data dir
+    c.database = pt::pg_database_for(dir);
+    c.lease_s = 2;
+  }
   return c;
+}
+
+/// The store of the suite's backend (SQLite in `dir`, or PostgreSQL in the pg.* run).
+std::unique_ptr<ps::Store> open_test_store(const std::string& dir) {
+  ps::ServerConfig c = test_config(dir);
+  return ps::open_store(c);
 }
 
 }  // namespace
@@ -94,7 +105,7 @@ TEST(Store, RecordsAndBlobsSurviveReopen) {
   pt::TempDir dir;
   std::string blob_sha, job_id = ps::random_id(), mesh_id = ps::random_id();
   {
-    auto store = ps::open_sqlite_store(dir.path());
+    auto store = open_test_store(dir.path());
     blob_sha = store->put_blob("hello blob");
     EXPECT_EQ(blob_sha, ps::sha256_hex("hello blob"));
     EXPECT_EQ(store->put_blob("hello blob"), blob_sha);  // same content, same address
@@ -115,7 +126,7 @@ TEST(Store, RecordsAndBlobsSurviveReopen) {
     store->put_patch_frame(job_id, 1, {0, blob_sha});
     store->put_patch_frame(job_id, 1, {2, blob_sha, {2, 3, 4}});  // a batched frame
   }
-  auto store = ps::open_sqlite_store(dir.path());
+  auto store = open_test_store(dir.path());
   EXPECT_EQ(store->get_blob(blob_sha).value_or(""), "hello blob");
   EXPECT_FALSE(store->get_blob(std::string(64, '0')).has_value());
   auto m = store->get_mesh(mesh_id);
@@ -140,12 +151,13 @@ TEST(Store, RecordsAndBlobsSurviveReopen) {
   store->delete_patch_frames(job_id, 1);
   EXPECT_TRUE(store->patch_frames(job_id, 1).empty());
   // No temp files left behind by the atomic writes.
-  EXPECT_TRUE(std::filesystem::is_empty(std::filesystem::path(dir.path()) / "blobs" / "tmp"));
+  EXPECT_TRUE(std::filesystem::is_empty(std::filesystem::path(dir.path()) / (pt::on_postgres() ? "blob-cache" : "blobs") / "tmp"));
 }
 
 // A data dir written before batched frames (patch_frames without the `patches` column) opens,
 // its frames read as one patch each, and new batched frames are stored beside them.
 TEST(Store, OpensPatchFramesOfOlderDataDirs) {
+  if (pt::on_postgres()) GTEST_SKIP() << "SQLite data dirs only (the PostgreSQL schema has its own migrations)";
   pt::TempDir dir;
   {
     sqlite3* db = nullptr;
