@@ -1,5 +1,6 @@
 #include "app.h"
 
+#include "job_board.h"
 #include "store_open.h"
 #include "util.h"
 
@@ -13,6 +14,7 @@ App::App(ServerConfig c)
       jobs(*store, meshes, metrics, cfg),
       started_ms(steady_ms()) {
   metrics.set_node(cfg.node_id, cfg.database.empty() ? "sqlite" : "postgresql", cfg.role);
+  if (JobBoard* board = store->job_board()) metrics.set_database_probe([board] { return board->database_up(); });
   jobs.start();
 }
 

@@ -51,9 +51,9 @@ class JobBoard {
   virtual std::optional<JobRecord> claim() = 0;
   /// Waits for a new job (NOTIFY) or `ms`, whichever comes first.
   virtual void wait_for_work(int ms) = 0;
-  /// Renews the claimed job's lease until the lease object goes; sets `cancel` when a renewal
-  /// finds the run has lost the job or a cancel was requested.
-  virtual std::shared_ptr<RunLease> hold(const JobRecord& claimed, std::atomic<bool>* cancel) = 0;
+  /// Renews the claimed job's lease until the lease object goes; sets `cancel` (while it
+  /// lives) when a renewal finds the run has lost the job or a cancel was requested.
+  virtual std::shared_ptr<RunLease> hold(const JobRecord& claimed, std::weak_ptr<std::atomic<bool>> cancel) = 0;
 
   // Writes of a run (rec.id, rec.attempts), each fenced: false when nothing was written
   // because the run has lost the job.
@@ -77,6 +77,8 @@ class JobBoard {
   virtual bool add_revision(const JobRecord& rec, const RevisionRecord& r, const std::vector<PatchFrameRecord>& frames) = 0;
 
   virtual size_t queued() = 0;
+  /// The last use of the database worked.
+  virtual bool database_up() = 0;
   virtual std::map<std::string, long> counts_by_state() = 0;
 
   /// JobManager::subscribe for this node's streams (any job, run on any node).

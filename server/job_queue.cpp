@@ -291,7 +291,8 @@ void JobQueue::run(const Claimed& claimed) {
   RunClock clock;
   clock.stage_started = steady_ms();
   if (board_) {
-    job.lease = board_->hold(claimed.rec, &job.cancel);  // claimed in the database already
+    // Claimed in the database already. The lease may set `cancel` while the job lives.
+    job.lease = board_->hold(claimed.rec, std::shared_ptr<std::atomic<bool>>(claimed.job, &job.cancel));
   } else {
     store_.put_job(claimed.rec);
     hub_.restart(claimed.rec, progress_event("load", 0.0, 0.0));

@@ -18,6 +18,11 @@ void Metrics::set_node(std::string node, std::string store, std::string role) {
   role_ = std::move(role);
 }
 
+void Metrics::set_database_probe(std::function<bool()> up) {
+  std::lock_guard<std::mutex> lock(mu_);
+  database_up_ = std::move(up);
+}
+
 void Metrics::observe_stage(const std::string& stage, double ms) {
   std::lock_guard<std::mutex> lock(mu_);
   auto& s = stages_[stage];
@@ -56,6 +61,10 @@ std::string Metrics::render(const std::map<std::string, long>& jobs_by_state, si
   };
   o << "# HELP polymorphd_node_info This node: its --node-id (empty with SQLite), store and --role.\n# TYPE polymorphd_node_info gauge\n";
   o << "polymorphd_node_info{node=\"" << label(node_) << "\",store=\"" << store_ << "\",role=\"" << role_ << "\"} 1\n";
+  if (database_up_) {
+    o << "# HELP polymorphd_database_up The database answered this node's last query (0: down, reconnecting).\n# TYPE polymorphd_database_up gauge\n";
+    o << "polymorphd_database_up " << (database_up_() ? 1 : 0) << '\n';
+  }
   return o.str();
 }
 

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <iostream>
 
 #include "pg_store.h"
@@ -36,20 +38,24 @@ std::string default_node_id() {
 
 class PgJobBoard::Lease final : public RunLease {
  public:
-  Lease(std::string id, int attempt, std::atomic<bool>* cancel, double valid_until_ms)
-      : id(std::move(id)), attempt(attempt), cancel(cancel), valid_until_ms(valid_until_ms) {}
+  Lease(std::string id, int attempt, std::weak_ptr<std::atomic<bool>> cancel, double valid_until_ms)
+      : id(std::move(id)), attempt(attempt), valid_until_ms(valid_until_ms), cancel_(std::move(cancel)) {}
   bool lost() const override { return lost_.load(); }
   void lose() {
     lost_ = true;
-    *cancel = true;
+    stop_run();
+  }
+  /// Sets the run's cancel flag, if the run is still there.
+  void stop_run() {
+    if (auto c = cancel_.lock()) *c = true;
   }
 
   const std::string id;
   const int attempt;
-  std::atomic<bool>* const cancel;
   double valid_until_ms;  ///< keeper thread only: no successful renewal after this = lost
 
  private:
+  std::weak_ptr<std::atomic<bool>> cancel_;
   std::atomic<bool> lost_{false};
 };
 
@@ -114,7 +120,7 @@ void PgJobBoard::on_notify(const std::string& channel, const std::string& payloa
     } else if (event == "cancel") {
       std::lock_guard<std::mutex> lock(mu_);
       for (auto& w : leases_)
-        if (auto l = w.lock(); l && l->id == id) *l->cancel = true;  // the run ends canceled (finish is fenced)
+        if (auto l = w.lock(); l && l->id == id) l->stop_run();  // the run ends canceled (finish is fenced)
     } else if (event == "progress") {
       if (feed_ && n.contains("progress")) feed_->progress(id, n.value("attempt", 0), n["progress"]);
       return;
@@ -191,25 +197,38 @@ void PgJobBoard::wait_for_work(int ms) {
   work_cv_.wait_for(lock, std::chrono::milliseconds(ms), [&] { return stopping_ || work_signals_ != seen; });
 }
 
+bool PgJobBoard::database_up() { return store_.pool().up(); }
+
+// Both feed /metrics, which must answer while the database is down (polymorphd_database_up 0):
+// then they give nothing (no job gauges, no jobs waiting).
 size_t PgJobBoard::queued() {
   size_t n = 0;
-  store_.with([&](pg::Connection& c) { n = static_cast<size_t>(c.exec("SELECT count(*) FROM jobs WHERE state = 'queued'").i64(0, 0)); });
+  try {
+    store_.with([&](pg::Connection& c) { n = static_cast<size_t>(c.exec("SELECT count(*) FROM jobs WHERE state = 'queued'").i64(0, 0)); });
+  } catch (const ServiceError& e) {
+    if (e.code() != ServiceCode::kUnavailable) throw;
+  }
   return n;
 }
 
 std::map<std::string, long> PgJobBoard::counts_by_state() {
   std::map<std::string, long> out = {{"queued", 0}, {"running", 0}, {"done", 0}, {"failed", 0}, {"canceled", 0}};
-  store_.with([&](pg::Connection& c) {
-    pg::Result r = c.exec("SELECT state, count(*) FROM jobs GROUP BY state");
-    for (int i = 0; i < r.rows(); ++i) out[r.str(i, 0)] = static_cast<long>(r.i64(i, 1));
-  });
+  try {
+    store_.with([&](pg::Connection& c) {
+      pg::Result r = c.exec("SELECT state, count(*) FROM jobs GROUP BY state");
+      for (int i = 0; i < r.rows(); ++i) out[r.str(i, 0)] = static_cast<long>(r.i64(i, 1));
+    });
+  } catch (const ServiceError& e) {
+    if (e.code() != ServiceCode::kUnavailable) throw;
+    out.clear();
+  }
   return out;
 }
 
 // --- leases ---
 
-std::shared_ptr<RunLease> PgJobBoard::hold(const JobRecord& claimed, std::atomic<bool>* cancel) {
-  auto l = std::make_shared<Lease>(claimed.id, claimed.attempts, cancel, steady_ms() + lease_s_ * 1000.0);
+std::shared_ptr<RunLease> PgJobBoard::hold(const JobRecord& claimed, std::weak_ptr<std::atomic<bool>> cancel) {
+  auto l = std::make_shared<Lease>(claimed.id, claimed.attempts, std::move(cancel), steady_ms() + lease_s_ * 1000.0);
   std::lock_guard<std::mutex> lock(mu_);
   leases_.erase(std::remove_if(leases_.begin(), leases_.end(), [](const auto& w) { return w.expired(); }), leases_.end());
   leases_.push_back(l);
@@ -240,7 +259,7 @@ void PgJobBoard::renew_all() {
         continue;
       }
       l->valid_until_ms = sent + lease_s_ * 1000.0;
-      if (cancel) *l->cancel = true;
+      if (cancel) l->stop_run();
     } catch (const std::exception& e) {
       // Cannot tell: the run goes on until its lease would have run out without a renewal.
       if (steady_ms() > l->valid_until_ms) {

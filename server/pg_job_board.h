@@ -43,7 +43,7 @@ class PgJobBoard final : public JobBoard {
   JobRecord submit(JobRecord rec, size_t max_queued, int max_per_client) override;
   std::optional<JobRecord> claim() override;
   void wait_for_work(int ms) override;
-  std::shared_ptr<RunLease> hold(const JobRecord& claimed, std::atomic<bool>* cancel) override;
+  std::shared_ptr<RunLease> hold(const JobRecord& claimed, std::weak_ptr<std::atomic<bool>> cancel) override;
 
   bool save_progress(const JobRecord& rec) override;
   void notify_progress(const JobRecord& rec, const nlohmann::json& event) override;
@@ -55,6 +55,7 @@ class PgJobBoard final : public JobBoard {
   bool add_revision(const JobRecord& rec, const RevisionRecord& r, const std::vector<PatchFrameRecord>& frames) override;
 
   size_t queued() override;
+  bool database_up() override;
   std::map<std::string, long> counts_by_state() override;
   bool subscribe(const std::string& id, const std::shared_ptr<StreamSink>& sink, bool follow) override;
 

@@ -55,6 +55,19 @@ if(POLYMORPH_PG_INITDB OR POLYMORPH_INITDB_ON_PATH)
     PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
   add_test(NAME pg.server_bad_input_corpus COMMAND server_bad_input_test --gtest_filter=Corpus/*)
   set_tests_properties(pg.server_bad_input_corpus PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+
+  # PostgreSQL only: wrappers, migrations, start-up errors, the job board on two nodes, a
+  # database lost under a running daemon (a cluster of its own).
+  add_executable(server_pg_test server_pg_test.cpp)
+  target_include_directories(server_pg_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../support)
+  target_link_libraries(server_pg_test PRIVATE polymorph_server GTest::gtest GTest::gtest_main)
+  target_compile_definitions(server_pg_test PRIVATE
+    POLYMORPH_SHARED_DATA="${POLYMORPH_SHARED_DATA}"
+    POLYMORPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    POLYMORPHD="$<TARGET_FILE:polymorphd>"
+    POLYMORPH_PG_CLUSTER="${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster")
+  add_dependencies(server_pg_test polymorphd)
+  gtest_discover_tests(server_pg_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
 else()
   add_test(NAME pg.suites_skipped
     COMMAND sh -c "echo 'PostgreSQL server binaries (initdb) not found: the pg.* server suites cannot run; install postgresql (scripts/deps)'; exit 77")
