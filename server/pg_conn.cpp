@@ -144,7 +144,13 @@ Params& Params::binary(std::string_view bytes) {
 
 Connection::Connection(const std::string& url) : url_(url) {
   check_url(url);
-  c_ = PQconnectdb(url.c_str());
+  // Defaults a URL may override: give up connecting after 5 s, and notice a database host that
+  // vanished without closing its connections (keepalives, TCP user timeout) within ~15 s instead
+  // of the system's hours.
+  const char* keys[] = {"connect_timeout", "keepalives", "keepalives_idle", "keepalives_interval", "keepalives_count",
+                        "tcp_user_timeout", "application_name", "dbname", nullptr};
+  const char* values[] = {"5", "1", "5", "2", "3", "15000", "polymorphd", url.c_str(), nullptr};
+  c_ = PQconnectdbParams(keys, values, 1);
   if (!c_) throw PgError("cannot connect to " + redact_url(url) + ": out of memory", "", true);
   if (PQstatus(c_) != CONNECTION_OK) {
     std::string why = trimmed(PQerrorMessage(c_));

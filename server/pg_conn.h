@@ -100,7 +100,8 @@ struct Notification {
 
 class Connection {
  public:
-  /// Connects. \throw PgError (lost) naming the redacted URL and libpq's reason.
+  /// Connects (within 5 s, with TCP keepalives, unless the URL says otherwise).
+  /// \throw PgError (lost) naming the redacted URL and libpq's reason.
   explicit Connection(const std::string& url);
   ~Connection();
   Connection(const Connection&) = delete;

@@ -7,7 +7,8 @@
 
 namespace polymorph::server::pg {
 
-Pool::Pool(std::string url, size_t max_connections) : url_(std::move(url)), max_(std::max<size_t>(1, max_connections)) {}
+Pool::Pool(std::string url, size_t max_connections, std::string setup)
+    : url_(std::move(url)), max_(std::max<size_t>(1, max_connections)), setup_(std::move(setup)) {}
 
 std::unique_ptr<Connection> Pool::take() {
   std::unique_lock<std::mutex> lock(mu_);
@@ -23,7 +24,9 @@ std::unique_ptr<Connection> Pool::take() {
   ++in_use_;
   lock.unlock();
   try {
-    return std::make_unique<Connection>(url_);
+    auto c = std::make_unique<Connection>(url_);
+    if (!setup_.empty()) c->exec_script(setup_);
+    return c;
   } catch (const PgError& e) {
     lock.lock();
     --in_use_;

@@ -16,7 +16,8 @@ namespace polymorph::server::pg {
 
 class Pool {
  public:
-  Pool(std::string url, size_t max_connections);
+  /// `setup`: SQL run on every new connection (session settings).
+  Pool(std::string url, size_t max_connections, std::string setup = "");
   Pool(const Pool&) = delete;
   Pool& operator=(const Pool&) = delete;
 
@@ -38,6 +39,7 @@ class Pool {
 
   const std::string url_;
   const size_t max_;
+  const std::string setup_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::vector<std::unique_ptr<Connection>> idle_;

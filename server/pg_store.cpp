@@ -1,5 +1,6 @@
 #include "pg_store.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include "pg_job_board.h"
@@ -57,10 +58,16 @@ size_t pool_size(const ServerConfig& cfg) {
   return static_cast<size_t>(cfg.io_threads + cfg.workers + cfg.job_workers) + 3;
 }
 
+/// A node stopped (SIGSTOP, a frozen VM) inside a transaction would keep its row locks, and the
+/// sweeper skips locked rows: the server ends such a session after a lease.
+std::string session_setup(const ServerConfig& cfg) {
+  return "SET idle_in_transaction_session_timeout = " + std::to_string(std::max(1000, cfg.lease_s * 1000));
+}
+
 }  // namespace
 
 PgStore::PgStore(const ServerConfig& cfg)
-    : url_(cfg.database), pool_(cfg.database, pool_size(cfg)), cache_(std::filesystem::path(cfg.data_dir) / "blob-cache") {
+    : url_(cfg.database), pool_(cfg.database, pool_size(cfg), session_setup(cfg)), cache_(std::filesystem::path(cfg.data_dir) / "blob-cache") {
   try {
     pg::Connection c(url_);
     pg::migrate(c, cfg.node_id);

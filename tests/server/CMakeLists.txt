@@ -68,6 +68,17 @@ if(POLYMORPH_PG_INITDB OR POLYMORPH_INITDB_ON_PATH)
     POLYMORPH_PG_CLUSTER="${CMAKE_CURRENT_SOURCE_DIR}/pg_cluster")
   add_dependencies(server_pg_test polymorphd)
   gtest_discover_tests(server_pg_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
+
+  # Three nodes on one database: kill -9, SIGSTOP past the lease, a stream across nodes.
+  add_executable(server_pg_cluster_test server_pg_cluster_test.cpp)
+  target_include_directories(server_pg_cluster_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(server_pg_cluster_test PRIVATE polymorph_server GTest::gtest GTest::gtest_main)
+  target_compile_definitions(server_pg_cluster_test PRIVATE
+    POLYMORPH_SHARED_DATA="${POLYMORPH_SHARED_DATA}"
+    POLYMORPH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    POLYMORPHD="$<TARGET_FILE:polymorphd>")
+  add_dependencies(server_pg_cluster_test polymorphd)
+  gtest_discover_tests(server_pg_cluster_test TEST_PREFIX pg. DISCOVERY_TIMEOUT 60 PROPERTIES ${POLYMORPH_PG_TEST_PROPERTIES})
 else()
   add_test(NAME pg.suites_skipped
     COMMAND sh -c "echo 'PostgreSQL server binaries (initdb) not found: the pg.* server suites cannot run; install postgresql (scripts/deps)'; exit 77")

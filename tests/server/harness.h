@@ -191,6 +191,10 @@ class Daemon {
     close(out_);
   }
 
+  /// Sends a signal (SIGSTOP / SIGCONT: a node that stalls and comes back).
+  void signal(int sig) {
+    if (pid_ > 0) kill(pid_, sig);
+  }
   int port() const { return port_; }
   std::string log_text() const {
     try {
