@@ -218,20 +218,26 @@ void PgStreamFeed::refresh_live(const std::string& id, Followed& f, const JobRec
     hub_.restart(rec, {{"type", "progress"}, {"stage", "load"}, {"progress", 0.0}, {"job_progress", 0.0}});
     f.attempt = rec.attempts;
   }
-  std::vector<std::pair<int64_t, PatchFrameRecord>> fresh;
+  struct Row {
+    int64_t seq;
+    bool preview;  ///< a preview of the attempt the stream shows (else: stale, or a final frame read below)
+    PatchFrameRecord frame;
+  };
+  std::vector<Row> fresh;
   store_.with([&](pg::Connection& c) {
     pg::Result r = c.exec("SELECT seq, attempt, revision, patch, sha256, patches FROM frames WHERE job_id = $1 AND seq > $2 ORDER BY seq",
                           pg::Params().add(id).add(static_cast<long>(f.last_seq)));
     for (int i = 0; i < r.rows(); ++i)
-      if (r.i32(i, 2) == 0 && r.i32(i, 1) == f.attempt) fresh.emplace_back(r.i64(i, 0), PgStore::frame_row(r, i, 3));
-      else f.last_seq = std::max(f.last_seq, r.i64(i, 0));  // stale previews or final frames (read below)
+      fresh.push_back({r.i64(i, 0), r.i32(i, 2) == 0 && r.i32(i, 1) == f.attempt, PgStore::frame_row(r, i, 3)});
   });
-  for (auto& [seq, pf] : fresh) {
-    auto bytes = store_.get_blob(pf.sha256);
-    if (!bytes) break;  // try again at the next poll, from this frame on
-    const int total = envelope_total(*bytes);
-    hub_.publish_preview(id, {std::move(pf.patches), std::make_shared<const std::string>(std::move(*bytes))}, total);
-    f.last_seq = seq;
+  for (Row& row : fresh) {
+    if (row.preview) {
+      auto bytes = store_.get_blob(row.frame.sha256);
+      if (!bytes) break;  // try again at the next poll, from this frame on
+      const int total = envelope_total(*bytes);
+      hub_.publish_preview(id, {std::move(row.frame.patches), std::make_shared<const std::string>(std::move(*bytes))}, total);
+    }
+    f.last_seq = row.seq;
   }
   if (rec.state == JobState::kDone) {
     // The first revision's frames replace the previews; its followers stay for later revisions.

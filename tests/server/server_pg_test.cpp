@@ -459,3 +459,104 @@ TEST(PgFault, DatabaseLostWhileRunningAnswers503AndRecovers) {
   }, 60000)) << j.dump();
   EXPECT_NE(pt::get(port, "/metrics").body.find("polymorphd_database_up 1"), std::string::npos);
 }
+
+// Roles and any-node access: node 1 and node 3 serve the API only, node 2 only runs jobs (and
+// refuses the API). A job submitted on node 3 runs on node 2 and is read, streamed, followed and
+// downloaded through node 1; a trajectory update through node 3 reaches node 1's follower; a
+// cancel through node 3 stops a run on node 2.
+TEST(PgNodes, EveryEndpointBehavesTheSameOnAnyNode) {
+  pt::TempDir dir;
+  const std::string db = fresh_database();
+  auto node = [&](const std::string& name, const std::string& role) {
+    return std::make_unique<pt::Daemon>(dir.path() + "/" + name,
+                                        std::vector<std::string>{"--database", db, "--node-id", name, "--role", role, "--lease-seconds",
+                                                                 "2", "--test-frame-delay-ms", "150", "--stream-batch-points", "0",
+                                                                 "--quiet"});
+  };
+  auto n1 = node("api1", "api"), n2 = node("worker2", "worker"), n3 = node("api3", "api");
+  const int p1 = n1->port(), p2 = n2->port(), p3 = n3->port();
+
+  auto refused = pt::get(p2, "/api/v1/jobs");
+  EXPECT_EQ(refused.status, 404u);
+  EXPECT_NE(refused.body.find("--role worker"), std::string::npos) << refused.body;
+  EXPECT_EQ(pt::get(p2, "/healthz").status, 200u);
+  EXPECT_NE(pt::get(p2, "/metrics").body.find("role=\"worker\""), std::string::npos);
+
+  auto up = [&](int port, const std::string& file, const std::string& name) {
+    auto a = pt::http_call(port, pt::http::verb::post, "/api/v1/meshes?name=" + name,
+                           pt::read_bytes(std::string(POLYMORPH_SHARED_DATA) + "/genus0/small/" + file), "model/obj");
+    EXPECT_EQ(a.status, 201u) << a.body;
+    return a.json().value("id", "");
+  };
+  const std::string spot = up(p1, "spot_dec300.obj", "spot"), blub = up(p3, "blub_dec300.obj", "blub");
+  const json features = json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"));
+  const json body = {{"mesh_a", spot}, {"mesh_b", blub}, {"features", features}};
+  auto sub = pt::post_json(p3, "/api/v1/jobs", body);
+  ASSERT_EQ(sub.status, 202u) << sub.body;
+  const std::string id = sub.json()["id"];
+
+  // Streamed through node 1 from the start (queued) to done; the follower stays open.
+  pt::WsClient ws(p1, "/api/v1/jobs/" + id + "/stream?follow=true");
+  ws.set_timeout(60);
+  std::vector<json> events;
+  std::map<int, std::string> frames;  // newest message per first patch
+  pt::WsMessage m;
+  json pending;
+  auto read_until = [&](const std::string& type) {
+    while (ws.read(m)) {
+      if (m.text) {
+        events.push_back(json::parse(m.data));
+        if (events.back()["type"] == "patch") pending = events.back();
+        if (events.back()["type"] == type) return true;
+      } else if (!pending.is_null()) {
+        frames[pending["patch"].get<int>()] = m.data;
+        pending = nullptr;
+      }
+    }
+    return false;
+  };
+  ASSERT_TRUE(read_until("done"));
+  auto job = pt::get(p1, "/api/v1/jobs/" + id).json();
+  EXPECT_EQ(job["state"], "done");
+  EXPECT_EQ(job["node"], "worker2");
+  EXPECT_EQ(job["attempts"], 1);
+  auto drc1 = pt::get(p3, "/api/v1/jobs/" + id + "/result.drc");
+  ASSERT_EQ(drc1.status, 200u);
+  for (const auto& f : pt::parse_frames(drc1.body)) {
+    ASSERT_TRUE(frames.count(f.patch)) << "patch " << f.patch;
+    EXPECT_EQ(pt::parse_frames(frames[f.patch]).front().payload, f.payload);
+  }
+  EXPECT_EQ(pt::get(p1, "/api/v1/jobs/" + id + "/result.glb").body, pt::get(p3, "/api/v1/jobs/" + id + "/result.glb").body);
+
+  // A trajectory update through node 3 reaches the follower on node 1 with revision 2's frames.
+  const json traj = {{"trajectories", {{{"feature", 4}, {"tangent_a", {0.0, 2.0, 0.0}}, {"tangent_b", {0.0, -2.0, 0.0}}}}},
+                     {"options", {{"easing", "smoothstep"}}}};
+  auto put = pt::http_call(p3, pt::http::verb::put, "/api/v1/jobs/" + id + "/trajectories", traj.dump(), "application/json");
+  ASSERT_EQ(put.status, 200u) << put.body;
+  EXPECT_EQ(put.json()["revision"], 2);
+  frames.clear();
+  ASSERT_TRUE(read_until("revision"));
+  EXPECT_EQ(events.back()["revision"], 2);
+  auto drc2 = pt::get(p1, "/api/v1/jobs/" + id + "/result.drc?revision=2");
+  ASSERT_EQ(drc2.status, 200u);
+  std::string joined;
+  for (const auto& [patch, bytes] : frames) joined += bytes;
+  EXPECT_EQ(joined, drc2.body) << "revision 2 on node 1's follow stream is result.drc?revision=2";
+  ws.close();
+
+  // A cancel through node 3 stops the run on node 2.
+  auto sub2 = pt::post_json(p1, "/api/v1/jobs", body);
+  ASSERT_EQ(sub2.status, 202u) << sub2.body;
+  const std::string id2 = sub2.json()["id"];
+  ASSERT_TRUE(eventually([&] { return pt::get(p3, "/api/v1/jobs/" + id2).json().value("state", "") == "running"; }, 30000));
+  auto del = pt::http_call(p3, pt::http::verb::delete_, "/api/v1/jobs/" + id2);
+  EXPECT_EQ(del.status, 202u) << del.body;
+  json j2;
+  EXPECT_TRUE(eventually([&] {
+    j2 = pt::get(p1, "/api/v1/jobs/" + id2).json();
+    return j2.value("state", "") == "canceled";
+  }, 10000)) << j2.dump();
+  EXPECT_EQ(pt::http_call(p1, pt::http::verb::delete_, "/api/v1/jobs/" + id2).status, 409u);
+  auto list = pt::get(p3, "/api/v1/jobs").json();
+  EXPECT_EQ(list["jobs"].size(), 2u);
+}
