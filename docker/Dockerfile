@@ -1,6 +1,7 @@
 # polymorphd in a container, built the same way scripts/serve builds it.
 #   docker build -f docker/Dockerfile -t polymorph .
 #   docker run -p 127.0.0.1:8080:8080 -v polymorph-data:/data polymorph
+#   (several nodes on PostgreSQL: docker/compose.yaml, profile scaled)
 # Stage 1 installs the same Debian packages as scripts/test (scripts/deps) and builds Release;
 # stage 2 builds the web client with Node 20; stage 3 keeps only polymorphd, the CLI, the client
 # and runtime libraries.
@@ -25,7 +26,7 @@ RUN npm run build
 FROM debian:bookworm-slim AS runtime
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libdraco7 libsqlite3-0 libgmp10 libmpfr6 libstdc++6 curl ca-certificates \
+      libdraco7 libsqlite3-0 libpq5 libgmp10 libmpfr6 libstdc++6 curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin polymorph \
  && mkdir -p /data /srv/polymorph && chown polymorph /data

@@ -12,11 +12,16 @@ info:
     Ids are random 128-bit numbers written as 32 lowercase hex digits.
     Geometry work runs on a bounded worker pool: when its queue is full the answer is
     503 `overloaded` with a `Retry-After` header (seconds).
+    Several nodes may share one PostgreSQL database (polymorphd `--database`); every route then
+    behaves the same on every node, and while the database cannot be reached any `/api` route
+    (and a stream upgrade) answers 503 `unavailable` with a `Retry-After` header; `/healthz`
+    and `/metrics` keep answering. A node started with `--role worker` answers only `/healthz`
+    and `/metrics` (404 `not_found` elsewhere).
     Status codes used everywhere: 400 bad request (parse_error, invalid_argument, invalid_features, ...),
     401 unauthorized, 404 not_found, 405 method_not_allowed (with `Allow`), 409 conflict,
     413 limit_exceeded (body, faces), 415 unsupported_format, 422 well-formed input that cannot be
     morphed (open_boundary, not_homeomorphic, patch_not_disk, ...), 429 limit_exceeded (jobs per
-    client), 500 internal, 503 overloaded, 408/504 timeout.
+    client), 500 internal, 503 overloaded or unavailable, 408/504 timeout.
     A JSON body nested deeper than 64 levels is refused with 400 `invalid_argument`
     (`details.limit = "json_depth"`). Bytes that are not UTF-8 in names or paths come back as U+FFFD.
 servers:
@@ -53,7 +58,7 @@ components:
         application/json:
           schema: { $ref: './schemas/error.schema.json' }
     Overloaded:
-      description: worker queue full; retry after the given seconds
+      description: worker queue full (`overloaded`) or the database unreachable (`unavailable`); retry after the given seconds
       headers:
         Retry-After:
           schema: { type: integer, minimum: 1 }

@@ -86,6 +86,8 @@ CREATE TABLE blob_chunks (
   data    bytea NOT NULL,
   PRIMARY KEY (sha256, idx)
 );
+-- Draco and glb bytes hardly compress: store chunks out of line without trying.
+ALTER TABLE blob_chunks ALTER COLUMN data SET STORAGE EXTERNAL;
 
 -- One row, locked by every submit: the per-client limit and the queue bound are counted
 -- across nodes without two submits racing past them.
