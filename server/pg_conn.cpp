@@ -1,6 +1,7 @@
 #include "pg_conn.h"
 
 #include <libpq-fe.h>
+#include <poll.h>
 
 #include <charconv>
 #include <cstdio>
@@ -168,6 +169,14 @@ Connection::~Connection() {
 
 bool Connection::ok() const { return c_ && PQstatus(c_) == CONNECTION_OK; }
 
+bool Connection::closed_by_server() {
+  if (!ok()) return true;
+  pollfd p{PQsocket(c_), POLLIN, 0};
+  if (::poll(&p, 1, 0) <= 0) return false;  // nothing to read: as it was
+  // Something arrived on an idle connection: an error before the close, or EOF.
+  return PQconsumeInput(c_) == 0 || PQstatus(c_) != CONNECTION_OK;
+}
+
 void Connection::fail(const std::string& what, pg_result* r) {
   std::string state;
   std::string msg;
@@ -178,7 +187,9 @@ void Connection::fail(const std::string& what, pg_result* r) {
     PQclear(r);
   }
   if (msg.empty()) msg = trimmed(PQerrorMessage(c_));
-  const bool lost = PQstatus(c_) != CONNECTION_OK || lost_state(state);
+  // Errors the server sent carry an SQLSTATE; one without it was made by libpq itself (the
+  // connection broke: "server closed the connection unexpectedly", a timeout).
+  const bool lost = PQstatus(c_) != CONNECTION_OK || lost_state(state) || state.empty();
   throw PgError(what + ": " + msg, state, lost);
 }
 

@@ -113,6 +113,9 @@ class Connection {
   void exec_script(const std::string& sql);
   /// The connection is usable (no error has broken it).
   bool ok() const;
+  /// An idle connection the server has closed meanwhile (it restarted, the connection was
+  /// terminated): looks at the socket without blocking.
+  bool closed_by_server();
   const std::string& url() const { return url_; }
 
   /// LISTEN support: the socket to wait on, and the notifications received so far (reads

@@ -13,9 +13,12 @@ Pool::Pool(std::string url, size_t max_connections, std::string setup)
 std::unique_ptr<Connection> Pool::take() {
   std::unique_lock<std::mutex> lock(mu_);
   cv_.wait(lock, [&] { return !idle_.empty() || in_use_ < max_; });
-  if (!idle_.empty()) {
+  while (!idle_.empty()) {
     auto c = std::move(idle_.back());
     idle_.pop_back();
+    // After a restart of the database its old connections are closed: make a new one instead
+    // of failing the caller's first statement.
+    if (c->closed_by_server()) continue;
     ++in_use_;
     return c;
   }

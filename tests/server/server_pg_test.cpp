@@ -425,39 +425,58 @@ TEST(PgFault, DatabaseLostWhileRunningAnswers503AndRecovers) {
   std::getline(url_file, url);
   ASSERT_FALSE(url.empty());
 
-  pt::Daemon d(dir.path() + "/data", {"--database", url, "--lease-seconds", "2", "--quiet"});
+  pt::Daemon d(dir.path() + "/data", {"--database", url, "--lease-seconds", "2", "--test-frame-delay-ms", "150",
+                                      "--stream-batch-points", "0", "--quiet"});
   const int port = d.port();
-  auto mesh = pt::http_call(port, pt::http::verb::post, "/api/v1/meshes?name=spot", pt::read_bytes(kSpot), "model/obj");
-  ASSERT_EQ(mesh.status, 201u) << mesh.body;
-  const std::string mesh_id = mesh.json()["id"];
+  auto up = [&](const std::string& file, const std::string& name) {
+    auto a = pt::http_call(port, pt::http::verb::post, "/api/v1/meshes?name=" + name,
+                           pt::read_bytes(std::string(POLYMORPH_SHARED_DATA) + "/genus0/small/" + file), "model/obj");
+    EXPECT_EQ(a.status, 201u) << a.body;
+    return a.json().value("id", "");
+  };
+  const std::string spot = up("spot_dec300.obj", "spot"), blub = up("blub_dec300.obj", "blub");
+  const json features = json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"));
+  const json body = {{"mesh_a", spot}, {"mesh_b", blub}, {"features", features}};
+  auto submit = [&] {
+    auto job = pt::post_json(port, "/api/v1/jobs", body);
+    EXPECT_EQ(job.status, 202u) << job.body;
+    return job.json().value("id", "");
+  };
+  auto state_of = [&](const std::string& id) { return pt::get(port, "/api/v1/jobs/" + id).json(); };
+  // A job runs when the database goes, for longer than the 2 s lease.
+  const std::string during = submit();
+  ASSERT_TRUE(eventually([&] { return state_of(during).value("state", "") == "running"; }, 30000));
 
   ASSERT_EQ(std::system((script + " pause " + state).c_str()), 0);
+  const double lost_at = ps::steady_ms();
   auto down = pt::get(port, "/api/v1/jobs");
   EXPECT_EQ(down.status, 503u) << down.body;
   EXPECT_EQ(down.json()["error"]["code"], "unavailable") << down.body;
-  EXPECT_FALSE(down.header("retry-after").empty());
-  EXPECT_GE(std::stoi(down.header("retry-after").empty() ? "0" : down.header("retry-after")), 1);
-  EXPECT_EQ(pt::get(port, "/api/v1/meshes/" + mesh_id).status, 503u);
+  ASSERT_FALSE(down.header("retry-after").empty());
+  EXPECT_GE(std::stoi(down.header("retry-after")), 1);
+  EXPECT_EQ(pt::get(port, "/api/v1/meshes/" + spot).status, 503u);
+  EXPECT_EQ(pt::post_json(port, "/api/v1/jobs", body).status, 503u);
   EXPECT_EQ(pt::get(port, "/healthz").status, 200u);
   auto metrics = pt::get(port, "/metrics");
   EXPECT_EQ(metrics.status, 200u);
   EXPECT_NE(metrics.body.find("polymorphd_database_up 0"), std::string::npos) << metrics.body;
+  std::this_thread::sleep_for(std::chrono::milliseconds(std::max(0, 3000 - static_cast<int>(ps::steady_ms() - lost_at))));
 
   ASSERT_EQ(std::system((script + " resume " + state).c_str()), 0);
-  EXPECT_TRUE(eventually([&] { return pt::get(port, "/api/v1/meshes/" + mesh_id).status == 200u; }, 15000));
-  const json features = json::parse(pt::read_bytes(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"));
-  auto blub = pt::http_call(port, pt::http::verb::post, "/api/v1/meshes?name=blub",
-                            pt::read_bytes(std::string(POLYMORPH_SHARED_DATA) + "/genus0/small/blub_dec300.obj"), "model/obj");
-  ASSERT_EQ(blub.status, 201u) << blub.body;
-  auto job = pt::post_json(port, "/api/v1/jobs", {{"mesh_a", mesh_id}, {"mesh_b", blub.json()["id"]}, {"features", features}});
-  ASSERT_EQ(job.status, 202u) << job.body;
-  const std::string id = job.json()["id"];
+  EXPECT_TRUE(eventually([&] { return pt::get(port, "/api/v1/meshes/" + spot).status == 200u; }, 15000));
+  // The interrupted job is not lost: it ends done (run again once its lease ran out, or its run
+  // carried on), and a new job runs.
+  const std::string after = submit();
   json j;
-  EXPECT_TRUE(eventually([&] {
-    j = pt::get(port, "/api/v1/jobs/" + id).json();
-    return j.value("state", "") == "done";
-  }, 60000)) << j.dump();
+  for (const std::string& id : {during, after}) {
+    EXPECT_TRUE(eventually([&] {
+      j = state_of(id);
+      return j.value("state", "") == "done";
+    }, 60000)) << j.dump();
+    EXPECT_LE(j.value("attempts", 0), 3);
+  }
   EXPECT_NE(pt::get(port, "/metrics").body.find("polymorphd_database_up 1"), std::string::npos);
+  EXPECT_NE(d.log_text().find("retrying with backoff"), std::string::npos) << d.log_text();
 }
 
 // Roles and any-node access: node 1 and node 3 serve the API only, node 2 only runs jobs (and
