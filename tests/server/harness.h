@@ -104,7 +104,7 @@ inline std::string pg_database_for(const std::string& key) {
   polymorph::server::pg::Connection c(pg_url());
   if (c.exec("SELECT 1 FROM pg_database WHERE datname = $1", polymorph::server::pg::Params().add(db)).rows() == 0) {
     try {
-      c.exec("CREATE DATABASE " + db);
+      c.exec("CREATE DATABASE " + db + " STRATEGY FILE_COPY");  // no WAL copy of the template (fast, small)
     } catch (const polymorph::server::pg::PgError& e) {
       if (e.sqlstate() != "42P04") throw;  // made meanwhile by another process: fine
     }

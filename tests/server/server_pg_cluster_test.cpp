@@ -113,7 +113,7 @@ TEST(PgCluster, ThreeNodesKillAndStallEveryJobDoneOnce) {
         dir.path() + "/node" + std::to_string(k),
         std::vector<std::string>{"--database", db, "--node-id", "node" + std::to_string(k), "--lease-seconds", std::to_string(kLeaseS),
                                  "--job-workers", "2", "--engine-threads", "1", "--stream-batch-points", "0",
-                                 "--test-frame-delay-ms", "120", "--max-jobs-per-client", "100", "--max-queued-jobs", "100",
+                                 "--test-frame-delay-ms", "80", "--max-jobs-per-client", "100", "--max-queued-jobs", "100",
                                  "--quiet"});
   };
   auto n1 = node(1), n2 = node(2), n3 = node(3);

@@ -425,7 +425,7 @@ TEST(PgFault, DatabaseLostWhileRunningAnswers503AndRecovers) {
   std::getline(url_file, url);
   ASSERT_FALSE(url.empty());
 
-  pt::Daemon d(dir.path() + "/data", {"--database", url, "--lease-seconds", "2", "--test-frame-delay-ms", "150",
+  pt::Daemon d(dir.path() + "/data", {"--database", url, "--lease-seconds", "2", "--test-frame-delay-ms", "100",
                                       "--stream-batch-points", "0", "--quiet"});
   const int port = d.port();
   auto up = [&](const std::string& file, const std::string& name) {
@@ -489,7 +489,7 @@ TEST(PgNodes, EveryEndpointBehavesTheSameOnAnyNode) {
   auto node = [&](const std::string& name, const std::string& role) {
     return std::make_unique<pt::Daemon>(dir.path() + "/" + name,
                                         std::vector<std::string>{"--database", db, "--node-id", name, "--role", role, "--lease-seconds",
-                                                                 "2", "--test-frame-delay-ms", "150", "--stream-batch-points", "0",
+                                                                 "2", "--test-frame-delay-ms", "60", "--stream-batch-points", "0",
                                                                  "--quiet"});
   };
   auto n1 = node("api1", "api"), n2 = node("worker2", "worker"), n3 = node("api3", "api");
