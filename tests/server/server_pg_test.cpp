@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 
 #include <csignal>
+#include <filesystem>
 #include <thread>
 
 #include "harness.h"
@@ -226,6 +227,41 @@ TEST(PgStartup, UnreachableOrMalformedDatabaseExitsNamingTheUrl) {
   unsetenv("POLYMORPH_DATABASE_URL");
   EXPECT_EQ(env.code, 1) << env.output;
   EXPECT_NE(env.output.find("postgresql://poly:***@127.0.0.1:1/poly"), std::string::npos) << env.output;
+}
+
+// Blobs over several 1 MiB chunks: stored once, read by another node (its own cache), checked
+// against their hash.
+TEST(PgStore, BlobsOfSeveralChunksAcrossNodes) {
+  const std::string db = fresh_database();
+  pt::TempDir dir;
+  Node a(db, dir.path(), "a"), b(db, dir.path(), "b");
+  std::string bytes(5 * (1u << 19) + 123, '\0');  // 2.5 MiB and a bit
+  uint32_t x = 12345;
+  for (char& ch : bytes) ch = static_cast<char>((x = x * 1664525u + 1013904223u) >> 24);
+  const std::string sha = a.store->put_blob(bytes);
+  EXPECT_EQ(sha, ps::sha256_hex(bytes));
+  EXPECT_EQ(b.store->put_blob(bytes), sha);  // already there: nothing written twice
+  pg::Connection c(db);
+  EXPECT_EQ(c.exec("SELECT count(*) FROM blob_chunks WHERE sha256 = $1", pg::Params().add(sha)).i32(0, 0), 3);
+  EXPECT_EQ(c.exec("SELECT chunks, bytes FROM blobs WHERE sha256 = $1", pg::Params().add(sha)).i64(0, 1), static_cast<int64_t>(bytes.size()));
+  Node fresh(db, dir.path(), "c");
+  EXPECT_EQ(fresh.store->get_blob(sha).value_or(""), bytes);
+  EXPECT_TRUE(std::filesystem::exists(dir.path() + "/c/blob-cache/" + sha.substr(0, 2) + "/" + sha.substr(2))) << "cached by hash";
+  EXPECT_EQ(fresh.store->get_blob(sha).value_or(""), bytes);  // from the cache
+  EXPECT_EQ(a.store->put_blob(""), ps::sha256_hex(""));
+  EXPECT_EQ(Node(db, dir.path(), "d").store->get_blob(ps::sha256_hex("")).value_or("x"), "");
+  EXPECT_FALSE(b.store->get_blob(std::string(64, 'a')).has_value());
+  EXPECT_FALSE(b.store->get_blob("../../etc/passwd").has_value());
+  // Bytes changed in the database behind the nodes' back are refused, not served.
+  c.exec("UPDATE blob_chunks SET data = set_byte(data, 10, (get_byte(data, 10) + 1) % 256) WHERE sha256 = $1 AND idx = 1",
+         pg::Params().add(sha));
+  try {
+    Node(db, dir.path(), "e").store->get_blob(sha);
+    ADD_FAILURE() << "a blob that does not match its hash must not be served";
+  } catch (const polymorph::Error& e) {
+    EXPECT_EQ(e.code(), polymorph::ErrorCode::kIoError);
+    EXPECT_NE(std::string(e.what()).find("does not match its hash"), std::string::npos) << e.what();
+  }
 }
 
 // A stalls past its lease: B's sweeper gives the job back to the queue (with backoff), B claims
