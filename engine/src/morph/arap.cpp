@@ -53,8 +53,10 @@ Vec3 closest_branch(const Vec3& v, const Vec3& near) {
 
 // J = R S with R a rotation and S = V diag(sigma) V^T symmetric (sigma_3 negative when det J < 0:
 // then returns true). GCC 12 warns that the SVD's singular values may be uninitialized; they are not.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 bool polar(const Eigen::Matrix3d& j, Eigen::Matrix3d& r, Eigen::Matrix3d& axes, Vec3& values) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(j, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Matrix3d& u = svd.matrixU();
@@ -67,7 +69,9 @@ bool polar(const Eigen::Matrix3d& j, Eigen::Matrix3d& r, Eigen::Matrix3d& axes, 
   values = sigma.cwiseProduct(sign);
   return flip;
 }
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 // The metric of springs on a face's three edges with one weight w, as (w11, w12, w22) over the
 // residuals r1, r2 of its two edges from corner 0: w (|r1|^2 + |r2|^2 + |r2 - r1|^2). The weight is
