@@ -12,6 +12,7 @@
 
 
 #include "command.h"
+#include "inputs.h"
 #include "polymorph/export/draco.h"
 #include "polymorph/export/gltf.h"
 #include "polymorph/export/texture.h"
@@ -24,31 +25,9 @@
 namespace polymorph::cli {
 namespace {
 
-// Input files that cannot be read are bad input (exit 2), not an internal error.
-io::LoadedMesh load_input(const std::string& path, const char* which) {
-  try {
-    return io::load_mesh_file(path);
-  } catch (const Error& e) {
-    if (e.code() == ErrorCode::kIoError) throw Error(ErrorCode::kInvalidArgument, std::string("mesh ") + which + ": " + e.what());
-    throw Error(e.code(), std::string("mesh ") + which + " (" + path + "): " + e.what(), e.details());
-  }
-}
-
 // The feature file, parsed once into the request (features, net options, trajectories, falloff).
 pipeline::MorphRequest load_request(const std::string& path) {
-  std::string text;
-  try {
-    text = io::read_file(path);
-  } catch (const Error& e) {
-    throw Error(ErrorCode::kInvalidFeatures, std::string("feature file: ") + e.what());
-  }
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(ErrorCode::kInvalidFeatures, path + ": not valid JSON: " + e.what());
-  }
-  return pipeline::parse_morph_request(j);
+  return pipeline::parse_morph_request(load_feature_json(path));
 }
 
 // The base color texture of one input: the image given by --texture-a/-b, else the one a glTF
@@ -90,15 +69,6 @@ std::optional<pipeline::InputTexture> input_texture(const std::string& mesh_path
 }
 
 // A positive integer flag value in [lo, hi].
-int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
-  const std::string t = args.get(flag);
-  char* end = nullptr;
-  const long n = std::strtol(t.c_str(), &end, 10);
-  if (end == t.c_str() || *end != '\0' || n < lo || n > hi)
-    throw UsageError{flag + " expects " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + t + "'"};
-  return static_cast<int>(n);
-}
-
 // What `morph` writes besides the .glb (the request holds everything the engine needs).
 struct MorphOutputs {
   std::string glb_path;

@@ -5,45 +5,13 @@
 #include <iostream>
 
 #include "command.h"
+#include "inputs.h"
 #include "polymorph/correspond/suggest.h"
 #include "polymorph/io/gltf.h"
 #include "polymorph/io/load.h"
 
 namespace polymorph::cli {
 namespace {
-
-// Input files that cannot be read are bad input (exit 2), not an internal error.
-io::LoadedMesh load_input(const std::string& path, const char* which) {
-  try {
-    return io::load_mesh_file(path);
-  } catch (const Error& e) {
-    if (e.code() == ErrorCode::kIoError) throw Error(ErrorCode::kInvalidArgument, std::string("mesh ") + which + ": " + e.what());
-    throw Error(e.code(), std::string("mesh ") + which + " (" + path + "): " + e.what(), e.details());
-  }
-}
-
-nlohmann::json load_features(const std::string& path) {
-  std::string text;
-  try {
-    text = io::read_file(path);
-  } catch (const Error& e) {
-    throw Error(ErrorCode::kInvalidFeatures, std::string("feature file: ") + e.what());
-  }
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(ErrorCode::kInvalidFeatures, path + ": not valid JSON: " + e.what());
-  }
-}
-
-int int_flag(const Args& args, const std::string& flag, int lo, int hi) {
-  const std::string t = args.get(flag);
-  char* end = nullptr;
-  const long n = std::strtol(t.c_str(), &end, 10);
-  if (end == t.c_str() || *end != '\0' || n < lo || n > hi)
-    throw UsageError{flag + " expects " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + t + "'"};
-  return static_cast<int>(n);
-}
 
 int run_suggest(const std::vector<std::string>& argv) {
   Args args(argv, {"--features", "--count", "--out", "--threads"}, {"--compact"});
@@ -52,7 +20,7 @@ int run_suggest(const std::vector<std::string>& argv) {
   correspond::SuggestOptions opt;
   if (args.has("--count")) opt.count = int_flag(args, "--count", 1, correspond::kMaxSuggestions);
   if (args.has("--threads")) opt.threads = int_flag(args, "--threads", 1, 64);
-  const nlohmann::json features = load_features(args.get("--features"));
+  const nlohmann::json features = load_feature_json(args.get("--features"));
   const FeatureSpec spec = parse_features(features);  // a bad file fails before the meshes load
   const io::LoadedMesh a = load_input(args.positional()[0], "A");
   const io::LoadedMesh b = load_input(args.positional()[1], "B");
