@@ -270,8 +270,9 @@ TEST(Arap, FeatureFileOptionsAndBadValues) {
   }
 }
 
-TEST(Arap, TwoFeaturesGiveNoPoseButStillAMorph) {
-  // Two features (and so no pose): the rotations are taken whole, the morph still solved.
+TEST(Arap, WithoutAPoseTheRotationsAreTakenWholeAndTheEndsStayExact) {
+  // The pipeline's arap morph (6 features: a pose), then the same mesh solved with only two held
+  // features and no pose (what fewer than 3 features give): the rotations are taken whole.
   const SurfaceMesh a = load(kSpot), b = load(kBlub);
   nlohmann::json doc = nlohmann::json::parse(io::read_file(std::string(POLYMORPH_SOURCE_DIR) + "/examples/spot_blub_octahedron.json"));
   pipeline::MorphRequest req = pipeline::parse_morph_request(doc);
@@ -282,7 +283,11 @@ TEST(Arap, TwoFeaturesGiveNoPoseButStillAMorph) {
   const MergedMesh& mm = m.merged;
   const morph::ArapInterpolator none(mm, {m.weights.feature_vertex[0], m.weights.feature_vertex[1]}, morph::RigidPose{}, 1);
   const morph::Keyframes k = none.solve(mm, m.trajectories, 5);
-  EXPECT_EQ(k.count(), 5);
+  ASSERT_EQ(k.count(), 5);
+  for (size_t v = 0; v < mm.n_vertices(); v += 11) {
+    EXPECT_EQ(k.keys.front()[v], mm.pos_a[v].cast<float>());
+    EXPECT_EQ(k.keys.back()[v], mm.pos_b[v].cast<float>());
+  }
   EXPECT_GT(quality_of(mm, k).volume_ratio_min, 0.5);
 }
 
